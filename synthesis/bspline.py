@@ -1,0 +1,152 @@
+"""Quintic clamped B-splines on normalized time s in [0, 1] (the paper's Eq. 1).
+
+Everything here is a thin layer over :class:`scipy.interpolate.BSpline`: the
+basis, its design matrices (also of derivatives) and :class:`SplineMovement`,
+a movement ``M(t) = sum_k b_k B_k(t / T)`` with a duration ``T`` (s) and a
+release phase ``s_r``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.interpolate import BSpline
+
+DEGREE = 5
+"""Spline degree used throughout (the paper's "fifth order" splines)."""
+
+
+def clamped_knots(interior: np.ndarray | list[float] = ()) -> np.ndarray:
+    """Clamped knot vector on [0, 1]: six zeros, the sorted interior knots, six ones.
+
+    Raises ValueError if an interior knot is not strictly inside (0, 1) or not finite.
+    """
+    inner = np.sort(np.asarray(interior, dtype=float).ravel())
+    if inner.size and (not np.all(np.isfinite(inner)) or inner[0] <= 0.0 or inner[-1] >= 1.0):
+        raise ValueError("interior knots must be finite and strictly inside (0, 1)")
+    return np.concatenate([np.zeros(DEGREE + 1), inner, np.ones(DEGREE + 1)])
+
+
+def validate_knots(knots: np.ndarray) -> np.ndarray:
+    """Return ``knots`` as a float array after checking it is a clamped quintic vector on [0, 1]."""
+    t = np.asarray(knots, dtype=float)
+    if t.ndim != 1 or t.size < 2 * (DEGREE + 1):
+        raise ValueError(f"knots must be a 1-D array of at least {2 * (DEGREE + 1)} values")
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
+        raise ValueError("knots must be finite and non-decreasing")
+    if np.any(t[: DEGREE + 1] != 0.0) or np.any(t[-DEGREE - 1 :] != 1.0):
+        raise ValueError("knots must be clamped: six zeros first and six ones last")
+    inner = t[DEGREE + 1 : -DEGREE - 1]
+    if inner.size and (inner[0] <= 0.0 or inner[-1] >= 1.0 or np.any(np.diff(inner) <= 0)):
+        raise ValueError("interior knots must be distinct and strictly inside (0, 1)")
+    return t
+
+
+def basis_count(knots: np.ndarray) -> int:
+    """Number N of quintic B-spline basis functions on ``knots``."""
+    return len(knots) - DEGREE - 1
+
+
+def design_matrix(s: np.ndarray, knots: np.ndarray, derivative: int = 0) -> sp.csr_array:
+    """Sparse (n, N) matrix of the basis (or its ``derivative``-th s-derivative) at phases ``s``.
+
+    ``s`` must lie in [0, 1]. Derivatives use the exact identity that the derivative of a
+    degree-5 B-spline basis is a fixed linear map of the degree-4 basis on the inner knots.
+    """
+    s = np.asarray(s, dtype=float).ravel()
+    if s.size and (not np.all(np.isfinite(s)) or s.min() < 0.0 or s.max() > 1.0):
+        raise ValueError("phases s must be finite and inside [0, 1]")
+    n_basis = basis_count(knots)
+    if derivative == 0:
+        return sp.csr_array(BSpline.design_matrix(s, knots, DEGREE))
+    # The nu-th derivative of sum_k c_k B_k is a spline of degree 5 - nu whose coefficients are
+    # a linear map of c; applying it to the identity gives that map explicitly.
+    deriv = BSpline(knots, np.eye(n_basis), DEGREE).derivative(derivative)
+    lower = BSpline.design_matrix(s, deriv.t, DEGREE - derivative)
+    return sp.csr_array(lower @ sp.csr_array(deriv.c[: lower.shape[1]]))
+
+
+@dataclass(frozen=True)
+class SplineMovement:
+    """A movement ``M(t) = sum_k b_k B_k(t / T)`` with a release at ``t = s_r T``.
+
+    Attributes:
+        knots: clamped quintic knot vector on normalized time [0, 1].
+        coefficients: (N, D) spline coefficients, in the units of the trajectory
+            (m for Cartesian space, rad for joint space).
+        duration: T, the movement's duration (s).
+        release_phase: s_r in (0, 1), the normalized time at which the ball leaves the hand.
+    """
+
+    knots: np.ndarray
+    coefficients: np.ndarray
+    duration: float
+    release_phase: float
+
+    def __post_init__(self) -> None:
+        knots = validate_knots(self.knots)
+        coef = np.asarray(self.coefficients, dtype=float)
+        if coef.ndim != 2 or coef.shape[0] != basis_count(knots):
+            raise ValueError(
+                f"coefficients must have shape (N={basis_count(knots)}, D), got {coef.shape}"
+            )
+        if not np.all(np.isfinite(coef)):
+            raise ValueError("coefficients must be finite")
+        duration = float(self.duration)
+        if not np.isfinite(duration) or duration <= 0.0:
+            raise ValueError(f"duration must be a positive number of seconds, got {duration}")
+        phase = float(self.release_phase)
+        if not 0.0 < phase < 1.0:
+            raise ValueError(f"release_phase must be inside (0, 1), got {phase}")
+        object.__setattr__(self, "knots", knots)
+        object.__setattr__(self, "coefficients", coef)
+        object.__setattr__(self, "duration", duration)
+        object.__setattr__(self, "release_phase", phase)
+        object.__setattr__(self, "_spline", BSpline(knots, coef, DEGREE, extrapolate=False))
+
+    @property
+    def n_basis(self) -> int:
+        """Number N of basis functions."""
+        return self.coefficients.shape[0]
+
+    @property
+    def n_dof(self) -> int:
+        """Dimension D of the trajectory."""
+        return self.coefficients.shape[1]
+
+    @property
+    def release_time(self) -> float:
+        """Release instant s_r * T (s)."""
+        return self.release_phase * self.duration
+
+    def _phase(self, t: float | np.ndarray) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        if not np.all(np.isfinite(t)):
+            raise ValueError("times must be finite")
+        tol = 1e-12 * self.duration
+        if t.size and (t.min() < -tol or t.max() > self.duration + tol):
+            raise ValueError(f"times must lie in [0, T={self.duration:.6g} s]")
+        return np.clip(t / self.duration, 0.0, 1.0)
+
+    def _evaluate(self, t: float | np.ndarray, nu: int) -> np.ndarray:
+        values = self._spline(self._phase(t), nu) / self.duration**nu
+        return np.asarray(values)
+
+    def position(self, t: float | np.ndarray) -> np.ndarray:
+        """Position at times ``t`` (s): scalar -> (D,), array (n,) -> (n, D)."""
+        return self._evaluate(t, 0)
+
+    def velocity(self, t: float | np.ndarray) -> np.ndarray:
+        """Velocity at times ``t`` (s), per second: scalar -> (D,), (n,) -> (n, D)."""
+        return self._evaluate(t, 1)
+
+    def acceleration(self, t: float | np.ndarray) -> np.ndarray:
+        """Acceleration at times ``t`` (s), per second squared: scalar -> (D,), (n,) -> (n, D)."""
+        return self._evaluate(t, 2)
+
+    def release_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Position and velocity (per second) at the release instant, each (D,)."""
+        t_r = self.release_time
+        return self.position(t_r), self.velocity(t_r)

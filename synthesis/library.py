@@ -1,0 +1,275 @@
+"""The library of example movements, and its ``.npz`` file format.
+
+A :class:`MovementLibrary` holds K example movements, each known to reach its goal
+``q_i`` (m, the basket's position): sampled trajectories ``p_ij`` at times ``t_ij``
+from 0 to ``T_i`` inclusive, the release phase ``s_r,i`` of every example, and what
+the D dimensions mean (``space`` and ``dof_names``).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import tempfile
+import zipfile
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+SCHEMA_VERSION = 1
+SPACES = ("cartesian", "joint")
+
+
+class LibraryFormatError(ValueError):
+    """A library file is unreadable, truncated, of the wrong schema, or holds invalid data."""
+
+
+def _as_float_array(value: Any, name: str, ndim: int) -> np.ndarray:
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be numeric: {exc}") from None
+    if array.ndim != ndim:
+        raise ValueError(f"{name} must be {ndim}-D, got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} holds NaN or infinite values")
+    return array
+
+
+@dataclass(frozen=True)
+class MovementLibrary:
+    """Example movements with their goals, durations and release phases.
+
+    Args:
+        goals: (K, m) goal of every example (m).
+        trajectories: K arrays (n_i, D): sampled positions (m, or rad in joint space).
+        durations: (K,) durations T_i (s).
+        release_phases: (K,) release phases s_r,i in (0, 1).
+        space: ``"cartesian"`` or ``"joint"``.
+        dof_names: D names of the trajectory's dimensions.
+        meta: JSON-serializable description of how the library was made.
+        times: K arrays (n_i,) of sample times (s), strictly increasing from 0 to T_i
+            inclusive; ``None`` means uniform samples ``linspace(0, T_i, n_i)``.
+        velocities: optional K arrays (n_i, D) of exact sample velocities (per second);
+            ``None`` means they are estimated from the positions when needed.
+
+    Raises:
+        ValueError: on inconsistent shapes, non-finite values, non-monotone times,
+            durations that are not positive, or release phases outside (0, 1).
+    """
+
+    goals: np.ndarray
+    trajectories: Sequence[np.ndarray]
+    durations: np.ndarray
+    release_phases: np.ndarray
+    space: str
+    dof_names: Sequence[str]
+    meta: dict = field(default_factory=dict)
+    times: Sequence[np.ndarray] | None = None
+    velocities: Sequence[np.ndarray] | None = None
+
+    def __post_init__(self) -> None:
+        goals = _as_float_array(self.goals, "goals", 2)
+        n_examples = goals.shape[0]
+        if n_examples < 1:
+            raise ValueError("a library needs at least one example")
+        durations = _as_float_array(self.durations, "durations", 1)
+        phases = _as_float_array(self.release_phases, "release_phases", 1)
+        if durations.shape != (n_examples,) or phases.shape != (n_examples,):
+            raise ValueError(
+                f"durations and release_phases must have shape ({n_examples},), "
+                f"got {durations.shape} and {phases.shape}"
+            )
+        if np.any(durations <= 0):
+            raise ValueError("durations must be positive (s)")
+        if np.any((phases <= 0) | (phases >= 1)):
+            raise ValueError("release_phases must lie strictly inside (0, 1)")
+        if self.space not in SPACES:
+            raise ValueError(f"space must be one of {SPACES}, got {self.space!r}")
+        if len(self.trajectories) != n_examples:
+            raise ValueError(f"expected {n_examples} trajectories, got {len(self.trajectories)}")
+        trajectories = [
+            _as_float_array(p, f"trajectories[{i}]", 2) for i, p in enumerate(self.trajectories)
+        ]
+        n_dof = trajectories[0].shape[1]
+        dof_names = tuple(str(name) for name in self.dof_names)
+        if len(dof_names) != n_dof:
+            raise ValueError(f"dof_names has {len(dof_names)} names for D={n_dof} dimensions")
+        times = self._checked_times(trajectories, durations)
+        for i, p in enumerate(trajectories):
+            if p.shape[1] != n_dof:
+                raise ValueError(f"trajectories[{i}] has D={p.shape[1]}, expected {n_dof}")
+        velocities = None
+        if self.velocities is not None:
+            if len(self.velocities) != n_examples:
+                raise ValueError(f"expected {n_examples} velocity arrays")
+            velocities = [
+                _as_float_array(v, f"velocities[{i}]", 2) for i, v in enumerate(self.velocities)
+            ]
+            for i, (v, p) in enumerate(zip(velocities, trajectories, strict=True)):
+                if v.shape != p.shape:
+                    raise ValueError(f"velocities[{i}] has shape {v.shape}, expected {p.shape}")
+        try:
+            meta = json.loads(json.dumps(self.meta))
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"meta must be JSON-serializable: {exc}") from None
+        for name, value in [
+            ("goals", goals),
+            ("durations", durations),
+            ("release_phases", phases),
+            ("trajectories", trajectories),
+            ("times", times),
+            ("velocities", velocities),
+            ("dof_names", dof_names),
+            ("meta", meta),
+        ]:
+            object.__setattr__(self, name, value)
+
+    def _checked_times(
+        self, trajectories: list[np.ndarray], durations: np.ndarray
+    ) -> list[np.ndarray]:
+        if self.times is None:
+            return [np.linspace(0.0, T, len(p)) for p, T in zip(trajectories, durations, strict=True)]
+        if len(self.times) != len(trajectories):
+            raise ValueError(f"expected {len(trajectories)} time arrays, got {len(self.times)}")
+        times = []
+        for i, (t, p, T) in enumerate(zip(self.times, trajectories, durations, strict=True)):
+            t = _as_float_array(t, f"times[{i}]", 1)
+            if t.shape[0] != p.shape[0] or t.shape[0] < 2:
+                raise ValueError(f"times[{i}] must have {p.shape[0]} >= 2 samples, got {t.shape[0]}")
+            if np.any(np.diff(t) <= 0):
+                raise ValueError(f"times[{i}] must be strictly increasing")
+            if t[0] != 0.0 or abs(t[-1] - T) > 1e-9 * T:
+                raise ValueError(f"times[{i}] must run from 0 to T_{i}={T} s inclusive")
+            times.append(t)
+        return times
+
+    @property
+    def n_examples(self) -> int:
+        """Number K of examples."""
+        return self.goals.shape[0]
+
+    @property
+    def goal_dim(self) -> int:
+        """Dimension m of a goal."""
+        return self.goals.shape[1]
+
+    @property
+    def n_dof(self) -> int:
+        """Dimension D of a trajectory sample."""
+        return self.trajectories[0].shape[1]
+
+    def phases(self, i: int) -> np.ndarray:
+        """Normalized sample times s_ij = t_ij / T_i of example ``i``."""
+        return self.times[i] / self.durations[i]
+
+    def sample_velocities(self, i: int) -> np.ndarray:
+        """(n_i, D) velocities of example ``i`` (per second): the stored exact ones, or
+        fourth-order finite differences of the positions when none are stored."""
+        if self.velocities is not None:
+            return self.velocities[i]
+        return _finite_difference(self.times[i], self.trajectories[i])
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the library to ``path`` (``.npz``, no pickle) atomically; return the path."""
+        path = Path(path)
+        counts = np.array([len(p) for p in self.trajectories], dtype=np.int64)
+        arrays: dict[str, np.ndarray] = {
+            "schema_version": np.array(SCHEMA_VERSION, dtype=np.int64),
+            "space": np.array(self.space),
+            "dof_names": np.array(self.dof_names, dtype=str),
+            "goals": self.goals,
+            "durations": self.durations,
+            "release_phases": self.release_phases,
+            "n_samples": counts,
+            "times": np.concatenate(self.times),
+            "trajectories": np.concatenate(self.trajectories),
+            "meta_json": np.array(json.dumps(self.meta)),
+        }
+        if self.velocities is not None:
+            arrays["velocities"] = np.concatenate(self.velocities)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as handle:
+                np.savez(handle, allow_pickle=False, **arrays)
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> MovementLibrary:
+        """Read a library written by :meth:`save`.
+
+        Raises:
+            LibraryFormatError: naming the file and the field, if the file is missing,
+                truncated, of another schema version, or holds invalid data.
+        """
+        path = Path(path)
+        try:
+            raw = path.read_bytes()
+            with np.load(io.BytesIO(raw), allow_pickle=False) as data:
+                fields = {key: data[key] for key in data.files}
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+            raise LibraryFormatError(f"{path}: not a readable library file ({exc})") from None
+        try:
+            version = int(fields["schema_version"])
+        except (KeyError, TypeError, ValueError):
+            raise LibraryFormatError(f"{path}: field 'schema_version' missing or invalid") from None
+        if version != SCHEMA_VERSION:
+            raise LibraryFormatError(
+                f"{path}: field 'schema_version' is {version}, this version reads {SCHEMA_VERSION}"
+            )
+        required = ("space", "dof_names", "goals", "durations", "release_phases",
+                    "n_samples", "times", "trajectories", "meta_json")
+        for key in required:
+            if key not in fields:
+                raise LibraryFormatError(f"{path}: field {key!r} is missing")
+        counts = fields["n_samples"]
+        if counts.ndim != 1 or np.any(counts < 2) or counts.sum() != len(fields["times"]):
+            raise LibraryFormatError(f"{path}: field 'n_samples' does not match 'times'")
+        splits = np.cumsum(counts)[:-1]
+
+        def split(key: str) -> list[np.ndarray]:
+            if len(fields[key]) != counts.sum():
+                raise LibraryFormatError(f"{path}: field {key!r} has the wrong number of samples")
+            return np.split(fields[key], splits)
+
+        try:
+            return cls(
+                goals=fields["goals"],
+                trajectories=split("trajectories"),
+                durations=fields["durations"],
+                release_phases=fields["release_phases"],
+                space=str(fields["space"]),
+                dof_names=[str(name) for name in fields["dof_names"]],
+                meta=json.loads(str(fields["meta_json"])),
+                times=split("times"),
+                velocities=split("velocities") if "velocities" in fields else None,
+            )
+        except (ValueError, TypeError) as exc:
+            if isinstance(exc, LibraryFormatError):
+                raise
+            raise LibraryFormatError(f"{path}: invalid data: {exc}") from None
+
+
+def _finite_difference(t: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """Derivative of samples ``p`` (n, D) at times ``t`` (n,) by local quartic interpolation
+    (five-point stencils, exact for polynomials of degree four, also at the ends)."""
+    n = len(t)
+    width = min(5, n)
+    starts = np.clip(np.arange(n) - width // 2, 0, n - width)
+    idx = starts[:, None] + np.arange(width)
+    dt = t[idx] - t[:, None]  # (n, width) offsets from the evaluation time
+    # Weights of the derivative at offset 0 of the interpolating polynomial through the stencil.
+    vander = dt[:, :, None] ** np.arange(width)  # (n, width, width)
+    rhs = np.zeros((n, width))
+    rhs[:, 1] = 1.0
+    weights = np.linalg.solve(np.swapaxes(vander, 1, 2), rhs[..., None])[..., 0]
+    return np.einsum("nw,nwd->nd", weights, p[idx])
