@@ -1,0 +1,89 @@
+"""The domain of the library's goals: its affine span, its hull, and input checks.
+
+Goals may span fewer dimensions than they have coordinates (the paper's robot
+experiment has its 5 examples on one line of the 2-D plane), so the domain
+works in the coordinates of the goals' affine span.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import Delaunay
+
+
+def check_goals(goals: np.ndarray, goal_dim: int) -> tuple[np.ndarray, bool]:
+    """Return ``goals`` as a float (Q, m) array and whether one goal (shape (m,)) was given.
+
+    Raises:
+        ValueError: on a wrong shape or non-finite values.
+    """
+    try:
+        q = np.asarray(goals, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"a goal must be a numeric array of shape ({goal_dim},)") from None
+    single = q.ndim == 1
+    if single:
+        q = q[None, :]
+    if q.ndim != 2 or q.shape[1] != goal_dim:
+        raise ValueError(f"goals must have shape ({goal_dim},) or (Q, {goal_dim}), got {q.shape}")
+    if not np.all(np.isfinite(q)):
+        raise ValueError("goals must be finite (got NaN or infinity)")
+    return q, single
+
+
+class GoalDomain:
+    """Affine span and convex hull of a set of example goals.
+
+    Args:
+        goals: (K, m) example goals (m).
+        rel_tol: relative tolerance (of the goals' extent) for the span's rank and for
+            hull membership.
+    """
+
+    def __init__(self, goals: np.ndarray, rel_tol: float = 1e-9) -> None:
+        goals = np.asarray(goals, dtype=float)
+        self.origin = goals.mean(axis=0)
+        centred = goals - self.origin
+        _, sing, vt = np.linalg.svd(centred, full_matrices=False)
+        scale = max(float(sing[0]) if sing.size else 0.0, 1e-300)
+        rank = int(np.sum(sing > 1e-9 * scale))
+        if rank == 0:
+            raise ValueError("the library's goals are all the same point")
+        self.basis = vt[:rank]  # (r, m) orthonormal rows spanning the goals
+        self.extent = float(np.ptp(centred @ self.basis.T, axis=0).max())
+        self.tol = rel_tol * self.extent
+        local = self.to_local(goals)
+        self.lower, self.upper = local.min(axis=0), local.max(axis=0)
+        self._hull = Delaunay(local) if rank >= 2 else None
+
+    @property
+    def rank(self) -> int:
+        """Dimension r of the goals' affine span."""
+        return self.basis.shape[0]
+
+    def to_local(self, goals: np.ndarray) -> np.ndarray:
+        """(Q, r) coordinates of goals (Q, m) in the span (m)."""
+        return (np.asarray(goals) - self.origin) @ self.basis.T
+
+    def contains(self, goals: np.ndarray) -> np.ndarray:
+        """(Q,) bool: goal lies in the examples' convex hull (within the tolerance)."""
+        goals = np.asarray(goals, dtype=float)
+        local = self.to_local(goals)
+        off_span = np.linalg.norm(goals - self.origin - local @ self.basis, axis=1)
+        if self._hull is None:
+            inside = (local[:, 0] >= self.lower[0] - self.tol) & (
+                local[:, 0] <= self.upper[0] + self.tol
+            )
+        else:
+            inside = self._hull.find_simplex(local, tol=self.tol) >= 0
+        return inside & (off_span <= self.tol)
+
+    def require_inside(self, goals: np.ndarray) -> None:
+        """Raise ValueError naming the first goal outside the examples' hull."""
+        outside = ~self.contains(goals)
+        if np.any(outside):
+            first = np.asarray(goals)[np.argmax(outside)]
+            raise ValueError(
+                f"{int(outside.sum())} goal(s) lie outside the convex hull of the library's "
+                f"goals (first: {first.tolist()}); synthesis does not extrapolate"
+            )

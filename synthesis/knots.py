@@ -1,0 +1,173 @@
+"""Common knot points for a whole library (the paper's Section III-A), and example fits.
+
+Every example is fitted on the current knot vector by least squares with its
+position, velocity and acceleration pinned at both ends (s = 0 and s = 1); the
+phase s_ij of the largest error over all samples of all examples becomes a new
+interior knot, unless it is closer than ``min_gap`` to an existing knot, in
+which case the largest error among the admissible phases is taken. The loop
+stops when the largest error is below ``tol`` or ``max_knots`` interior knots
+are placed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from synthesis.bspline import DEGREE, basis_count, clamped_knots, design_matrix
+from synthesis.library import MovementLibrary
+
+END_ORDERS = (0, 1, 2)
+"""Derivative orders pinned at each end of an example fit (position, velocity, acceleration)."""
+
+
+@dataclass(frozen=True)
+class ExampleFits:
+    """Constrained least-squares fits of every example on one knot vector.
+
+    Attributes:
+        knots: the knot vector used.
+        coefficients: (K, N, D) spline coefficients of each example, on normalized time.
+        max_errors: (K,) largest position error ||p_ij - S_i(s_ij)|| of each example.
+        worst_phases: (K,) the phase s_ij where that error occurs.
+        errors: K arrays (n_i,) of position errors at every sample.
+    """
+
+    knots: np.ndarray
+    coefficients: np.ndarray
+    max_errors: np.ndarray
+    worst_phases: np.ndarray
+    errors: list[np.ndarray]
+
+
+class _StackedSamples:
+    """All samples of all examples, stacked, with the per-example end conditions."""
+
+    def __init__(self, library: MovementLibrary) -> None:
+        self.n_examples = library.n_examples
+        self.counts = np.array([len(p) for p in library.trajectories])
+        self.owner = np.repeat(np.arange(self.n_examples), self.counts)
+        self.phases = np.concatenate([library.phases(i) for i in range(self.n_examples)])
+        self.positions = np.concatenate(library.trajectories)
+        self.end_values = np.stack([_end_conditions(library, i) for i in range(self.n_examples)])
+
+    def fit(self, knots: np.ndarray) -> ExampleFits:
+        n_basis = basis_count(knots)
+        n_end = len(END_ORDERS)
+        if n_basis < 2 * n_end:
+            raise ValueError("the knot vector has too few basis functions for the end constraints")
+        design = design_matrix(self.phases, knots)
+        # Block-diagonal design: example i's rows use columns i*N .. i*N+N-1, so one sparse
+        # product gives every example's Gram matrix and right-hand side.
+        coo = design.tocoo()
+        blocks = sp.csr_array(
+            (coo.data, (coo.row, coo.col + n_basis * self.owner[coo.row])),
+            shape=(design.shape[0], n_basis * self.n_examples),
+        )
+        gram_all = (blocks.T @ blocks).tocoo()
+        gram = np.zeros((self.n_examples, n_basis, n_basis))
+        gram[gram_all.row // n_basis, gram_all.row % n_basis, gram_all.col % n_basis] = (
+            gram_all.data
+        )
+        rhs = (blocks.T @ self.positions).reshape(self.n_examples, n_basis, -1)
+        # End coefficients follow from the end conditions alone (a clamped quintic's value and
+        # first two derivatives at an end involve only the three outermost coefficients).
+        ends = np.r_[np.arange(n_end), np.arange(n_basis - n_end, n_basis)]
+        inner = np.arange(n_end, n_basis - n_end)
+        constraint = np.concatenate(
+            [design_matrix([0.0], knots, nu).toarray() for nu in END_ORDERS]
+            + [design_matrix([1.0], knots, nu).toarray() for nu in END_ORDERS]
+        )[:, ends]
+        coef = np.zeros((self.n_examples, n_basis, self.positions.shape[1]))
+        coef[:, ends] = np.linalg.solve(constraint, self.end_values)
+        if inner.size:
+            reduced_rhs = rhs[:, inner] - gram[:, inner][:, :, ends] @ coef[:, ends]
+            coef[:, inner] = np.linalg.solve(gram[:, inner][:, :, inner], reduced_rhs)
+        fitted = _rowwise_eval(design, coef[self.owner])
+        errors = np.linalg.norm(self.positions - fitted, axis=1)
+        pieces = np.split(errors, np.cumsum(self.counts)[:-1])
+        phases = np.split(self.phases, np.cumsum(self.counts)[:-1])
+        worst = np.array([int(np.argmax(e)) for e in pieces])
+        return ExampleFits(
+            knots=knots,
+            coefficients=coef,
+            max_errors=np.array([e[w] for e, w in zip(pieces, worst, strict=True)]),
+            worst_phases=np.array([s[w] for s, w in zip(phases, worst, strict=True)]),
+            errors=pieces,
+        )
+
+
+def _rowwise_eval(design: sp.csr_array, coef_per_row: np.ndarray) -> np.ndarray:
+    """Row j of ``design`` times its own coefficient matrix ``coef_per_row[j]`` (N, D)."""
+    coo = design.tocoo()
+    out = np.zeros((design.shape[0], coef_per_row.shape[2]))
+    np.add.at(out, coo.row, coo.data[:, None] * coef_per_row[coo.row, coo.col])
+    return out
+
+
+def _end_conditions(library: MovementLibrary, i: int) -> np.ndarray:
+    """(6, D) position, d/ds and d2/ds2 of example ``i`` at s = 0, then at s = 1."""
+    t, p = library.times[i], library.trajectories[i]
+    v = library.sample_velocities(i)
+    a = _end_derivative(t, v)
+    T = library.durations[i]
+    return np.stack([p[0], T * v[0], T**2 * a[0], p[-1], T * v[-1], T**2 * a[1]])
+
+
+def _end_derivative(t: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(2, D) time derivative of ``v`` at the first and last sample (quartic one-sided fit)."""
+    width = min(5, len(t))
+    out = []
+    for idx in (np.arange(width), np.arange(len(t) - width, len(t))):
+        end = idx[0] if idx[0] == 0 else idx[-1]
+        coeffs = np.polynomial.polynomial.polyfit(t[idx] - t[end], v[idx], width - 1)
+        out.append(coeffs[1] if width > 1 else np.zeros(v.shape[1]))
+    return np.stack(out)
+
+
+def fit_examples(library: MovementLibrary, knots: np.ndarray) -> ExampleFits:
+    """Fit every example of ``library`` on ``knots`` with pinned end conditions."""
+    return _StackedSamples(library).fit(np.asarray(knots, dtype=float))
+
+
+def select_common_knots(
+    library: MovementLibrary,
+    tol: float = 2e-5,
+    max_knots: int = 60,
+    min_gap: float = 0.005,
+) -> np.ndarray:
+    """Common knot vector of a library (Section III-A, Eq. 3).
+
+    Args:
+        library: the example movements.
+        tol: stop when every sample of every example is fitted within ``tol``
+            (m in Cartesian space, rad in joint space).
+        max_knots: at most this many interior knots.
+        min_gap: a new knot must be at least this far (in s) from every existing knot,
+            0 and 1 included.
+
+    Returns:
+        The clamped quintic knot vector on [0, 1].
+    """
+    if not tol > 0 or not min_gap > 0 or max_knots < 0:
+        raise ValueError("tol and min_gap must be positive and max_knots non-negative")
+    samples = _StackedSamples(library)
+    interior: list[float] = []
+    while True:
+        knots = clamped_knots(interior)
+        fits = samples.fit(knots)
+        if fits.max_errors.max() <= tol or len(interior) >= max_knots:
+            return knots
+        existing = np.unique(knots)
+        gap = np.min(np.abs(samples.phases[:, None] - existing[None, :]), axis=1)
+        errors = np.concatenate(fits.errors)
+        errors[gap < min_gap] = -1.0
+        best = int(np.argmax(errors))
+        if errors[best] <= tol:
+            return knots  # the remaining large errors sit too close to existing knots
+        interior.append(float(samples.phases[best]))
+
+
+__all__ = ["ExampleFits", "fit_examples", "select_common_knots"]

@@ -1,0 +1,287 @@
+"""Synthesis by locally weighted regression (the paper's Eqs. 6-9), batched.
+
+For a goal q, Eq. 6 is one weighted least-squares problem over all samples of
+all examples. Its normal equations are ``(sum_i w_i G_i) b = sum_i w_i h_i`` with
+per-example Gram matrices ``G_i = A_i^T A_i`` and right-hand sides ``h_i = A_i^T P_i``
+precomputed at ``fit`` -- this is Eq. 6 exactly, not an approximation. The Gram
+matrices are banded (B-splines have local support), so each goal costs one
+banded Cholesky solve.
+
+``local="constant"`` is the paper's method. ``local="linear"`` is classic locally
+weighted (linear) regression in the goal (Atkeson, Moore and Schaal 1997, the
+paper's ref. [2]): the coefficients are modelled as ``b(q') = b0 + B1 (q' - q)``
+around the query and ``b0`` is returned; it removes the first-order bias of the
+kernel average at the edges of the library.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import splu
+from scipy.spatial.distance import cdist
+
+from synthesis.banded import solve_banded_spd, solveh_banded_batch
+from synthesis.bspline import DEGREE, SplineMovement, basis_count, design_matrix, validate_knots
+from synthesis.goals import GoalDomain, check_goals
+from synthesis.knots import select_common_knots
+from synthesis.library import MovementLibrary
+from synthesis.timing import TimingModel
+
+LOCAL_MODELS = ("constant", "linear")
+
+
+def tricube(d: np.ndarray) -> np.ndarray:
+    """Tricube kernel (Eq. 9): (1 - |d|^3)^3 for |d| < 1, else 0."""
+    d = np.abs(d)
+    return np.where(d < 1.0, (1.0 - np.minimum(d, 1.0) ** 3) ** 3, 0.0)
+
+
+def kernel_radii(goals: np.ndarray, scale: float = 2.0) -> np.ndarray:
+    """Eq. 8: a_i = scale * min_{j != i} ||q_i - q_j|| for goals (K, m); (K,) in m."""
+    if len(goals) < 2:
+        raise ValueError("LWR needs at least two examples (the kernel radius is their spacing)")
+    dist = cdist(goals, goals)
+    np.fill_diagonal(dist, np.inf)
+    nearest = dist.min(axis=1)
+    if np.any(nearest <= 0):
+        raise ValueError("two examples of the library have the same goal")
+    return scale * nearest
+
+
+@dataclass(frozen=True)
+class SynthesisBatch:
+    """Movements synthesized for Q goals at once.
+
+    Attributes:
+        knots: the common knot vector on [0, 1].
+        coefficients: (Q, N, D) spline coefficients on normalized time.
+        durations: (Q,) durations T (s).
+        release_phases: (Q,) release phases s_r.
+    """
+
+    knots: np.ndarray
+    coefficients: np.ndarray
+    durations: np.ndarray
+    release_phases: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.durations)
+
+    def movement(self, index: int) -> SplineMovement:
+        """The ``index``-th movement as a :class:`SplineMovement`."""
+        return SplineMovement(
+            self.knots,
+            self.coefficients[index],
+            float(self.durations[index]),
+            float(self.release_phases[index]),
+        )
+
+    def release_states(self) -> tuple[np.ndarray, np.ndarray]:
+        """Positions (Q, D) and velocities (Q, D, per second) at each release instant."""
+        return release_states(self.knots, self.coefficients, self.durations, self.release_phases)
+
+
+def release_states(
+    knots: np.ndarray, coefficients: np.ndarray, durations: np.ndarray, phases: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Positions (Q, D) and velocities (Q, D, per second) of Q splines at their own phases."""
+    out = []
+    for nu in (0, 1):
+        basis = design_matrix(phases, knots, nu).tocoo()
+        values = np.zeros((len(phases), coefficients.shape[2]))
+        np.add.at(values, basis.row, basis.data[:, None] * coefficients[basis.row, basis.col])
+        out.append(values / durations[:, None] ** nu)
+    return out[0], out[1]
+
+
+class LWRSynthesizer:
+    """Goal-directed movement synthesis by locally weighted regression.
+
+    Args:
+        local: ``"constant"`` (the paper's Eq. 6) or ``"linear"`` (locally linear LWR).
+        velocities: also fit the examples' velocities (the paper's Table I); otherwise
+            positions only (Table II).
+        kernel_scale: the factor in Eq. 8 (the paper's 2).
+        knots: a fixed clamped quintic knot vector on [0, 1]; ``None`` selects common
+            knots from the library at ``fit`` (Section III-A).
+        velocity_weight: weight of the phase-velocity residuals ``dS/ds - T_i v_ij``
+            (m per unit phase) against the position residuals (dimensionless).
+        timing: the re-timing model; ``None`` uses :class:`TimingModel` with its defaults.
+        knot_options: keyword arguments of :func:`select_common_knots`.
+    """
+
+    def __init__(
+        self,
+        local: str = "constant",
+        velocities: bool = True,
+        kernel_scale: float = 2.0,
+        knots: np.ndarray | None = None,
+        velocity_weight: float = 1e-4,
+        timing: TimingModel | None = None,
+        knot_options: dict | None = None,
+    ) -> None:
+        if local not in LOCAL_MODELS:
+            raise ValueError(f"local must be one of {LOCAL_MODELS}, got {local!r}")
+        if not kernel_scale > 0 or not velocity_weight >= 0:
+            raise ValueError("kernel_scale must be positive and velocity_weight non-negative")
+        self.local = local
+        self.velocities = bool(velocities)
+        self.kernel_scale = float(kernel_scale)
+        self.velocity_weight = float(velocity_weight)
+        self._given_knots = None if knots is None else validate_knots(knots)
+        self.timing = timing or TimingModel()
+        self.knot_options = dict(knot_options or {})
+        self.knots: np.ndarray | None = self._given_knots
+
+    # ------------------------------------------------------------------ fit
+    def fit(self, library: MovementLibrary) -> LWRSynthesizer:
+        """Precompute every example's normal equations on the common knots; return self."""
+        if not isinstance(library, MovementLibrary):
+            raise TypeError(f"fit expects a MovementLibrary, got {type(library).__name__}")
+        knots = self._given_knots
+        if knots is None:
+            knots = select_common_knots(library, **self.knot_options)
+        self.knots = knots
+        self.goal_dim = library.goal_dim
+        self.n_dof = library.n_dof
+        self.domain = GoalDomain(library.goals)
+        self.example_goals = self.domain.to_local(library.goals)  # (K, r)
+        self.radii = kernel_radii(library.goals, self.kernel_scale)
+        self.goals = library.goals
+        n_basis = basis_count(knots)
+        grams = np.zeros((library.n_examples, DEGREE + 1, n_basis))
+        rhs = np.zeros((library.n_examples, n_basis, library.n_dof))
+        for i in range(library.n_examples):
+            s = library.phases(i)
+            basis = design_matrix(s, knots)
+            gram = (basis.T @ basis).toarray()
+            h = basis.T @ library.trajectories[i]
+            if self.velocities:
+                dbasis = design_matrix(s, knots, 1)
+                phase_velocity = library.durations[i] * library.sample_velocities(i)
+                gram += self.velocity_weight * (dbasis.T @ dbasis).toarray()
+                h = h + self.velocity_weight * (dbasis.T @ phase_velocity)
+            for d in range(DEGREE + 1):
+                grams[i, d, : n_basis - d] = np.diagonal(gram, -d)
+            rhs[i] = h
+        self._grams = grams.reshape(library.n_examples, -1)
+        self._rhs = rhs.reshape(library.n_examples, -1)
+        self.timing.fit(library.goals, library.durations, library.release_phases, self.domain)
+        return self
+
+    # ------------------------------------------------------------ weights
+    def weights(self, goal: np.ndarray) -> np.ndarray:
+        """Kernel weights w_i(q) (Eqs. 7-9) of every example: goal (m,) -> (K,), (Q, m) -> (Q, K)."""
+        self._require_fitted()
+        q, single = check_goals(goal, self.goal_dim)
+        w = tricube(cdist(q, self.goals) / self.radii[None, :])
+        return w[0] if single else w
+
+    # --------------------------------------------------------- synthesis
+    def synthesize(self, goal: np.ndarray) -> SplineMovement:
+        """The movement for one goal (m,): Eq. 6 solved, re-timed by the timing model (Eq. 12).
+
+        Raises:
+            ValueError: if the goal has the wrong shape, is not finite, or lies outside the
+                convex hull of the library's goals.
+        """
+        q, single = check_goals(goal, self.goal_dim)
+        if not single:
+            raise ValueError(f"synthesize takes one goal of shape ({self.goal_dim},)")
+        band, rhs = self._normal_equations(q)
+        coef = solve_banded_spd(band[0], rhs[0])
+        duration, phase = self.timing.predict(q)
+        return SplineMovement(self.knots, self._extract(coef), float(duration[0]), float(phase[0]))
+
+    def synthesize_batch(self, goals: np.ndarray) -> SynthesisBatch:
+        """Movements for goals (Q, m) at once; see :meth:`synthesize`."""
+        q, _ = check_goals(goals, self.goal_dim)
+        band, rhs = self._normal_equations(q)
+        coef = solveh_banded_batch(band, rhs)
+        durations, phases = self.timing.predict(q)
+        return SynthesisBatch(self.knots, self._extract(coef), durations, phases)
+
+    # ----------------------------------------------------------- internals
+    def _require_fitted(self) -> None:
+        if not hasattr(self, "_grams"):
+            raise RuntimeError("call fit(library) before synthesizing")
+
+    def _normal_equations(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Banded matrices (Q, U+1, N') and right-hand sides (Q, N', D) of Eq. 6 at goals q."""
+        self._require_fitted()
+        self.domain.require_inside(q)
+        w = tricube(cdist(q, self.goals) / self.radii[None, :])  # (Q, K)
+        if np.any(w.sum(axis=1) <= 0):
+            raise ValueError("no example carries weight at some goal (kernel support is empty)")
+        n_basis = basis_count(self.knots)
+        if self.local == "constant":
+            band = _weighted_sum(w, self._grams).reshape(len(q), DEGREE + 1, n_basis)
+            rhs = _weighted_sum(w, self._rhs).reshape(len(q), n_basis, self.n_dof)
+            return band, rhs
+        return self._linear_normal_equations(q, w, n_basis)
+
+    def _linear_normal_equations(
+        self, q: np.ndarray, w: np.ndarray, n_basis: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        # Regressors z_i = [1, q_i - q] in the span's coordinates; unknowns interleaved as
+        # x[k * (r+1) + l] so that sum_i w_i (G_i kron z_i z_i^T) stays banded.
+        offsets = self.example_goals[None, :, :] - self.domain.to_local(q)[:, None, :]
+        z = np.concatenate([np.ones((*offsets.shape[:2], 1)), offsets], axis=2)  # (Q, K, r+1)
+        width = z.shape[2]
+        n_q = len(q)
+        big_n = n_basis * width
+        band = np.zeros((n_q, (DEGREE + 1) * width, big_n))
+        rhs = np.zeros((n_q, n_basis, width, self.n_dof))
+        for l in range(width):
+            wl = w * z[:, :, l]
+            rhs[:, :, l] = _weighted_sum(wl, self._rhs).reshape(n_q, n_basis, self.n_dof)
+            for lp in range(width):
+                moments = _weighted_sum(wl * z[:, :, lp], self._grams).reshape(
+                    n_q, DEGREE + 1, n_basis
+                )
+                # Entry (k + d, k) of G with l (row) and lp (column):
+                # big row (k+d)*width + l, big column k*width + lp.
+                for d in range(DEGREE + 1):
+                    big_d = d * width + l - lp
+                    if big_d < 0:
+                        continue
+                    cols = np.arange(n_basis - d) * width + lp
+                    band[:, big_d, cols] = moments[:, d, : n_basis - d]
+        return band, rhs.reshape(n_q, big_n, self.n_dof)
+
+    def _extract(self, coef: np.ndarray) -> np.ndarray:
+        """The coefficients b(q) (…, N, D) from the solution of the normal equations."""
+        if self.local == "constant":
+            return coef
+        width = self.domain.rank + 1
+        return coef[..., ::width, :]
+
+
+def _weighted_sum(w: np.ndarray, stacked: np.ndarray) -> np.ndarray:
+    """(Q, K) weights times (K, F) stacked per-example arrays -> (Q, F), sparse in w."""
+    if w.shape[0] > 64:
+        return sp.csr_array(w) @ stacked
+    return w @ stacked
+
+
+def brute_force_lwr(
+    library: MovementLibrary, knots: np.ndarray, weights: np.ndarray
+) -> np.ndarray:
+    """Eq. 6 (positions only) solved directly as one sparse weighted least-squares problem over
+    all samples of all examples; (N, D). A reference for tests and benchmarks."""
+    rows, targets, row_weights = [], [], []
+    for i, w in enumerate(weights):
+        if w <= 0:
+            continue
+        rows.append(design_matrix(library.phases(i), knots))
+        targets.append(library.trajectories[i])
+        row_weights.append(np.full(len(library.trajectories[i]), np.sqrt(w)))
+    design = sp.vstack(rows).tocsr()
+    scale = np.concatenate(row_weights)
+    weighted = sp.diags(scale) @ design
+    lhs = (weighted.T @ weighted).tocsc()
+    rhs = weighted.T @ (scale[:, None] * np.concatenate(targets))
+    return splu(lhs).solve(np.asarray(rhs))

@@ -1,0 +1,109 @@
+"""Re-timing: duration T and release phase s_r as functions of the goal (Eqs. 10-12).
+
+Both are tensor-product cubic B-splines over the goals' domain, fitted by least
+squares to the examples' (q_i, T_i) and (q_i, s_r,i) (Eq. 10), with a small
+second-difference penalty on the coefficients (a P-spline) so that the fit
+stays well-posed when the basis has more functions than there are examples.
+The paper used one fixed, coarse basis for every library; here the knot
+spacing follows the library's goal spacing (``density`` knot intervals per
+example spacing), so the timing is as accurate on a fine library as on a
+coarse one.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.interpolate import NdBSpline
+from scipy.spatial import cKDTree
+
+from synthesis.goals import GoalDomain, check_goals
+
+SPLINE_DEGREE = 3
+
+
+class TimingModel:
+    """Duration T (s) and release phase s_r of a movement as smooth functions of its goal.
+
+    Args:
+        density: knot intervals per example spacing along each axis of the goal domain
+            (the median nearest-neighbour distance of the example goals).
+        smoothing: weight of the second-difference penalty on the coefficients, relative
+            to the data term (dimensionless).
+    """
+
+    def __init__(self, density: float = 1.0, smoothing: float = 1e-6) -> None:
+        if not density > 0 or not smoothing >= 0:
+            raise ValueError("density must be positive and smoothing non-negative")
+        self.density = float(density)
+        self.smoothing = float(smoothing)
+        self._spline: NdBSpline | None = None
+
+    def fit(
+        self,
+        goals: np.ndarray,
+        durations: np.ndarray,
+        release_phases: np.ndarray,
+        domain: GoalDomain | None = None,
+    ) -> TimingModel:
+        """Fit T(q) and s_r(q) to the examples' goals (K, m), durations (K,) and phases (K,)."""
+        goals = np.asarray(goals, dtype=float)
+        domain = domain or GoalDomain(goals)
+        local = domain.to_local(goals)
+        spacing = float(np.median(cKDTree(local).query(local, k=2)[0][:, 1]))
+        knots = []
+        for lo, hi in zip(domain.lower, domain.upper, strict=True):
+            n_int = max(1, round((hi - lo) / spacing * self.density))
+            inner = np.linspace(lo, hi, n_int + 1)
+            knots.append(np.r_[[lo] * SPLINE_DEGREE, inner, [hi] * SPLINE_DEGREE])
+        knots = tuple(knots)
+        design = NdBSpline.design_matrix(local, knots, SPLINE_DEGREE)
+        shape = tuple(len(t) - SPLINE_DEGREE - 1 for t in knots)
+        penalty = _second_difference_penalty(knots)
+        targets = np.column_stack([durations, release_phases])
+        gram = (design.T @ design).toarray()
+        scale = np.trace(gram) / gram.shape[0]
+        lhs = gram + self.smoothing * scale * (penalty.T @ penalty).toarray()
+        coef = np.linalg.solve(lhs, design.T @ targets)
+        self.domain = domain
+        self._spline = NdBSpline(knots, coef.reshape(*shape, 2), SPLINE_DEGREE, extrapolate=True)
+        self.basis_shape = shape
+        return self
+
+    def predict(self, goals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Durations T (s) and release phases s_r at goals (Q, m); each (Q,)."""
+        if self._spline is None:
+            raise RuntimeError("TimingModel.predict called before fit")
+        q, _ = check_goals(goals, self.domain.origin.shape[0])
+        values = self._spline(self.domain.to_local(q))
+        return values[:, 0], values[:, 1]
+
+
+def _second_difference_penalty(knots: tuple[np.ndarray, ...]) -> sp.csr_array:
+    """Second divided differences of the coefficients along each axis of the coefficient grid.
+
+    The differences are taken over the Greville abscissae, where the coefficients of a linear
+    function equal its values, so the penalty vanishes on linear functions exactly (plain
+    differences would not, because clamped knots are not uniform at the ends).
+    """
+    shape = tuple(len(t) - SPLINE_DEGREE - 1 for t in knots)
+    blocks = []
+    for axis, t in enumerate(knots):
+        n = shape[axis]
+        if n < 3:
+            continue
+        g = np.array([t[j + 1 : j + SPLINE_DEGREE + 1].mean() for j in range(n)])
+        left, right = 1.0 / np.diff(g)[:-1], 1.0 / np.diff(g)[1:]
+        span = 2.0 / (g[2:] - g[:-2])
+        diff = sp.diags(
+            [span * left, -span * (left + right), span * right], [0, 1, 2], shape=(n - 2, n)
+        )
+        factors = [sp.identity(m) for m in shape]
+        factors[axis] = diff
+        op = factors[0]
+        for f in factors[1:]:
+            op = sp.kron(op, f)
+        blocks.append(op)
+    if not blocks:
+        return sp.csr_array((0, int(np.prod(shape))))
+    return sp.csr_array(sp.vstack(blocks))
