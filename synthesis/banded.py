@@ -51,7 +51,9 @@ def solveh_banded_batch(band: np.ndarray, rhs: np.ndarray, chunk: int = 2048) ->
         ValueError: if any matrix is not positive definite (names how many).
     """
     if band.ndim != 3 or rhs.ndim != 3 or band.shape[0] != rhs.shape[0]:
-        raise ValueError(f"expected band (Q, u+1, N) and rhs (Q, N, D), got {band.shape}, {rhs.shape}")
+        raise ValueError(
+            f"expected band (Q, u+1, N) and rhs (Q, N, D), got {band.shape}, {rhs.shape}"
+        )
     out = np.empty(rhs.shape)
     for start in range(0, band.shape[0], chunk):
         stop = start + chunk

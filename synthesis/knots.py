@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from synthesis.bspline import DEGREE, basis_count, clamped_knots, design_matrix
+from synthesis.bspline import basis_count, clamped_knots, design_matrix
 from synthesis.library import MovementLibrary
 
 END_ORDERS = (0, 1, 2)

@@ -133,14 +133,18 @@ class MovementLibrary:
         self, trajectories: list[np.ndarray], durations: np.ndarray
     ) -> list[np.ndarray]:
         if self.times is None:
-            return [np.linspace(0.0, T, len(p)) for p, T in zip(trajectories, durations, strict=True)]
+            return [
+                np.linspace(0.0, T, len(p)) for p, T in zip(trajectories, durations, strict=True)
+            ]
         if len(self.times) != len(trajectories):
             raise ValueError(f"expected {len(trajectories)} time arrays, got {len(self.times)}")
         times = []
         for i, (t, p, T) in enumerate(zip(self.times, trajectories, durations, strict=True)):
             t = _as_float_array(t, f"times[{i}]", 1)
             if t.shape[0] != p.shape[0] or t.shape[0] < 2:
-                raise ValueError(f"times[{i}] must have {p.shape[0]} >= 2 samples, got {t.shape[0]}")
+                raise ValueError(
+                    f"times[{i}] must have {p.shape[0]} >= 2 samples, got {t.shape[0]}"
+                )
             if np.any(np.diff(t) <= 0):
                 raise ValueError(f"times[{i}] must be strictly increasing")
             if t[0] != 0.0 or abs(t[-1] - T) > 1e-9 * T:
@@ -226,8 +230,17 @@ class MovementLibrary:
             raise LibraryFormatError(
                 f"{path}: field 'schema_version' is {version}, this version reads {SCHEMA_VERSION}"
             )
-        required = ("space", "dof_names", "goals", "durations", "release_phases",
-                    "n_samples", "times", "trajectories", "meta_json")
+        required = (
+            "space",
+            "dof_names",
+            "goals",
+            "durations",
+            "release_phases",
+            "n_samples",
+            "times",
+            "trajectories",
+            "meta_json",
+        )
         for key in required:
             if key not in fields:
                 raise LibraryFormatError(f"{path}: field {key!r} is missing")

@@ -174,7 +174,7 @@ class LWRSynthesizer:
 
     # ------------------------------------------------------------ weights
     def weights(self, goal: np.ndarray) -> np.ndarray:
-        """Kernel weights w_i(q) (Eqs. 7-9) of every example: goal (m,) -> (K,), (Q, m) -> (Q, K)."""
+        """Kernel weights w_i(q) (Eqs. 7-9): goal (m,) -> (K,), goals (Q, m) -> (Q, K)."""
         self._require_fitted()
         q, single = check_goals(goal, self.goal_dim)
         w = tricube(cdist(q, self.goals) / self.radii[None, :])
@@ -267,9 +267,7 @@ def _weighted_sum(w: np.ndarray, stacked: np.ndarray) -> np.ndarray:
     return w @ stacked
 
 
-def brute_force_lwr(
-    library: MovementLibrary, knots: np.ndarray, weights: np.ndarray
-) -> np.ndarray:
+def brute_force_lwr(library: MovementLibrary, knots: np.ndarray, weights: np.ndarray) -> np.ndarray:
     """Eq. 6 (positions only) solved directly as one sparse weighted least-squares problem over
     all samples of all examples; (N, D). A reference for tests and benchmarks."""
     rows, targets, row_weights = [], [], []

@@ -46,6 +46,21 @@ JOINT_NAMES: tuple[str, ...] = (
 IK_JOINT_WEIGHTS: tuple[float, ...] = (1.0, 4.0, 4.0, 1.0, 4.0, 2.0, 4.0)
 
 NQ_ARM = len(JOINT_NAMES)
+_EYE3 = np.eye(3)
+_MAX_STEP = 0.5  # rad, cap on one IK step
+_POLISH_ITER = 20  # position-only iterations after max_iter without posture convergence
+_N_RANDOM_SEEDS = 8  # restart seeds (besides mid-range) for targets the warm start misses
+
+
+@dataclass(frozen=True)
+class _IKOptions:
+    rest: np.ndarray
+    winv: np.ndarray
+    lam2: float
+    gain: float
+    tol: float
+    step_tol: float
+    max_iter: int
 
 
 @dataclass(frozen=True)
@@ -55,14 +70,16 @@ class IKResult:
     Attributes:
         q: (n, 7) joint angles in rad, ordered as :data:`JOINT_NAMES`.
         residual: (n,) distance in m between the reached ball centre and the target.
-        converged: (n,) True where ``residual < tol`` and the posture step fell
-            below ``step_tol``.
+        converged: (n,) True where ``residual < tol``.
+        posture_converged: (n,) True where, in addition, the posture iteration
+            settled (joint step below ``step_tol``) on the minimum-cost posture.
         iterations: (n,) iterations used per target.
     """
 
     q: np.ndarray
     residual: np.ndarray
     converged: np.ndarray
+    posture_converged: np.ndarray
     iterations: np.ndarray
 
     @property
@@ -161,6 +178,9 @@ class Arm:
         self._jacp = np.zeros((3, m.nv))
         mujoco.mj_kinematics(m, self._kin)
         self.shoulder_position = self._kin.xanchor[self.joint_ids[0]].copy()
+
+        seeds = np.random.default_rng(0).uniform(self.lower, self.upper, (_N_RANDOM_SEEDS, NQ_ARM))
+        self._restart_seeds = np.vstack([(self.lower + self.upper) / 2, seeds])
 
         for arr in (self.lower, self.upper, self.torque_limits, self.rest_posture,
                     self.shoulder_position):
@@ -286,51 +306,120 @@ class Arm:
         if not 0.0 <= nullspace_gain <= 1.0:
             raise ValueError(f"nullspace_gain must be in [0, 1], got {nullspace_gain}")
 
-        lo, hi = self.lower, self.upper
-        q = np.clip(q, lo, hi)
-        winv = 1.0 / w
-        lam2 = float(damping) ** 2
-        eye3 = np.eye(3)
-        max_step = 0.5
+        opts = _IKOptions(
+            rest=np.asarray(rest_q, dtype=np.float64), winv=1.0 / w, lam2=float(damping) ** 2,
+            gain=float(nullspace_gain), tol=float(tol), step_tol=float(step_tol),
+            max_iter=int(max_iter),
+        )
+        q = np.clip(q, self.lower, self.upper)
         n = targets.shape[0]
         q_out = np.empty((n, NQ_ARM))
         res_out = np.empty(n)
-        conv_out = np.zeros(n, dtype=bool)
+        post_out = np.zeros(n, dtype=bool)
         it_out = np.zeros(n, dtype=np.int64)
-        fk_jac, fk = self._fk_jac, self._fk
-
         for i in range(n):
             target = targets[i]
-            free = np.ones(NQ_ARM, dtype=bool)
-            iters = 0
-            converged = False
-            for iters in range(1, int(max_iter) + 1):  # noqa: B007 (used after the loop)
-                p, jac = fk_jac(q)
-                e = target - p
-                err = float(np.sqrt(e @ e))
-                jw = jac * (winv * free)  # J W^-1 restricted to free joints
-                b = jw @ jac.T
-                task = jw.T @ np.linalg.solve(b + lam2 * eye3, e)
-                d_rest = (rest_q - q) * free
-                proj = jw.T @ np.linalg.solve(b + 1e-12 * eye3, jac @ d_rest)
-                dq = task + nullspace_gain * (d_rest - proj)
-                step = float(np.sqrt(dq @ dq))
-                if err < tol and step < step_tol:
-                    converged = True
-                    break
-                if step > max_step:
-                    dq *= max_step / step
-                q_new = q + dq
-                out = (q_new < lo) | (q_new > hi)
-                if out.any():
-                    q_new = np.clip(q_new, lo, hi)
-                    free &= ~out
-                q = q_new
-            else:
-                err = float(np.linalg.norm(target - fk(q)))
-                converged = err < tol
+            q_i, err, done, iters = self._solve_one(target, q, opts)
+            if err >= tol:
+                # The warm start ended in a joint-limit local minimum: restart
+                # from fixed seeds (mid-range first), keep the best.
+                for seed in self._restart_seeds:
+                    q_s, err_s, done_s, it_s = self._solve_one(target, seed, opts)
+                    iters += it_s
+                    if err_s < err:
+                        q_i, err, done = q_s, err_s, done_s
+                    if err < tol:
+                        break
+            q = q_i
             q_out[i] = q
             res_out[i] = err
-            conv_out[i] = converged
+            post_out[i] = done
             it_out[i] = iters
-        return IKResult(q=q_out, residual=res_out, converged=conv_out, iterations=it_out)
+        return IKResult(
+            q=q_out, residual=res_out, converged=res_out < tol, posture_converged=post_out,
+            iterations=it_out,
+        )
+
+    def _solve_one(
+        self, target: np.ndarray, q: np.ndarray, o: _IKOptions
+    ) -> tuple[np.ndarray, float, bool, int]:
+        """Solves one target from q; returns (q, residual m, posture settled, iterations)."""
+        fk_jac = self._fk_jac
+        gain = o.gain
+        prev_ns = np.inf
+        iters = 0
+        for iters in range(1, o.max_iter + 1):  # noqa: B007 (used after the loop)
+            p, jac = fk_jac(q)
+            e = target - p
+            err = float(np.sqrt(e @ e))
+            dq, ns = self._ik_step(q, jac, e, o.rest, o.winv, o.lam2, gain)
+            step = float(np.sqrt(dq @ dq))
+            if err < o.tol and step < o.step_tol:
+                return q, err, True, iters
+            # Once the target is (nearly) reached, a growing posture correction
+            # means the fixed-point iteration overshoots (posture far from rest,
+            # strongly curved kinematics): halve the gain; the fixed point stays.
+            if err < 1e-3:
+                if ns > prev_ns and gain > 1e-3:
+                    gain *= 0.5
+                prev_ns = ns
+            else:
+                prev_ns = np.inf
+            if step > _MAX_STEP:
+                dq *= _MAX_STEP / step
+            q = q + dq
+        # Out of iterations: at least reach the position, without posture pull.
+        for _ in range(_POLISH_ITER):
+            p, jac = fk_jac(q)
+            e = target - p
+            if float(np.sqrt(e @ e)) < o.tol:
+                break
+            dq, _ = self._ik_step(q, jac, e, o.rest, o.winv, o.lam2, 0.0)
+            step = float(np.sqrt(dq @ dq))
+            if step > _MAX_STEP:
+                dq *= _MAX_STEP / step
+            q = q + dq
+        return q, float(np.linalg.norm(target - self._fk(q))), False, iters
+
+    def _ik_step(
+        self,
+        q: np.ndarray,
+        jac: np.ndarray,
+        e: np.ndarray,
+        rest_q: np.ndarray,
+        winv: np.ndarray,
+        lam2: float,
+        gain: float,
+    ) -> tuple[np.ndarray, float]:
+        """One IK step with joint limits as an active set.
+
+        Returns the joint step (7,) and the norm of the (un-scaled) null-space
+        posture correction. Joints whose step would cross a limit are moved
+        exactly onto it and the task is re-solved with the others (at most 7
+        rounds), so the step always stays inside the limits.
+        """
+        lo, hi = self.lower, self.upper
+        free = np.ones(NQ_ARM, dtype=bool)
+        fixed = np.zeros(NQ_ARM)
+        eye3 = _EYE3
+        dq = fixed
+        ns_norm = 0.0
+        for _ in range(NQ_ARM + 1):
+            jw = jac * (winv * free)  # J W^-1 restricted to the free joints
+            b = jw @ jac.T
+            e_free = e - jac @ fixed
+            task = jw.T @ np.linalg.solve(b + lam2 * eye3, e_free)
+            d_rest = (rest_q - q) * free
+            ns = d_rest - jw.T @ np.linalg.solve(b + 1e-12 * eye3, jac @ d_rest)
+            ns_norm = float(np.sqrt(ns @ ns))
+            dq = task + gain * ns + fixed
+            q_new = q + dq
+            out = free & ((q_new < lo) | (q_new > hi))
+            if not out.any():
+                break
+            fixed[out] = np.clip(q_new[out], lo[out], hi[out]) - q[out]
+            free &= ~out
+            if not free.any():
+                dq = fixed
+                break
+        return dq, ns_norm

@@ -132,7 +132,7 @@ def release_velocity(
         )
     u = np.sqrt(G * dist**2 / (2.0 * margin))
     vz = G * dist / u - u * tan_beta
-    out = np.empty(np.broadcast_shapes(delta.shape, vz.shape + (3,)))
+    out = np.empty(np.broadcast_shapes(delta.shape, (*vz.shape, 3)))
     out[..., 0] = u * delta[..., 0] / dist
     out[..., 1] = u * delta[..., 1] / dist
     out[..., 2] = vz
@@ -181,7 +181,7 @@ def rim_crossing(pos0: np.ndarray, vel0: np.ndarray, height: float | np.ndarray)
     t_apex = np.maximum(vz, 0.0) / G
     time = np.where(reached, t_cross, t_apex)
     point = flight(pos0, vel0, time)
-    point = np.array(np.broadcast_to(point, shape + (3,)))
+    point = np.array(np.broadcast_to(point, (*shape, 3)))
     point[..., 2] = np.where(reached, h, point[..., 2])
     return Crossing(point=point, time=np.asarray(time, dtype=float), reached=np.asarray(reached))
 

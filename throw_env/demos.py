@@ -54,7 +54,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from synthesis.library import MovementLibrary
-from throw_env.ballistics import DEFAULT_ENTRY_ANGLE, G, launch_angle, release_velocity
+from throw_env.ballistics import DEFAULT_ENTRY_ANGLE, G, release_velocity
 
 DESIGN_VERSION = "demos-1"
 """Identifies this throw design in a library's ``meta``."""
@@ -198,7 +198,7 @@ def _goals_array(goals: object) -> np.ndarray:
 
 
 def _to_xyz(xz: np.ndarray) -> np.ndarray:
-    out = np.zeros(xz.shape[:-1] + (3,))
+    out = np.zeros((*xz.shape[:-1], 3))
     out[..., 0] = xz[..., 0]
     out[..., 2] = xz[..., 1]
     return out
@@ -238,7 +238,7 @@ def _path(sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     The arc continues past any release (phi grows without bound); callers stop at the end.
     """
     sigma = np.asarray(sigma, dtype=float)
-    pos = np.empty(sigma.shape + (2,))
+    pos = np.empty((*sigma.shape, 2))
     heading = np.empty(sigma.shape)
     kappa = np.empty(sigma.shape)
 
@@ -421,7 +421,7 @@ def _kinematics(
     vel = tangent * speed[..., None]
     acc = tangent * tangential[..., None] + normal * (kappa * speed**2)[..., None]
     shape = np.shape(sigma)
-    return tuple(_to_xyz(a).reshape(shape + (3,)) for a in (pos, vel, acc))
+    return tuple(_to_xyz(a).reshape((*shape, 3)) for a in (pos, vel, acc))
 
 
 def _check_rate(rate: float) -> float:

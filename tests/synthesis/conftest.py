@@ -28,8 +28,13 @@ def make_library(goals: np.ndarray, shape_fn, duration_fn, rate: float = 500.0) 
         times.append(t)
     phases = [0.5 + 0.01 * g[0] for g in goals]
     return MovementLibrary(
-        goals=goals, trajectories=trajectories, durations=durations, release_phases=phases,
-        space="cartesian", dof_names=("x", "y", "z"), times=times,
+        goals=goals,
+        trajectories=trajectories,
+        durations=durations,
+        release_phases=phases,
+        space="cartesian",
+        dof_names=("x", "y", "z"),
+        times=times,
     )
 
 
@@ -37,11 +42,13 @@ def curved_shape(s: np.ndarray, goal: np.ndarray) -> np.ndarray:
     """A smooth rest-to-rest 3-D path whose shape depends nonlinearly on the goal."""
     x, z = goal
     w = minimum_jerk(s)
-    return np.column_stack([
-        0.3 * x * np.sin(np.pi * w),
-        0.05 * np.sin(2 * np.pi * w) * z**2,
-        0.5 * z * np.cos(np.pi * w) + 0.1 * np.sin(3 * np.pi * w) * x,
-    ])
+    return np.column_stack(
+        [
+            0.3 * x * np.sin(np.pi * w),
+            0.05 * np.sin(2 * np.pi * w) * z**2,
+            0.5 * z * np.cos(np.pi * w) + 0.1 * np.sin(3 * np.pi * w) * x,
+        ]
+    )
 
 
 def linear_duration(goal: np.ndarray) -> float:
