@@ -104,7 +104,9 @@ def _as_array(value: object, shape: tuple[int | None, ...], name: str) -> np.nda
 
 
 def _fmt(shape: tuple[int | None, ...]) -> str:
-    return "(" + ", ".join("n" if s is None else str(s) for s in shape) + ("," if len(shape) == 1 else "") + ")"
+    """Formats a shape with None shown as n: (n, 3)."""
+    dims = ["n" if s is None else str(s) for s in shape]
+    return "(" + ", ".join(dims) + ("," if len(dims) == 1 else "") + ")"
 
 
 class Arm:
@@ -182,8 +184,13 @@ class Arm:
         seeds = np.random.default_rng(0).uniform(self.lower, self.upper, (_N_RANDOM_SEEDS, NQ_ARM))
         self._restart_seeds = np.vstack([(self.lower + self.upper) / 2, seeds])
 
-        for arr in (self.lower, self.upper, self.torque_limits, self.rest_posture,
-                    self.shoulder_position):
+        for arr in (
+            self.lower,
+            self.upper,
+            self.torque_limits,
+            self.rest_posture,
+            self.shoulder_position,
+        ):
             arr.flags.writeable = False
 
     # ------------------------------------------------------------------ FK
@@ -221,7 +228,7 @@ class Arm:
         return self._fk_jac(self._check_q(q))[1]
 
     def ball_velocity(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """World velocity (3,) in m/s of the held ball's centre for angles q and rates qd (rad/s)."""
+        """World velocity (3,) in m/s of the held ball's centre at angles q, rates qd (rad/s)."""
         qd = _as_array(qd, (NQ_ARM,), "qd")
         return self.ball_jacobian(q) @ qd
 
@@ -240,7 +247,7 @@ class Arm:
         max_iter: int = 100,
         damping: float = 1e-3,
         nullspace_gain: float = 1.0,
-        step_tol: float = 1e-9,
+        step_tol: float = 1e-8,
         weights: np.ndarray | None = None,
         rest: np.ndarray | None = None,
     ) -> IKResult:
@@ -257,8 +264,15 @@ class Arm:
 
         with e the position error. The null-space projector is undamped, so
         the damping does not bias the converged solution. Joint limits are an
-        active set: a joint that would leave its range is clipped and locked
-        for the rest of that target's iterations. Steps are capped at 0.5 rad.
+        active set within each step: a joint whose step would leave its range
+        is moved onto the limit and the step is re-solved with the other
+        joints, so every iterate lies inside the limits. Steps are capped at
+        0.5 rad; if the posture correction starts to grow once the target is
+        reached, its gain is halved (the solution does not change, only the
+        convergence). A target the warm start cannot reach within ``max_iter``
+        (a joint-limit local minimum, far from the previous target) is retried
+        from fixed seeds (mid-range posture first), which breaks continuity
+        only there.
 
         For a smooth path the solutions form a smooth joint trajectory (the
         solution is a smooth function of the target, iterated to ``step_tol``),
@@ -280,16 +294,17 @@ class Arm:
 
         Returns:
             An :class:`IKResult` (``q`` (n, 7), ``residual`` (n,), ``converged``,
-            ``iterations``); for a single (3,) target the arrays have n = 1.
+            ``posture_converged``, ``iterations``); for a single (3,) target
+            the arrays have n = 1. Unreachable targets give the closest
+            posture found and ``converged`` False; no exception.
 
         Raises:
             ValueError: on wrong shapes, non-finite values or bad options.
         """
-        targets = np.asarray(targets, dtype=np.float64) if not isinstance(
-            targets, np.ndarray) else targets.astype(np.float64, copy=False)
-        if targets.ndim == 1:
-            targets = targets[None, :]
-        targets = _as_array(targets, (None, 3), "targets")
+        if np.ndim(targets) == 1:
+            targets = _as_array(targets, (3,), "targets")[None, :]
+        else:
+            targets = _as_array(targets, (None, 3), "targets")
         q = self.rest_posture.copy() if q0 is None else self._check_q(q0, "q0").copy()
         rest_q = self.rest_posture if rest is None else self._check_q(rest, "rest")
         w = _as_array(IK_JOINT_WEIGHTS if weights is None else weights, (NQ_ARM,), "weights")
@@ -307,8 +322,12 @@ class Arm:
             raise ValueError(f"nullspace_gain must be in [0, 1], got {nullspace_gain}")
 
         opts = _IKOptions(
-            rest=np.asarray(rest_q, dtype=np.float64), winv=1.0 / w, lam2=float(damping) ** 2,
-            gain=float(nullspace_gain), tol=float(tol), step_tol=float(step_tol),
+            rest=np.asarray(rest_q, dtype=np.float64),
+            winv=1.0 / w,
+            lam2=float(damping) ** 2,
+            gain=float(nullspace_gain),
+            tol=float(tol),
+            step_tol=float(step_tol),
             max_iter=int(max_iter),
         )
         q = np.clip(q, self.lower, self.upper)
@@ -336,7 +355,10 @@ class Arm:
             post_out[i] = done
             it_out[i] = iters
         return IKResult(
-            q=q_out, residual=res_out, converged=res_out < tol, posture_converged=post_out,
+            q=q_out,
+            residual=res_out,
+            converged=res_out < tol,
+            posture_converged=post_out,
             iterations=it_out,
         )
 
@@ -344,18 +366,31 @@ class Arm:
         self, target: np.ndarray, q: np.ndarray, o: _IKOptions
     ) -> tuple[np.ndarray, float, bool, int]:
         """Solves one target from q; returns (q, residual m, posture settled, iterations)."""
+        q, err, done, iters = self._iterate(target, q, o, o.gain, o.max_iter)
+        if not done and err >= o.tol:
+            # Out of iterations: at least reach the position, without posture pull.
+            q, err, _, extra = self._iterate(target, q, o, 0.0, _POLISH_ITER)
+            iters += extra
+        return q, err, done, iters
+
+    def _iterate(
+        self, target: np.ndarray, q: np.ndarray, o: _IKOptions, gain: float, max_iter: int
+    ) -> tuple[np.ndarray, float, bool, int]:
+        """Levenberg-Marquardt iterations: a step that increases the position
+        error (beyond ``tol``) is rejected, the damping raised tenfold and the
+        posture gain halved; accepted steps lower the damping back towards
+        ``o.lam2``. Returns (q, residual m, posture settled, iterations)."""
         fk_jac = self._fk_jac
-        gain = o.gain
+        lam2 = o.lam2
         prev_ns = np.inf
-        iters = 0
-        for iters in range(1, o.max_iter + 1):  # noqa: B007 (used after the loop)
-            p, jac = fk_jac(q)
-            e = target - p
-            err = float(np.sqrt(e @ e))
-            dq, ns = self._ik_step(q, jac, e, o.rest, o.winv, o.lam2, gain)
+        p, jac = fk_jac(q)
+        e = target - p
+        err = float(np.sqrt(e @ e))
+        for iters in range(1, max_iter + 1):
+            dq, ns = self._ik_step(q, jac, e, o.rest, o.winv, lam2, gain)
             step = float(np.sqrt(dq @ dq))
-            if err < o.tol and step < o.step_tol:
-                return q, err, True, iters
+            if err < o.tol and (step < o.step_tol or gain == 0.0):
+                return q, err, gain > 0.0, iters
             # Once the target is (nearly) reached, a growing posture correction
             # means the fixed-point iteration overshoots (posture far from rest,
             # strongly curved kinematics): halve the gain; the fixed point stays.
@@ -367,19 +402,17 @@ class Arm:
                 prev_ns = np.inf
             if step > _MAX_STEP:
                 dq *= _MAX_STEP / step
-            q = q + dq
-        # Out of iterations: at least reach the position, without posture pull.
-        for _ in range(_POLISH_ITER):
-            p, jac = fk_jac(q)
-            e = target - p
-            if float(np.sqrt(e @ e)) < o.tol:
-                break
-            dq, _ = self._ik_step(q, jac, e, o.rest, o.winv, o.lam2, 0.0)
-            step = float(np.sqrt(dq @ dq))
-            if step > _MAX_STEP:
-                dq *= _MAX_STEP / step
-            q = q + dq
-        return q, float(np.linalg.norm(target - self._fk(q))), False, iters
+            q_try = q + dq
+            p_try, jac_try = fk_jac(q_try)
+            e_try = target - p_try
+            err_try = float(np.sqrt(e_try @ e_try))
+            if err_try <= max(err, o.tol):
+                q, jac, e, err = q_try, jac_try, e_try, err_try
+                lam2 = max(lam2 * 0.01, o.lam2)
+            else:
+                lam2 = min(max(lam2, 1e-8) * 100.0, 1.0)
+                gain *= 0.5
+        return q, err, False, max_iter
 
     def _ik_step(
         self,

@@ -33,8 +33,8 @@ t_a = 2 sigma_r / v_r, where sigma_r is the path length up to the release, and f
 to rest by the mirrored profile over t_d = 2 sigma_f / v_r, where sigma_f = R *
 FOLLOW_THROUGH is the follow-through length. The release is exactly at the peak of the
 speed profile; the movement starts and ends at rest with zero acceleration (and jerk), and
-the position is C4 in time (C3 at the release instant, where the profile's third time
-derivative of speed changes sign). The tangential acceleration peaks at 2.1875 v_r^2 /
+the position is C4 in time (its fifth derivative jumps at the release and at the ends
+of the curvature blend). The tangential acceleration peaks at 2.1875 v_r^2 /
 (2 sigma) and the centripetal one at v_r^2 / R at the release.
 
 *Timing.* T = t_a + t_d = 2 (sigma_r + sigma_f) / v_r and s_r = t_a / T = sigma_r /

@@ -54,7 +54,7 @@
     <geom name="floor" type="plane" size="0 0 0.05" material="groundplane" contype="1"
       conaffinity="6"/>
 
-    <camera name="side" pos="2.35 -7.5 1.3" xyaxes="1 0 0 0 0.06 1" fovy="40"/>
+    <camera name="side" pos="2.2 -7.5 1.2" xyaxes="1 0 0 0 0.04 1" fovy="40"/>
 
     <body name="ball" pos="-0.229 0 0.999">
       <freejoint name="ball"/>
