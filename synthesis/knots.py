@@ -14,9 +14,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
 
 from synthesis.bspline import basis_count, clamped_knots, design_matrix
+from synthesis.gram import StackedDesign
 from synthesis.library import MovementLibrary
 
 END_ORDERS = (0, 1, 2)
@@ -52,26 +52,16 @@ class _StackedSamples:
         self.phases = np.concatenate([library.phases(i) for i in range(self.n_examples)])
         self.positions = np.concatenate(library.trajectories)
         self.end_values = np.stack([_end_conditions(library, i) for i in range(self.n_examples)])
+        self.splits = np.cumsum(self.counts)[:-1]
+        self.starts = np.r_[0, self.splits]
 
     def fit(self, knots: np.ndarray) -> ExampleFits:
         n_basis = basis_count(knots)
         n_end = len(END_ORDERS)
         if n_basis < 2 * n_end:
             raise ValueError("the knot vector has too few basis functions for the end constraints")
-        design = design_matrix(self.phases, knots)
-        # Block-diagonal design: example i's rows use columns i*N .. i*N+N-1, so one sparse
-        # product gives every example's Gram matrix and right-hand side.
-        coo = design.tocoo()
-        blocks = sp.csr_array(
-            (coo.data, (coo.row, coo.col + n_basis * self.owner[coo.row])),
-            shape=(design.shape[0], n_basis * self.n_examples),
-        )
-        gram_all = (blocks.T @ blocks).tocoo()
-        gram = np.zeros((self.n_examples, n_basis, n_basis))
-        gram[gram_all.row // n_basis, gram_all.row % n_basis, gram_all.col % n_basis] = (
-            gram_all.data
-        )
-        rhs = (blocks.T @ self.positions).reshape(self.n_examples, n_basis, -1)
+        design = StackedDesign.build(self.phases, self.owner, self.n_examples, knots)
+        gram, rhs = design.normal_equations(self.positions)
         # End coefficients follow from the end conditions alone (a clamped quintic's value and
         # first two derivatives at an end involve only the three outermost coefficients).
         ends = np.r_[np.arange(n_end), np.arange(n_basis - n_end, n_basis)]
@@ -85,26 +75,16 @@ class _StackedSamples:
         if inner.size:
             reduced_rhs = rhs[:, inner] - gram[:, inner][:, :, ends] @ coef[:, ends]
             coef[:, inner] = np.linalg.solve(gram[:, inner][:, :, inner], reduced_rhs)
-        fitted = _rowwise_eval(design, coef[self.owner])
-        errors = np.linalg.norm(self.positions - fitted, axis=1)
-        pieces = np.split(errors, np.cumsum(self.counts)[:-1])
-        phases = np.split(self.phases, np.cumsum(self.counts)[:-1])
+        errors = np.linalg.norm(self.positions - design.evaluate(coef), axis=1)
+        pieces = np.split(errors, self.splits)
         worst = np.array([int(np.argmax(e)) for e in pieces])
         return ExampleFits(
             knots=knots,
             coefficients=coef,
-            max_errors=np.array([e[w] for e, w in zip(pieces, worst, strict=True)]),
-            worst_phases=np.array([s[w] for s, w in zip(phases, worst, strict=True)]),
+            max_errors=errors[self.starts + worst],
+            worst_phases=self.phases[self.starts + worst],
             errors=pieces,
         )
-
-
-def _rowwise_eval(design: sp.csr_array, coef_per_row: np.ndarray) -> np.ndarray:
-    """Row j of ``design`` times its own coefficient matrix ``coef_per_row[j]`` (N, D)."""
-    coo = design.tocoo()
-    out = np.zeros((design.shape[0], coef_per_row.shape[2]))
-    np.add.at(out, coo.row, coo.data[:, None] * coef_per_row[coo.row, coo.col])
-    return out
 
 
 def _end_conditions(library: MovementLibrary, i: int) -> np.ndarray:
@@ -161,7 +141,8 @@ def select_common_knots(
         if fits.max_errors.max() <= tol or len(interior) >= max_knots:
             return knots
         existing = np.unique(knots)
-        gap = np.min(np.abs(samples.phases[:, None] - existing[None, :]), axis=1)
+        right = np.clip(np.searchsorted(existing, samples.phases), 1, len(existing) - 1)
+        gap = np.minimum(samples.phases - existing[right - 1], existing[right] - samples.phases)
         errors = np.concatenate(fits.errors)
         errors[gap < min_gap] = -1.0
         best = int(np.argmax(errors))

@@ -27,16 +27,26 @@ class TimingModel:
 
     Args:
         density: knot intervals per example spacing along each axis of the goal domain
-            (the median nearest-neighbour distance of the example goals).
+            (the median nearest-neighbour distance of the example goals). The default 0.5
+            (one knot interval per two example spacings, a least-squares fit rather than an
+            interpolation) gave the smallest timing and throw errors on all three of the
+            paper's grids (``scripts/reproduce_tables.py --timing-sweep``).
         smoothing: weight of the second-difference penalty on the coefficients, relative
             to the data term (dimensionless).
+        knot_spacing: if given, a fixed knot spacing (m) whatever the library, like the
+            paper's one basis for every grid; overrides ``density``.
     """
 
-    def __init__(self, density: float = 1.0, smoothing: float = 1e-6) -> None:
+    def __init__(
+        self, density: float = 0.5, smoothing: float = 1e-6, knot_spacing: float | None = None
+    ) -> None:
         if not density > 0 or not smoothing >= 0:
             raise ValueError("density must be positive and smoothing non-negative")
+        if knot_spacing is not None and not knot_spacing > 0:
+            raise ValueError("knot_spacing must be positive (m)")
         self.density = float(density)
         self.smoothing = float(smoothing)
+        self.knot_spacing = knot_spacing
         self._spline: NdBSpline | None = None
 
     def fit(
@@ -50,10 +60,13 @@ class TimingModel:
         goals = np.asarray(goals, dtype=float)
         domain = domain or GoalDomain(goals)
         local = domain.to_local(goals)
-        spacing = float(np.median(cKDTree(local).query(local, k=2)[0][:, 1]))
+        if self.knot_spacing is None:
+            spacing = float(np.median(cKDTree(local).query(local, k=2)[0][:, 1])) / self.density
+        else:
+            spacing = float(self.knot_spacing)
         knots = []
         for lo, hi in zip(domain.lower, domain.upper, strict=True):
-            n_int = max(1, round((hi - lo) / spacing * self.density))
+            n_int = max(1, round((hi - lo) / spacing))
             inner = np.linspace(lo, hi, n_int + 1)
             knots.append(np.r_[[lo] * SPLINE_DEGREE, inner, [hi] * SPLINE_DEGREE])
         knots = tuple(knots)

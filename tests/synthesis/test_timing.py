@@ -21,9 +21,22 @@ def test_linear_timing_is_reproduced_exactly(density):
 def test_smooth_timing_is_interpolated_closely():
     goals = grid_goals(9, 5)
     f = lambda g: 0.9 + 0.1 * np.sin(g[:, 0]) * np.cos(0.5 * g[:, 1])  # noqa: E731
-    model = TimingModel().fit(goals, f(goals), np.full(len(goals), 0.5))
+    # one knot interval per example spacing: more basis functions than examples, so the
+    # penalized fit interpolates the examples
+    model = TimingModel(density=1.0).fit(goals, f(goals), np.full(len(goals), 0.5))
     T, _ = model.predict(goals)
     np.testing.assert_allclose(T, f(goals), atol=1e-5)
+    # the default is a least-squares fit with one interval per two spacings: close, not exact
+    coarse = TimingModel().fit(goals, f(goals), np.full(len(goals), 0.5))
+    assert coarse.basis_shape == (4 + 3, 2 + 3)
+    q = np.random.default_rng(0).uniform([1.2, 0.1], [5.2, 2.1], size=(300, 2))
+    assert np.abs(coarse.predict(q)[0] - f(q)).max() < 5e-3
+
+
+def test_fixed_knot_spacing_ignores_the_library_density():
+    goals = grid_goals(17, 9)
+    model = TimingModel(knot_spacing=1.0).fit(goals, np.ones(len(goals)), np.full(len(goals), 0.5))
+    assert model.basis_shape == (4 + 3, 2 + 3)
 
 
 def test_collinear_goals_use_a_one_dimensional_spline():
