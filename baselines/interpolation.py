@@ -101,8 +101,9 @@ class CoefficientInterpolator(_ExampleFitSynthesizer):
             )
         else:
             self.kind = "rbf"
-            self._interp = RBFInterpolator(self.domain.to_local(goals), values,
-                                           kernel="thin_plate_spline", degree=1)
+            self._interp = RBFInterpolator(
+                self.domain.to_local(goals), values, kernel="thin_plate_spline", degree=1
+            )
 
     def _evaluate(self, goals: np.ndarray) -> np.ndarray:
         if self.kind == "grid":

@@ -40,7 +40,11 @@ class StackedDesign:
 
     @classmethod
     def build(
-        cls, phases: np.ndarray, owner: np.ndarray, n_examples: int, knots: np.ndarray,
+        cls,
+        phases: np.ndarray,
+        owner: np.ndarray,
+        n_examples: int,
+        knots: np.ndarray,
         derivative: int = 0,
     ) -> StackedDesign:
         """Rows of the basis (or its ``derivative``-th s-derivative) at stacked ``phases``."""

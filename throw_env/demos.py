@@ -517,19 +517,21 @@ def make_library(
     Cartesian examples: trajectories are the ball-centre positions (n_i, 3) (m) with
     ``dof_names`` ("x", "y", "z"), their sample ``times`` (s) and exact ``velocities`` (m/s).
 
+    Joint examples (``space="joint"``): the same designs turned into joint angles (n_i, 7)
+    (rad) by inverse kinematics of every sample (see :func:`joint_library`), with
+    ``dof_names`` = :data:`throw_env.arm.JOINT_NAMES`, the same times, durations and release
+    phases, and joint velocities (rad/s) whose task-space part is exact.
+
     Args:
         grid: training-grid spacing (m); the area's sides must be integer multiples of it.
-        space: ``"cartesian"`` (``"joint"`` needs the arm and is not available yet).
+        space: ``"cartesian"`` or ``"joint"``.
         area: the goal area.
         rate: sample rate (Hz).
 
     Raises:
         ValueError: on a bad grid, area, space or rate.
-        NotImplementedError: for ``space="joint"``.
     """
-    if space == "joint":
-        raise NotImplementedError("joint-space examples need the arm (see issue 3)")
-    if space != "cartesian":
+    if space not in ("cartesian", "joint"):
         raise ValueError(f"space must be 'cartesian' or 'joint', got {space!r}")
     if not isinstance(area, Area):
         raise ValueError(f"area must be an Area, got {type(area).__name__}")
@@ -549,7 +551,7 @@ def make_library(
         "trajectory": "ball-centre position (m)",
         "design": design_parameters(),
     }
-    return MovementLibrary(
+    library = MovementLibrary(
         goals=goals,
         trajectories=[d.positions for d in designs],
         durations=np.array([d.duration for d in designs]),
@@ -560,3 +562,121 @@ def make_library(
         times=[d.times for d in designs],
         velocities=[d.velocities for d in designs],
     )
+    if space == "joint":
+        return joint_library(library)
+    return library
+
+
+# --- joint space ----------------------------------------------------------------------------
+
+JOINT_IK_TOL = 1e-7
+"""Position tolerance (m) of the inverse kinematics of every joint-space sample."""
+
+JOINT_IK_STEP_TOL = 1e-9
+"""Posture-iteration tolerance (rad) of the inverse kinematics (the posture is iterated to
+the minimum-cost one, so the joint trajectory is a smooth function of the path)."""
+
+
+@dataclass(frozen=True)
+class JointConversion:
+    """Diagnostics of :func:`joint_library` (all per example, SI units).
+
+    Attributes:
+        max_residual: (K,) largest IK position residual along the example (m).
+        min_limit_margin: (K,) smallest distance of any joint angle to its limits (rad).
+        max_velocity_error: (K,) largest ||J(q) qd - v|| of the stored joint velocities
+            against the Cartesian design's exact velocities (m/s).
+    """
+
+    max_residual: np.ndarray
+    min_limit_margin: np.ndarray
+    max_velocity_error: np.ndarray
+
+
+def joint_library(
+    cartesian: MovementLibrary, return_diagnostics: bool = False
+) -> MovementLibrary | tuple[MovementLibrary, JointConversion]:
+    """Turn a Cartesian library of ball-centre paths into joint trajectories by IK.
+
+    Every sample is solved by :meth:`throw_env.arm.Arm.inverse_kinematics` (tolerance
+    :data:`JOINT_IK_TOL`), warm-started by cubic extrapolation of the previous three
+    solutions; the first sample of every example starts from the arm's rest posture, so all
+    examples share one posture style (the minimum-cost posture of the IK's metric: a planar
+    swing of shoulder flexion, elbow and wrist flexion with the other joints at 0) and the
+    same start posture. Joint velocities are fourth-order finite differences of the joint
+    samples, corrected in task space by the Jacobian pseudo-inverse so that
+    ``J(q) qd`` equals the design's exact Cartesian velocity (the null-space part stays the
+    finite difference). Times, durations and release phases are copied.
+
+    Args:
+        cartesian: a library with ``space="cartesian"`` and dof_names ("x", "y", "z").
+        return_diagnostics: also return a :class:`JointConversion`.
+
+    Raises:
+        ValueError: if the library is not Cartesian, or a sample cannot be reached to
+            0.1 mm or only outside the joint limits.
+    """
+    # Imported here so that the throw designer itself stays free of MuJoCo.
+    from synthesis.library import _finite_difference
+    from throw_env.arm import JOINT_NAMES, Arm
+
+    if cartesian.space != "cartesian" or tuple(cartesian.dof_names) != ("x", "y", "z"):
+        raise ValueError("joint_library needs a Cartesian library of ball-centre positions")
+    arm = Arm()
+    trajectories, velocities = [], []
+    residuals, margins, vel_errors = [], [], []
+    for i in range(cartesian.n_examples):
+        targets = cartesian.trajectories[i]
+        q = np.empty((len(targets), len(JOINT_NAMES)))
+        res = np.empty(len(targets))
+        for k, target in enumerate(targets):
+            if k == 0:
+                guess = arm.rest_posture
+            elif k < 3:
+                guess = q[k - 1]
+            else:
+                guess = 3.0 * q[k - 1] - 3.0 * q[k - 2] + q[k - 3]
+            sol = arm.inverse_kinematics(target, q0=guess, tol=JOINT_IK_TOL,
+                                         step_tol=JOINT_IK_STEP_TOL)
+            q[k] = sol.q[0]
+            res[k] = sol.residual[0]
+        if res.max() >= 1e-4:
+            raise ValueError(f"example {i} (goal {cartesian.goals[i].tolist()}): IK residual "
+                             f"{res.max():.3g} m exceeds 0.1 mm")
+        margin = float(np.min(np.minimum(q - arm.lower, arm.upper - q)))
+        if margin < 0.0:
+            raise ValueError(f"example {i}: a joint leaves its limits")
+        qd = _finite_difference(cartesian.times[i], q)
+        jac = np.stack([arm.ball_jacobian(x) for x in q])  # (n, 3, 7)
+        v = cartesian.sample_velocities(i)
+        task_err = v - np.einsum("nij,nj->ni", jac, qd)
+        qd = qd + np.einsum("nji,ni->nj", np.linalg.pinv(jac), task_err)
+        vel_err = np.linalg.norm(v - np.einsum("nij,nj->ni", jac, qd), axis=1).max()
+        trajectories.append(q)
+        velocities.append(qd)
+        residuals.append(res.max())
+        margins.append(margin)
+        vel_errors.append(vel_err)
+    meta = dict(cartesian.meta)
+    meta.update({
+        "trajectory": "joint angles (rad) by IK of the ball-centre path",
+        "ik": {"tol_m": JOINT_IK_TOL, "step_tol_rad": JOINT_IK_STEP_TOL,
+               "max_residual_m": float(max(residuals)),
+               "min_limit_margin_rad": float(min(margins)),
+               "velocities": "4th-order finite differences, task part made exact by J^+"},
+    })
+    library = MovementLibrary(
+        goals=cartesian.goals,
+        trajectories=trajectories,
+        durations=cartesian.durations,
+        release_phases=cartesian.release_phases,
+        space="joint",
+        dof_names=JOINT_NAMES,
+        meta=meta,
+        times=cartesian.times,
+        velocities=velocities,
+    )
+    if return_diagnostics:
+        return library, JointConversion(np.array(residuals), np.array(margins),
+                                        np.array(vel_errors))
+    return library

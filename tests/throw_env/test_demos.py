@@ -226,8 +226,6 @@ def test_make_library(tmp_path) -> None:
 def test_make_library_counts_and_errors() -> None:
     assert demos.make_library(grid=1.0).n_examples == 15
     assert demos.make_library(grid=0.25).n_examples == 153
-    with pytest.raises(NotImplementedError, match="issue 3"):
-        demos.make_library(space="joint")
     with pytest.raises(ValueError, match="space"):
         demos.make_library(space="polar")
     for bad in (0.0, -1.0, 0.3, 0.7):

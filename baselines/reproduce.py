@@ -1,0 +1,235 @@
+"""Reproduction of the paper's Tables I and II (Section IV-A).
+
+For every training grid (1.0 / 0.5 / 0.25 m: 15 / 45 / 153 examples) and every
+synthesizer, the movements for the 13041 test baskets on the 2.5 cm grid are
+synthesized and judged by the ideal ballistic flight from the commanded release
+state; average and maximum errors are reported over the full area and over the
+"reduced" area (shrunk by one grid side on every edge), beside the paper's.
+"""
+
+from __future__ import annotations
+
+import csv
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from baselines.evaluate import ThrowErrors, ball_release_states, ballistic_errors
+from baselines.interpolation import CoefficientInterpolator, NearestExample
+from synthesis import MovementLibrary
+from synthesis.knots import select_common_knots
+from synthesis.lwr import LWRSynthesizer
+from synthesis.timing import TimingModel
+from throw_env.demos import PAPER_AREA, Area, make_library
+
+GRIDS = (1.0, 0.5, 0.25)
+TUNED_KERNEL_SCALE = 1.3
+"""Kernel scale of the tuned locally linear LWR (Eq. 8's factor; the paper's is 2)."""
+
+# Paper's tables, average / max error (cm): (table, space, grid) -> full avg, full max,
+# reduced avg, reduced max.
+PAPER = {
+    ("I", "joint", 0.25): (2.18, 10.39, 1.52, 5.79),
+    ("I", "joint", 0.5): (2.72, 12.57, 1.75, 7.08),
+    ("I", "joint", 1.0): (10.15, 38.97, 7.03, 15.27),
+    ("I", "cartesian", 0.25): (1.70, 9.63, 1.28, 4.67),
+    ("I", "cartesian", 0.5): (2.25, 13.79, 1.40, 6.01),
+    ("I", "cartesian", 1.0): (9.85, 37.71, 6.37, 13.23),
+    ("II", "joint", 0.25): (2.25, 10.03, 1.50, 4.89),
+    ("II", "joint", 0.5): (2.41, 13.35, 1.54, 6.17),
+    ("II", "joint", 1.0): (10.39, 38.31, 6.55, 13.34),
+    ("II", "cartesian", 0.25): (2.25, 9.69, 1.60, 4.58),
+    ("II", "cartesian", 0.5): (2.43, 13.77, 1.61, 5.91),
+    ("II", "cartesian", 1.0): (10.23, 37.78, 6.40, 12.94),
+}
+TABLES = {"I": True, "II": False}  # table -> velocities in the regression
+
+
+@dataclass(frozen=True)
+class Method:
+    """A synthesizer configuration in the tables.
+
+    Attributes:
+        name: the row label.
+        make: builds the synthesizer from (velocities, knots).
+        paper: True for the paper's own method (its numbers are printed beside).
+        uses_velocities: False when the velocity flag makes no difference.
+    """
+
+    name: str
+    make: Callable[[bool, np.ndarray], object]
+    paper: bool = False
+    uses_velocities: bool = True
+
+
+METHODS = (
+    Method("LWR (paper, Eq. 6)", lambda v, k: LWRSynthesizer("constant", v, knots=k), paper=True),
+    Method(
+        "LWR (paper) + paper-like fixed 1 m timing basis",
+        lambda v, k: LWRSynthesizer("constant", v, knots=k, timing=TimingModel(knot_spacing=1.0)),
+    ),
+    Method("LWR locally linear", lambda v, k: LWRSynthesizer("linear", v, knots=k)),
+    Method(
+        f"LWR locally linear, kernel {TUNED_KERNEL_SCALE}",
+        lambda v, k: LWRSynthesizer("linear", v, kernel_scale=TUNED_KERNEL_SCALE, knots=k),
+    ),
+    Method(
+        "Eq. 5 coefficient interpolation",
+        lambda v, k: CoefficientInterpolator(knots=k),
+        uses_velocities=False,
+    ),
+    Method("nearest example", lambda v, k: NearestExample(knots=k), uses_velocities=False),
+)
+
+
+def evaluate_synthesizer(synthesizer, goals: np.ndarray, space: str, arm=None) -> ThrowErrors:
+    """Ideal-ballistic errors of a fitted synthesizer's movements for goals (Q, 2) (m)."""
+    batch = synthesizer.synthesize_batch(goals)
+    positions, velocities = ball_release_states(batch, space, arm)
+    return ballistic_errors(positions, velocities, goals)
+
+
+def reduced_mask(goals: np.ndarray, grid: float, area: Area = PAPER_AREA) -> np.ndarray:
+    """Goals (Q, 2) inside the area shrunk by one grid side ``grid`` (m) on every edge.
+
+    (For the 1 m grid the paper's 2 m high area shrinks to the line z = 1.1 m.)
+    """
+    tol = 1e-9
+    x, z = goals[:, 0], goals[:, 1]
+    return (
+        (x >= area.x_min + grid - tol)
+        & (x <= area.x_max - grid + tol)
+        & (z >= area.z_min + grid - tol)
+        & (z <= area.z_max - grid + tol)
+    )
+
+
+def table_rows(
+    space: str,
+    grids: Iterable[float] = GRIDS,
+    methods: Iterable[Method] = METHODS,
+    goals: np.ndarray | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> list[dict]:
+    """Rows of Tables I and II for one space: every (table, grid, method) cell.
+
+    Args:
+        space: ``"cartesian"`` or ``"joint"``.
+        grids: training-grid sides (m).
+        methods: the synthesizers compared.
+        goals: test goals (Q, 2); default the paper's 2.5 cm grid (13041 goals).
+        progress: called with a short description before each cell.
+    """
+    goals = PAPER_AREA.test_grid() if goals is None else goals
+    arm = _arm() if space == "joint" else None
+    rows = []
+    for grid in grids:
+        library = make_library(grid=grid, space=space)
+        knots = select_common_knots(library)
+        reduced = reduced_mask(goals, grid)
+        for table, velocities in TABLES.items():
+            for method in methods:
+                if progress:
+                    progress(f"{space} grid {grid} table {table}: {method.name}")
+                rows.append(
+                    _cell(
+                        library, knots, method, table, velocities, goals, reduced, space, grid, arm
+                    )
+                )
+    return rows
+
+
+def _cell(
+    library: MovementLibrary,
+    knots: np.ndarray,
+    method: Method,
+    table: str,
+    velocities: bool,
+    goals: np.ndarray,
+    reduced: np.ndarray,
+    space: str,
+    grid: float,
+    arm,
+) -> dict:
+    start = time.perf_counter()
+    synthesizer = method.make(velocities, knots).fit(library)
+    fit_s = time.perf_counter() - start
+    errors = evaluate_synthesizer(synthesizer, goals, space, arm)
+    full = errors.summary()
+    red = errors.summary(reduced) if reduced.any() else {"mean_cm": None, "max_cm": None}
+    row = {
+        "table": table,
+        "space": space,
+        "grid_m": grid,
+        "n_examples": library.n_examples,
+        "method": method.name,
+        "velocities": velocities and method.uses_velocities,
+        "full_mean_cm": full["mean_cm"],
+        "full_max_cm": full["max_cm"],
+        "reduced_mean_cm": red["mean_cm"],
+        "reduced_max_cm": red["max_cm"],
+        "n_test": full["n"],
+        "n_knots": len(knots) - 12,
+        "fit_s": fit_s,
+    }
+    paper = PAPER.get((table, space, grid)) if method.paper else None
+    for key, value in zip(
+        ("full_mean_cm", "full_max_cm", "reduced_mean_cm", "reduced_max_cm"),
+        paper or (None,) * 4,
+        strict=True,
+    ):
+        row[f"paper_{key}"] = value
+    return row
+
+
+def _arm():
+    from throw_env.arm import Arm
+
+    return Arm()
+
+
+def write_rows(rows: list[dict], out: Path, stem: str) -> tuple[Path, Path]:
+    """Write ``rows`` as ``<stem>.csv`` and a markdown table ``<stem>.md`` under ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    csv_path, md_path = out / f"{stem}.csv", out / f"{stem}.md"
+    with csv_path.open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    md_path.write_text(markdown_tables(rows))
+    return csv_path, md_path
+
+
+def _pair(mean: float | None, worst: float | None) -> str:
+    return "" if mean is None else f"{mean:.2f} / {worst:.2f}"
+
+
+def markdown_tables(rows: list[dict]) -> str:
+    """Markdown of the rows, one table per (paper table, space): avg / max error in cm."""
+    titles = {"I": "Table I (positions + velocities)", "II": "Table II (positions only)"}
+    lines = []
+    for table in TABLES:
+        for space in sorted({r["space"] for r in rows}):
+            sub = [r for r in rows if r["table"] == table and r["space"] == space]
+            if not sub:
+                continue
+            lines += [
+                f"### {titles[table]}, {space} space",
+                "",
+                "| grid | examples | method | full avg / max (cm) | reduced avg / max (cm) "
+                "| paper full | paper reduced |",
+                "|---|---|---|---|---|---|---|",
+            ]
+            for r in sub:
+                lines.append(
+                    f"| {r['grid_m']} m | {r['n_examples']} | {r['method']} "
+                    f"| {_pair(r['full_mean_cm'], r['full_max_cm'])} "
+                    f"| {_pair(r['reduced_mean_cm'], r['reduced_max_cm'])} "
+                    f"| {_pair(r['paper_full_mean_cm'], r['paper_full_max_cm'])} "
+                    f"| {_pair(r['paper_reduced_mean_cm'], r['paper_reduced_max_cm'])} |"
+                )
+            lines.append("")
+    return "\n".join(lines)

@@ -1,0 +1,32 @@
+import numpy as np
+
+from baselines.interpolation import CoefficientInterpolator
+from baselines.reproduce import METHODS, evaluate_synthesizer, markdown_tables, reduced_mask, table_rows
+from throw_env import demos
+
+
+def test_reduced_area_counts():
+    goals = demos.PAPER_AREA.test_grid()
+    assert reduced_mask(goals, 0.5).sum() == 121 * 41
+    assert reduced_mask(goals, 1.0).sum() == 81  # the 2 m high area shrinks to a line
+
+
+def test_examples_own_fits_hit_their_baskets():
+    library = demos.make_library(grid=1.0)
+    interp = CoefficientInterpolator().fit(library)
+    errors = evaluate_synthesizer(interp, library.goals, "cartesian")
+    assert errors.reached.all()
+    assert errors.error_m.max() < 2e-3  # the spline-fit floor: a few mm at most
+
+
+def test_table_rows_cover_every_method_and_table():
+    goals = np.array([[2.0, 1.0], [3.3, 0.4], [4.9, 1.9], [1.3, 2.0]])
+    rows = table_rows("cartesian", grids=[1.0], goals=goals)
+    assert len(rows) == 2 * len(METHODS)
+    assert {r["table"] for r in rows} == {"I", "II"}
+    for row in rows:
+        assert np.isfinite(row["full_mean_cm"]) and row["full_max_cm"] >= row["full_mean_cm"]
+    paper_rows = [r for r in rows if r["paper_full_mean_cm"] is not None]
+    assert [r["paper_full_mean_cm"] for r in paper_rows] == [9.85, 10.23]
+    text = markdown_tables(rows)
+    assert "9.85 / 37.71" in text and "Table II" in text
