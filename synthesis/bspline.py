@@ -9,6 +9,7 @@ release phase ``s_r``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
@@ -68,7 +69,7 @@ def design_matrix(s: np.ndarray, knots: np.ndarray, derivative: int = 0) -> sp.c
     return sp.csr_array(lower @ sp.csr_array(deriv.c[: lower.shape[1]]))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class SplineMovement:
     """A movement ``M(t) = sum_k b_k B_k(t / T)`` with a release at ``t = s_r T``.
 
@@ -94,17 +95,34 @@ class SplineMovement:
             )
         if not np.all(np.isfinite(coef)):
             raise ValueError("coefficients must be finite")
-        duration = float(self.duration)
-        if not np.isfinite(duration) or duration <= 0.0:
-            raise ValueError(f"duration must be a positive number of seconds, got {duration}")
-        phase = float(self.release_phase)
-        if not 0.0 < phase < 1.0:
-            raise ValueError(f"release_phase must be inside (0, 1), got {phase}")
         object.__setattr__(self, "knots", knots)
         object.__setattr__(self, "coefficients", coef)
+        self._set_timing(self.duration, self.release_phase)
+
+    def _set_timing(self, duration: float, phase: float) -> None:
+        duration, phase = float(duration), float(phase)
+        if not np.isfinite(duration) or duration <= 0.0:
+            raise ValueError(f"duration must be a positive number of seconds, got {duration}")
+        if not 0.0 < phase < 1.0:
+            raise ValueError(f"release_phase must be inside (0, 1), got {phase}")
         object.__setattr__(self, "duration", duration)
         object.__setattr__(self, "release_phase", phase)
-        object.__setattr__(self, "_spline", BSpline(knots, coef, DEGREE, extrapolate=False))
+
+    @classmethod
+    def from_checked(
+        cls, knots: np.ndarray, coefficients: np.ndarray, duration: float, release_phase: float
+    ) -> SplineMovement:
+        """Construct without re-validating ``knots`` (already validated) and ``coefficients``
+        ((N, D) float, finite: e.g. a synthesizer's solution); timing is still checked."""
+        movement = object.__new__(cls)
+        object.__setattr__(movement, "knots", knots)
+        object.__setattr__(movement, "coefficients", coefficients)
+        movement._set_timing(duration, release_phase)
+        return movement
+
+    @cached_property
+    def _spline(self) -> BSpline:
+        return BSpline(self.knots, self.coefficients, DEGREE, extrapolate=False)
 
     @property
     def n_basis(self) -> int:

@@ -8,7 +8,7 @@ works in the coordinates of the goals' affine span.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import Delaunay
+from scipy.spatial import ConvexHull
 
 
 def check_goals(goals: np.ndarray, goal_dim: int) -> tuple[np.ndarray, bool]:
@@ -54,7 +54,8 @@ class GoalDomain:
         self.tol = rel_tol * self.extent
         local = self.to_local(goals)
         self.lower, self.upper = local.min(axis=0), local.max(axis=0)
-        self._hull = Delaunay(local) if rank >= 2 else None
+        # Facets as half-spaces n . x + c <= 0 (unit normals): one small product per query.
+        self._facets = ConvexHull(local).equations if rank >= 2 else None
 
     @property
     def rank(self) -> int:
@@ -65,22 +66,28 @@ class GoalDomain:
         """(Q, r) coordinates of goals (Q, m) in the span (m)."""
         return (np.asarray(goals) - self.origin) @ self.basis.T
 
-    def contains(self, goals: np.ndarray) -> np.ndarray:
-        """(Q,) bool: goal lies in the examples' convex hull (within the tolerance)."""
+    def contains(self, goals: np.ndarray, local: np.ndarray | None = None) -> np.ndarray:
+        """(Q,) bool: goal lies in the examples' convex hull (within the tolerance).
+
+        ``local`` may pass the goals' span coordinates if already computed.
+        """
         goals = np.asarray(goals, dtype=float)
-        local = self.to_local(goals)
-        off_span = np.linalg.norm(goals - self.origin - local @ self.basis, axis=1)
-        if self._hull is None:
+        local = self.to_local(goals) if local is None else local
+        if self._facets is None:
             inside = (local[:, 0] >= self.lower[0] - self.tol) & (
                 local[:, 0] <= self.upper[0] + self.tol
             )
         else:
-            inside = self._hull.find_simplex(local, tol=self.tol) >= 0
-        return inside & (off_span <= self.tol)
+            normals, offsets = self._facets[:, :-1], self._facets[:, -1]
+            inside = np.all(local @ normals.T + offsets <= self.tol, axis=1)
+        if self.rank < goals.shape[1]:
+            off_span = np.linalg.norm(goals - self.origin - local @ self.basis, axis=1)
+            inside &= off_span <= self.tol
+        return inside
 
-    def require_inside(self, goals: np.ndarray) -> None:
+    def require_inside(self, goals: np.ndarray, local: np.ndarray | None = None) -> None:
         """Raise ValueError naming the first goal outside the examples' hull."""
-        outside = ~self.contains(goals)
+        outside = ~self.contains(goals, local)
         if np.any(outside):
             first = np.asarray(goals)[np.argmax(outside)]
             raise ValueError(

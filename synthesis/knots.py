@@ -11,6 +11,7 @@ are placed.
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,15 +44,15 @@ class ExampleFits:
 
 
 class _StackedSamples:
-    """All samples of all examples, stacked, with the per-example end conditions."""
+    """All samples of some examples, stacked, with the per-example end conditions."""
 
-    def __init__(self, library: MovementLibrary) -> None:
-        self.n_examples = library.n_examples
-        self.counts = np.array([len(p) for p in library.trajectories])
+    def __init__(self, library: MovementLibrary, examples: np.ndarray) -> None:
+        self.n_examples = len(examples)
+        self.counts = np.array([len(library.trajectories[i]) for i in examples])
         self.owner = np.repeat(np.arange(self.n_examples), self.counts)
-        self.phases = np.concatenate([library.phases(i) for i in range(self.n_examples)])
-        self.positions = np.concatenate(library.trajectories)
-        self.end_values = np.stack([_end_conditions(library, i) for i in range(self.n_examples)])
+        self.phases = np.concatenate([library.phases(i) for i in examples])
+        self.positions = np.concatenate([library.trajectories[i] for i in examples])
+        self.end_values = np.stack([_end_conditions(library, i) for i in examples])
         self.splits = np.cumsum(self.counts)[:-1]
         self.starts = np.r_[0, self.splits]
 
@@ -87,6 +88,26 @@ class _StackedSamples:
         )
 
 
+class _ParallelFits:
+    """The examples split in two halves, fitted on two threads (numpy releases the GIL)."""
+
+    def __init__(self, library: MovementLibrary) -> None:
+        halves = np.array_split(np.arange(library.n_examples), 2 if library.n_examples > 1 else 1)
+        self.parts = [_StackedSamples(library, idx) for idx in halves]
+        self.phases = np.concatenate([part.phases for part in self.parts])
+
+    def fit(self, knots: np.ndarray) -> ExampleFits:
+        with ThreadPoolExecutor(max_workers=len(self.parts)) as pool:
+            fits = list(pool.map(lambda part: part.fit(knots), self.parts))
+        return ExampleFits(
+            knots=knots,
+            coefficients=np.concatenate([f.coefficients for f in fits]),
+            max_errors=np.concatenate([f.max_errors for f in fits]),
+            worst_phases=np.concatenate([f.worst_phases for f in fits]),
+            errors=[e for f in fits for e in f.errors],
+        )
+
+
 def _end_conditions(library: MovementLibrary, i: int) -> np.ndarray:
     """(6, D) position, d/ds and d2/ds2 of example ``i`` at s = 0, then at s = 1."""
     t, p = library.times[i], library.trajectories[i]
@@ -109,7 +130,7 @@ def _end_derivative(t: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def fit_examples(library: MovementLibrary, knots: np.ndarray) -> ExampleFits:
     """Fit every example of ``library`` on ``knots`` with pinned end conditions."""
-    return _StackedSamples(library).fit(np.asarray(knots, dtype=float))
+    return _ParallelFits(library).fit(np.asarray(knots, dtype=float))
 
 
 def select_common_knots(
@@ -133,7 +154,7 @@ def select_common_knots(
     """
     if not tol > 0 or not min_gap > 0 or max_knots < 0:
         raise ValueError("tol and min_gap must be positive and max_knots non-negative")
-    samples = _StackedSamples(library)
+    samples = _ParallelFits(library)
     interior: list[float] = []
     while True:
         knots = clamped_knots(interior)

@@ -16,6 +16,7 @@ kernel average at the edges of the library.
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,9 +24,10 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 from scipy.spatial.distance import cdist
 
-from synthesis.banded import solve_banded_spd, solveh_banded_batch
+from synthesis.banded import dense_to_lower_band, solve_banded_spd, solveh_banded_batch
 from synthesis.bspline import DEGREE, SplineMovement, basis_count, design_matrix, validate_knots
 from synthesis.goals import GoalDomain, check_goals
+from synthesis.gram import StackedDesign
 from synthesis.knots import select_common_knots
 from synthesis.library import MovementLibrary
 from synthesis.timing import TimingModel
@@ -35,8 +37,13 @@ LOCAL_MODELS = ("constant", "linear")
 
 def tricube(d: np.ndarray) -> np.ndarray:
     """Tricube kernel (Eq. 9): (1 - |d|^3)^3 for |d| < 1, else 0."""
-    d = np.abs(d)
-    return np.where(d < 1.0, (1.0 - np.minimum(d, 1.0) ** 3) ** 3, 0.0)
+    w = np.minimum(np.abs(d), 1.0)
+    cube = w * w
+    cube *= w
+    np.subtract(1.0, cube, out=w)
+    np.multiply(w, w, out=cube)
+    cube *= w
+    return cube
 
 
 def kernel_radii(goals: np.ndarray, scale: float = 2.0) -> np.ndarray:
@@ -72,7 +79,7 @@ class SynthesisBatch:
 
     def movement(self, index: int) -> SplineMovement:
         """The ``index``-th movement as a :class:`SplineMovement`."""
-        return SplineMovement(
+        return SplineMovement.from_checked(
             self.knots,
             self.coefficients[index],
             float(self.durations[index]),
@@ -153,23 +160,24 @@ class LWRSynthesizer:
         self.example_goals = self.domain.to_local(library.goals)  # (K, r)
         self.radii = kernel_radii(library.goals, self.kernel_scale)
         self.goals = library.goals
-        n_basis = basis_count(knots)
-        grams = np.zeros((library.n_examples, DEGREE + 1, n_basis))
-        rhs = np.zeros((library.n_examples, n_basis, library.n_dof))
-        for i in range(library.n_examples):
-            s = library.phases(i)
-            basis = design_matrix(s, knots)
-            gram = (basis.T @ basis).toarray()
-            h = basis.T @ library.trajectories[i]
-            if self.velocities:
-                dbasis = design_matrix(s, knots, 1)
-                phase_velocity = library.durations[i] * library.sample_velocities(i)
-                gram += self.velocity_weight * (dbasis.T @ dbasis).toarray()
-                h = h + self.velocity_weight * (dbasis.T @ phase_velocity)
-            for d in range(DEGREE + 1):
-                grams[i, d, : n_basis - d] = np.diagonal(gram, -d)
-            rhs[i] = h
-        self._grams = grams.reshape(library.n_examples, -1)
+        counts = [len(p) for p in library.trajectories]
+        owner = np.repeat(np.arange(library.n_examples), counts)
+        phases = np.concatenate([library.phases(i) for i in range(library.n_examples)])
+        design = StackedDesign.build(phases, owner, library.n_examples, knots)
+        gram, rhs = design.normal_equations(np.concatenate(library.trajectories))
+        if self.velocities:
+            # Velocities in normalized time: dS/ds = T_i v_ij.
+            phase_velocities = np.concatenate(
+                [
+                    library.durations[i] * library.sample_velocities(i)
+                    for i in range(library.n_examples)
+                ]
+            )
+            derivative = StackedDesign.build(phases, owner, library.n_examples, knots, 1)
+            gram_v, rhs_v = derivative.normal_equations(phase_velocities)
+            gram += self.velocity_weight * gram_v
+            rhs += self.velocity_weight * rhs_v
+        self._grams = dense_to_lower_band(gram, DEGREE).reshape(library.n_examples, -1)
         self._rhs = rhs.reshape(library.n_examples, -1)
         self.timing.fit(library.goals, library.durations, library.release_phases, self.domain)
         return self
@@ -179,8 +187,11 @@ class LWRSynthesizer:
         """Kernel weights w_i(q) (Eqs. 7-9): goal (m,) -> (K,), goals (Q, m) -> (Q, K)."""
         self._require_fitted()
         q, single = check_goals(goal, self.goal_dim)
-        w = tricube(cdist(q, self.goals) / self.radii[None, :])
+        w = self._weights(q)
         return w[0] if single else w
+
+    def _weights(self, q: np.ndarray) -> np.ndarray:
+        return tricube(cdist(q, self.goals) / self.radii)
 
     # --------------------------------------------------------- synthesis
     def synthesize(self, goal: np.ndarray) -> SplineMovement:
@@ -193,17 +204,36 @@ class LWRSynthesizer:
         q, single = check_goals(goal, self.goal_dim)
         if not single:
             raise ValueError(f"synthesize takes one goal of shape ({self.goal_dim},)")
-        band, rhs = self._normal_equations(q)
+        local = self._checked_local(q)
+        band, rhs = self._normal_equations(q, local)
         coef = solve_banded_spd(band[0], rhs[0])
-        duration, phase = self.timing.predict(q)
-        return SplineMovement(self.knots, self._extract(coef), float(duration[0]), float(phase[0]))
+        duration, phase = self.timing.predict_local(local)
+        return SplineMovement.from_checked(
+            self.knots, self._extract(coef), float(duration[0]), float(phase[0])
+        )
 
-    def synthesize_batch(self, goals: np.ndarray) -> SynthesisBatch:
-        """Movements for goals (Q, m) at once; see :meth:`synthesize`."""
+    def synthesize_batch(self, goals: np.ndarray, chunk: int = 2048) -> SynthesisBatch:
+        """Movements for goals (Q, m) at once; see :meth:`synthesize`.
+
+        Chunks of ``chunk`` goals are solved on two threads (numpy releases the GIL).
+        """
         q, _ = check_goals(goals, self.goal_dim)
-        band, rhs = self._normal_equations(q)
-        coef = solveh_banded_batch(band, rhs)
-        durations, phases = self.timing.predict(q)
+        local = self._checked_local(q)
+        n_basis, width = basis_count(self.knots), self._width
+        coef = np.empty((len(q), n_basis * width, self.n_dof))
+
+        def solve(start: int) -> None:
+            part = slice(start, start + chunk)
+            band, rhs = self._normal_equations(q[part], local[part])
+            coef[part] = solveh_banded_batch(band, rhs, chunk=chunk)
+
+        starts = range(0, len(q), chunk)
+        if len(starts) > 1:
+            with ThreadPoolExecutor(max_workers=2) as pool:
+                list(pool.map(solve, starts))
+        else:
+            solve(0)
+        durations, phases = self.timing.predict_local(local)
         return SynthesisBatch(self.knots, self._extract(coef), durations, phases)
 
     # ----------------------------------------------------------- internals
@@ -211,39 +241,47 @@ class LWRSynthesizer:
         if not hasattr(self, "_grams"):
             raise RuntimeError("call fit(library) before synthesizing")
 
-    def _normal_equations(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Banded matrices (Q, U+1, N') and right-hand sides (Q, N', D) of Eq. 6 at goals q."""
+    @property
+    def _width(self) -> int:
+        """Unknowns per basis function: 1 (constant) or r + 1 (linear)."""
+        return 1 if self.local == "constant" else self.domain.rank + 1
+
+    def _checked_local(self, q: np.ndarray) -> np.ndarray:
+        """Span coordinates of goals q (Q, m), after checking they lie in the library's hull."""
         self._require_fitted()
-        self.domain.require_inside(q)
-        w = tricube(cdist(q, self.goals) / self.radii[None, :])  # (Q, K)
-        if np.any(w.sum(axis=1) <= 0):
+        local = self.domain.to_local(q)
+        self.domain.require_inside(q, local)
+        return local
+
+    def _normal_equations(self, q: np.ndarray, local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Banded matrices (Q, U+1, N') and right-hand sides (Q, N', D) of Eq. 6 at goals q."""
+        w = self._weights(q)  # (Q, K)
+        if not np.all(w.max(axis=1) > 0):
             raise ValueError("no example carries weight at some goal (kernel support is empty)")
         n_basis = basis_count(self.knots)
         if self.local == "constant":
-            band = _weighted_sum(w, self._grams).reshape(len(q), DEGREE + 1, n_basis)
-            rhs = _weighted_sum(w, self._rhs).reshape(len(q), n_basis, self.n_dof)
+            band = (w @ self._grams).reshape(len(q), DEGREE + 1, n_basis)
+            rhs = (w @ self._rhs).reshape(len(q), n_basis, self.n_dof)
             return band, rhs
-        return self._linear_normal_equations(q, w, n_basis)
+        return self._linear_normal_equations(local, w, n_basis)
 
     def _linear_normal_equations(
-        self, q: np.ndarray, w: np.ndarray, n_basis: int
+        self, local: np.ndarray, w: np.ndarray, n_basis: int
     ) -> tuple[np.ndarray, np.ndarray]:
         # Regressors z_i = [1, q_i - q] in the span's coordinates; unknowns interleaved as
         # x[k * (r+1) + l] so that sum_i w_i (G_i kron z_i z_i^T) stays banded.
-        offsets = self.example_goals[None, :, :] - self.domain.to_local(q)[:, None, :]
+        offsets = self.example_goals[None, :, :] - local[:, None, :]
         z = np.concatenate([np.ones((*offsets.shape[:2], 1)), offsets], axis=2)  # (Q, K, r+1)
         width = z.shape[2]
-        n_q = len(q)
+        n_q = len(local)
         big_n = n_basis * width
         band = np.zeros((n_q, (DEGREE + 1) * width, big_n))
         rhs = np.zeros((n_q, n_basis, width, self.n_dof))
         for l in range(width):
             wl = w * z[:, :, l]
-            rhs[:, :, l] = _weighted_sum(wl, self._rhs).reshape(n_q, n_basis, self.n_dof)
+            rhs[:, :, l] = (wl @ self._rhs).reshape(n_q, n_basis, self.n_dof)
             for lp in range(width):
-                moments = _weighted_sum(wl * z[:, :, lp], self._grams).reshape(
-                    n_q, DEGREE + 1, n_basis
-                )
+                moments = ((wl * z[:, :, lp]) @ self._grams).reshape(n_q, DEGREE + 1, n_basis)
                 # Entry (k + d, k) of G with l (row) and lp (column):
                 # big row (k+d)*width + l, big column k*width + lp.
                 for d in range(DEGREE + 1):
@@ -256,17 +294,7 @@ class LWRSynthesizer:
 
     def _extract(self, coef: np.ndarray) -> np.ndarray:
         """The coefficients b(q) (…, N, D) from the solution of the normal equations."""
-        if self.local == "constant":
-            return coef
-        width = self.domain.rank + 1
-        return coef[..., ::width, :]
-
-
-def _weighted_sum(w: np.ndarray, stacked: np.ndarray) -> np.ndarray:
-    """(Q, K) weights times (K, F) stacked per-example arrays -> (Q, F), sparse in w."""
-    if w.shape[0] > 64:
-        return sp.csr_array(w) @ stacked
-    return w @ stacked
+        return coef if self._width == 1 else coef[..., :: self._width, :]
 
 
 def brute_force_lwr(library: MovementLibrary, knots: np.ndarray, weights: np.ndarray) -> np.ndarray:

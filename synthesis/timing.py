@@ -88,7 +88,13 @@ class TimingModel:
         if self._spline is None:
             raise RuntimeError("TimingModel.predict called before fit")
         q, _ = check_goals(goals, self.domain.origin.shape[0])
-        values = self._spline(self.domain.to_local(q))
+        return self.predict_local(self.domain.to_local(q))
+
+    def predict_local(self, local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Like :meth:`predict` for goals already in the domain's span coordinates (Q, r)."""
+        if self._spline is None:
+            raise RuntimeError("TimingModel.predict called before fit")
+        values = self._spline(local)
         return values[:, 0], values[:, 1]
 
 
