@@ -68,7 +68,7 @@ class Method:
 METHODS = (
     Method("LWR (paper, Eq. 6)", lambda v, k: LWRSynthesizer("constant", v, knots=k), paper=True),
     Method(
-        "LWR (paper) + paper-like fixed 1 m timing basis",
+        "LWR (paper) with a fixed 1 m timing basis",
         lambda v, k: LWRSynthesizer("constant", v, knots=k, timing=TimingModel(knot_spacing=1.0)),
     ),
     Method("LWR locally linear", lambda v, k: LWRSynthesizer("linear", v, knots=k)),

@@ -4,6 +4,18 @@ Pure numpy/scipy; never imports MuJoCo.
 """
 
 from synthesis.bspline import SplineMovement
+from synthesis.knots import fit_examples, select_common_knots
 from synthesis.library import LibraryFormatError, MovementLibrary
+from synthesis.lwr import LWRSynthesizer, SynthesisBatch
+from synthesis.timing import TimingModel
 
-__all__ = ["LibraryFormatError", "MovementLibrary", "SplineMovement"]
+__all__ = [
+    "LWRSynthesizer",
+    "LibraryFormatError",
+    "MovementLibrary",
+    "SplineMovement",
+    "SynthesisBatch",
+    "TimingModel",
+    "fit_examples",
+    "select_common_knots",
+]
