@@ -1,8 +1,8 @@
 """Symmetric positive-definite banded systems: one at a time (scipy) or many at once.
 
 LWR solves one N x N banded system per goal (the weighted sum of the examples'
-Gram matrices is banded because B-splines have local support). scipy's
-``solveh_banded`` solves one system per call; synthesizing thousands of goals at
+Gram matrices is banded because B-splines have local support). LAPACK's ``pbsv``
+(through scipy) solves one system per call; synthesizing thousands of goals at
 once needs the same factorization vectorized over the goals, which
 :func:`solveh_banded_batch` does (a banded Cholesky, loops over the N rows and
 the band, numpy over the batch).
@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.lib.stride_tricks import as_strided
-from scipy.linalg import solveh_banded
+from scipy.linalg.lapack import dpbsv
 
 
 def dense_to_lower_band(matrices: np.ndarray, bandwidth: int) -> np.ndarray:
@@ -30,10 +30,13 @@ def solve_banded_spd(band: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     Raises:
         ValueError: if the matrix is not positive definite.
     """
-    try:
-        return solveh_banded(band, rhs, lower=True, check_finite=False)
-    except np.linalg.LinAlgError as exc:
-        raise ValueError(f"the weighted normal equations are singular: {exc}") from None
+    _, solution, info = dpbsv(band, rhs, lower=1)  # LAPACK's banded Cholesky solve
+    if info != 0:
+        raise ValueError(
+            f"the weighted normal equations are not positive definite (LAPACK info {info}): "
+            "too few examples carry weight at this goal"
+        )
+    return solution
 
 
 def solveh_banded_batch(band: np.ndarray, rhs: np.ndarray, chunk: int = 2048) -> np.ndarray:

@@ -63,28 +63,42 @@ class StackedDesign:
             values = np.take_along_axis(all_values, first[:, None] + np.arange(WIDTH), axis=1)
         return cls(values, first, owner, n_examples, n_basis)
 
-    def normal_equations(
-        self, targets: np.ndarray, weights: np.ndarray | None = None
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Per-example ``sum_j w_j a_j a_j^T`` (K, N, N) and ``sum_j w_j a_j p_j^T`` (K, N, D)."""
-        vals = self.values if weights is None else self.values * weights[:, None]
+    def after_insertion(
+        self, knots: np.ndarray, interval: int, phases: np.ndarray
+    ) -> tuple[StackedDesign, np.ndarray, StackedDesign]:
+        """Rows for ``knots`` = the current knots plus one knot inserted in (old) knot interval
+        ``interval``, given the rows' ``phases``.
+
+        Only rows whose active functions changed are re-evaluated; rows right of them keep
+        their values with basis indices shifted by one. Returns the new design, the mask of
+        re-evaluated rows and those rows alone.
+        """
+        row_interval = self.first + DEGREE
+        changed = (row_interval >= interval - DEGREE) & (row_interval <= interval + DEGREE)
+        part = StackedDesign.build(phases[changed], self.owner[changed], self.n_examples, knots)
+        values = self.values.copy()
+        values[changed] = part.values
+        first = self.first + (row_interval > interval + DEGREE)
+        first[changed] = part.first
+        design = StackedDesign(values, first, self.owner, self.n_examples, self.n_basis + 1)
+        return design, changed, part
+
+    def segment_sums(self, targets: np.ndarray) -> SegmentSums:
+        """Sums of ``a_j a_j^T`` and ``a_j p_j^T`` over each run of rows that share an example
+        and a knot interval (rows must be sorted by example, then phase); targets (n, D)."""
         key = self.owner * self.n_basis + self.first
-        starts = np.r_[0, np.flatnonzero(np.diff(key)) + 1]
-        n_rows = len(vals)
-        outer = np.einsum("ni,nj->nij", vals, self.values).reshape(n_rows, -1)
-        outer = np.add.reduceat(outer, starts, axis=0)
-        cross = np.einsum("ni,nd->nid", vals, targets).reshape(n_rows, -1)
-        cross = np.add.reduceat(cross, starts, axis=0)
-        owner, first = self.owner[starts], self.first[starts]
-        offsets = np.arange(WIDTH)
-        rows = first[:, None] + offsets  # (S, WIDTH)
-        base = owner[:, None] * self.n_basis + rows
-        n_k, n_b, n_d = self.n_examples, self.n_basis, targets.shape[1]
-        gram_index = (base[:, :, None] * n_b + rows[:, None, :]).ravel()
-        gram = np.bincount(gram_index, outer.ravel(), minlength=n_k * n_b * n_b)
-        rhs_index = (base[:, :, None] * n_d + np.arange(n_d)).ravel()
-        rhs = np.bincount(rhs_index, cross.ravel(), minlength=n_k * n_b * n_d)
-        return gram.reshape(n_k, n_b, n_b), rhs.reshape(n_k, n_b, n_d)
+        starts = np.r_[0, np.flatnonzero(np.diff(key)) + 1] if len(key) else np.zeros(0, int)
+        n_rows = len(self.values)
+        outer = np.einsum("ni,nj->nij", self.values, self.values).reshape(n_rows, -1)
+        cross = np.einsum("ni,nd->nid", self.values, targets).reshape(n_rows, -1)
+        if n_rows:
+            outer = np.add.reduceat(outer, starts, axis=0)
+            cross = np.add.reduceat(cross, starts, axis=0)
+        return SegmentSums(self.owner[starts], self.first[starts], outer, cross)
+
+    def normal_equations(self, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per-example ``A_i^T A_i`` (K, N, N) and ``A_i^T P_i`` (K, N, D) for targets (n, D)."""
+        return self.segment_sums(targets).assemble(self.n_examples, self.n_basis)
 
     def evaluate(self, coefficients: np.ndarray) -> np.ndarray:
         """(n, D) values of each row's own example spline, coefficients (K, N, D)."""
@@ -95,3 +109,52 @@ class StackedDesign:
             shape=(n_rows, self.n_examples * self.n_basis),
         )
         return blocks @ coefficients.reshape(self.n_examples * self.n_basis, -1)
+
+
+@dataclass(frozen=True)
+class SegmentSums:
+    """Partial normal equations of runs of rows (one example, one knot interval each).
+
+    Attributes:
+        owner: (S,) example of each run.
+        first: (S,) first active basis function of each run.
+        outer: (S, WIDTH * WIDTH) sum of the rows' outer products.
+        cross: (S, WIDTH * D) sum of the rows' products with their targets.
+    """
+
+    owner: np.ndarray
+    first: np.ndarray
+    outer: np.ndarray
+    cross: np.ndarray
+
+    def assemble(self, n_examples: int, n_basis: int) -> tuple[np.ndarray, np.ndarray]:
+        """Per-example Gram matrices (K, N, N) and right-hand sides (K, N, D)."""
+        n_dof = self.cross.shape[1] // WIDTH
+        rows = self.first[:, None] + np.arange(WIDTH)  # (S, WIDTH)
+        base = self.owner[:, None] * n_basis + rows
+        gram_index = (base[:, :, None] * n_basis + rows[:, None, :]).ravel()
+        gram = np.bincount(gram_index, self.outer.ravel(), minlength=n_examples * n_basis**2)
+        rhs_index = (base[:, :, None] * n_dof + np.arange(n_dof)).ravel()
+        rhs = np.bincount(rhs_index, self.cross.ravel(), minlength=n_examples * n_basis * n_dof)
+        return (
+            gram.reshape(n_examples, n_basis, n_basis),
+            rhs.reshape(n_examples, n_basis, n_dof),
+        )
+
+    def kept_after_insertion(self, interval: int) -> SegmentSums:
+        """The runs a knot inserted in knot interval ``interval`` leaves unchanged, with the
+        basis indices of those right of it shifted by one (Boehm's knot insertion changes only
+        the DEGREE + 1 functions active in that interval)."""
+        run_interval = self.first + DEGREE
+        keep = (run_interval < interval - DEGREE) | (run_interval > interval + DEGREE)
+        first = self.first + (run_interval > interval + DEGREE)
+        return SegmentSums(self.owner[keep], first[keep], self.outer[keep], self.cross[keep])
+
+    def merged(self, other: SegmentSums) -> SegmentSums:
+        """Both sets of runs (order is irrelevant to :meth:`assemble`)."""
+        return SegmentSums(
+            np.concatenate([self.owner, other.owner]),
+            np.concatenate([self.first, other.first]),
+            np.concatenate([self.outer, other.outer]),
+            np.concatenate([self.cross, other.cross]),
+        )

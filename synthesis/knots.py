@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from synthesis.bspline import basis_count, clamped_knots, design_matrix
+from synthesis.bspline import basis_count, clamped_knots, design_matrix, validate_knots
 from synthesis.gram import StackedDesign
 from synthesis.library import MovementLibrary
 
@@ -56,13 +56,29 @@ class _StackedSamples:
         self.splits = np.cumsum(self.counts)[:-1]
         self.starts = np.r_[0, self.splits]
 
-    def fit(self, knots: np.ndarray) -> ExampleFits:
+    def set_knots(self, knots: np.ndarray) -> None:
+        """Build the design rows and their partial normal equations for ``knots``."""
+        self.knots = knots
+        self.design = StackedDesign.build(self.phases, self.owner, self.n_examples, knots)
+        self.segments = self.design.segment_sums(self.positions)
+
+    def insert_knot(self, knot: float) -> None:
+        """Insert one interior knot, re-evaluating only the rows whose basis changed."""
+        interval = int(np.searchsorted(self.knots, knot, side="right")) - 1
+        knots = np.insert(self.knots, interval + 1, knot)
+        self.design, changed, part = self.design.after_insertion(knots, interval, self.phases)
+        fresh = part.segment_sums(self.positions[changed])
+        self.segments = self.segments.kept_after_insertion(interval).merged(fresh)
+        self.knots = knots
+
+    def fit(self) -> ExampleFits:
+        """Fit every example on the current knots with pinned end conditions."""
+        knots = self.knots
         n_basis = basis_count(knots)
         n_end = len(END_ORDERS)
         if n_basis < 2 * n_end:
             raise ValueError("the knot vector has too few basis functions for the end constraints")
-        design = StackedDesign.build(self.phases, self.owner, self.n_examples, knots)
-        gram, rhs = design.normal_equations(self.positions)
+        gram, rhs = self.segments.assemble(self.n_examples, n_basis)
         # End coefficients follow from the end conditions alone (a clamped quintic's value and
         # first two derivatives at an end involve only the three outermost coefficients).
         ends = np.r_[np.arange(n_end), np.arange(n_basis - n_end, n_basis)]
@@ -76,7 +92,7 @@ class _StackedSamples:
         if inner.size:
             reduced_rhs = rhs[:, inner] - gram[:, inner][:, :, ends] @ coef[:, ends]
             coef[:, inner] = np.linalg.solve(gram[:, inner][:, :, inner], reduced_rhs)
-        errors = np.linalg.norm(self.positions - design.evaluate(coef), axis=1)
+        errors = np.linalg.norm(self.positions - self.design.evaluate(coef), axis=1)
         pieces = np.split(errors, self.splits)
         worst = np.array([int(np.argmax(e)) for e in pieces])
         return ExampleFits(
@@ -96,11 +112,23 @@ class _ParallelFits:
         self.parts = [_StackedSamples(library, idx) for idx in halves]
         self.phases = np.concatenate([part.phases for part in self.parts])
 
-    def fit(self, knots: np.ndarray) -> ExampleFits:
+    def _each(self, method: str, *args) -> list:
         with ThreadPoolExecutor(max_workers=len(self.parts)) as pool:
-            fits = list(pool.map(lambda part: part.fit(knots), self.parts))
+            return list(pool.map(lambda part: getattr(part, method)(*args), self.parts))
+
+    def set_knots(self, knots: np.ndarray) -> None:
+        """Use ``knots`` from now on (a full rebuild)."""
+        self._each("set_knots", knots)
+
+    def insert_knot(self, knot: float) -> None:
+        """Insert one interior knot (an incremental update)."""
+        self._each("insert_knot", knot)
+
+    def fit(self) -> ExampleFits:
+        """Fit every example on the current knots."""
+        fits = self._each("fit")
         return ExampleFits(
-            knots=knots,
+            knots=fits[0].knots,
             coefficients=np.concatenate([f.coefficients for f in fits]),
             max_errors=np.concatenate([f.max_errors for f in fits]),
             worst_phases=np.concatenate([f.worst_phases for f in fits]),
@@ -130,7 +158,9 @@ def _end_derivative(t: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def fit_examples(library: MovementLibrary, knots: np.ndarray) -> ExampleFits:
     """Fit every example of ``library`` on ``knots`` with pinned end conditions."""
-    return _ParallelFits(library).fit(np.asarray(knots, dtype=float))
+    samples = _ParallelFits(library)
+    samples.set_knots(validate_knots(knots))
+    return samples.fit()
 
 
 def select_common_knots(
@@ -155,11 +185,12 @@ def select_common_knots(
     if not tol > 0 or not min_gap > 0 or max_knots < 0:
         raise ValueError("tol and min_gap must be positive and max_knots non-negative")
     samples = _ParallelFits(library)
-    interior: list[float] = []
+    samples.set_knots(clamped_knots())
+    n_interior = 0
     while True:
-        knots = clamped_knots(interior)
-        fits = samples.fit(knots)
-        if fits.max_errors.max() <= tol or len(interior) >= max_knots:
+        fits = samples.fit()
+        knots = fits.knots
+        if fits.max_errors.max() <= tol or n_interior >= max_knots:
             return knots
         existing = np.unique(knots)
         right = np.clip(np.searchsorted(existing, samples.phases), 1, len(existing) - 1)
@@ -169,7 +200,8 @@ def select_common_knots(
         best = int(np.argmax(errors))
         if errors[best] <= tol:
             return knots  # the remaining large errors sit too close to existing knots
-        interior.append(float(samples.phases[best]))
+        samples.insert_knot(float(samples.phases[best]))
+        n_interior += 1
 
 
 __all__ = ["ExampleFits", "fit_examples", "select_common_knots"]

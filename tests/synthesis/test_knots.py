@@ -36,3 +36,18 @@ def test_errors_shrink_as_knots_are_added(curved_library):
     coarse = fit_examples(curved_library, select_common_knots(curved_library, tol=1e-3))
     fine = fit_examples(curved_library, select_common_knots(curved_library, tol=1e-5))
     assert fine.max_errors.max() < coarse.max_errors.max()
+
+
+def test_incremental_knot_insertion_equals_a_fresh_fit(curved_library):
+    from synthesis.bspline import clamped_knots
+    from synthesis.knots import _StackedSamples
+
+    samples = _StackedSamples(curved_library, np.arange(curved_library.n_examples))
+    samples.set_knots(clamped_knots())
+    for knot in (0.5, 0.25, 0.26, 0.9, 0.01, 0.75):
+        samples.insert_knot(knot)
+    incremental = samples.fit()
+    fresh = fit_examples(curved_library, clamped_knots([0.5, 0.25, 0.26, 0.9, 0.01, 0.75]))
+    np.testing.assert_array_equal(incremental.knots, fresh.knots)
+    np.testing.assert_allclose(incremental.coefficients, fresh.coefficients, atol=1e-9)
+    np.testing.assert_allclose(incremental.max_errors, fresh.max_errors, atol=1e-12)
