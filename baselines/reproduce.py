@@ -19,7 +19,6 @@ import numpy as np
 
 from baselines.evaluate import ThrowErrors, ball_release_states, ballistic_errors
 from baselines.interpolation import CoefficientInterpolator, NearestExample
-from synthesis import MovementLibrary
 from synthesis.knots import select_common_knots
 from synthesis.lwr import LWRSynthesizer
 from synthesis.timing import TimingModel
@@ -92,6 +91,17 @@ def evaluate_synthesizer(synthesizer, goals: np.ndarray, space: str, arm=None) -
     return ballistic_errors(positions, velocities, goals)
 
 
+def physics_errors(batch, goals: np.ndarray) -> tuple[ThrowErrors, np.ndarray]:
+    """Errors of joint-space movements executed in MuJoCo (the env's controller and flight)
+    and the success flags (error below basket radius minus ball radius)."""
+    from throw_env.batch import evaluate_movements
+
+    result = evaluate_movements(
+        goals, batch.coefficients, batch.durations, batch.release_phases, batch.knots
+    )
+    return ThrowErrors(error_m=result.error_m, reached=result.reached), result.is_success
+
+
 def reduced_mask(goals: np.ndarray, grid: float, area: Area = PAPER_AREA) -> np.ndarray:
     """Goals (Q, 2) inside the area shrunk by one grid side ``grid`` (m) on every edge.
 
@@ -113,6 +123,7 @@ def table_rows(
     methods: Iterable[Method] = METHODS,
     goals: np.ndarray | None = None,
     progress: Callable[[str], None] | None = None,
+    physics: Iterable[str] = (),
 ) -> list[dict]:
     """Rows of Tables I and II for one space: every (table, grid, method) cell.
 
@@ -122,7 +133,12 @@ def table_rows(
         methods: the synthesizers compared.
         goals: test goals (Q, 2); default the paper's 2.5 cm grid (13041 goals).
         progress: called with a short description before each cell.
+        physics: names of methods whose Table I movements are also executed in MuJoCo
+            (joint space only): adds the PHYSICS columns.
     """
+    physics = set(physics)
+    if physics and space != "joint":
+        raise ValueError("physics columns need joint-space movements (space='joint')")
     goals = PAPER_AREA.test_grid() if goals is None else goals
     arm = _arm() if space == "joint" else None
     rows = []
@@ -134,55 +150,59 @@ def table_rows(
             for method in methods:
                 if progress:
                     progress(f"{space} grid {grid} table {table}: {method.name}")
-                rows.append(
-                    _cell(
-                        library, knots, method, table, velocities, goals, reduced, space, grid, arm
-                    )
+                start = time.perf_counter()
+                synthesizer = method.make(velocities, knots).fit(library)
+                fit_s = time.perf_counter() - start
+                batch = synthesizer.synthesize_batch(goals)
+                ideal = ballistic_errors(*ball_release_states(batch, space, arm), goals)
+                row = {
+                    "table": table,
+                    "space": space,
+                    "grid_m": grid,
+                    "n_examples": library.n_examples,
+                    "method": method.name,
+                    "velocities": velocities and method.uses_velocities,
+                    **_summaries(ideal, reduced),
+                    "n_test": len(goals),
+                    "n_knots": len(knots) - 12,
+                    "fit_s": fit_s,
+                }
+                paper = PAPER.get((table, space, grid)) if method.paper else None
+                row.update(
+                    zip(["paper_" + key for key in SUMMARY_KEYS], paper or [None] * 4, strict=True)
                 )
+                row.update(
+                    _physics_columns(batch, goals, reduced, method.name in physics and table == "I")
+                )
+                rows.append(row)
     return rows
 
 
-def _cell(
-    library: MovementLibrary,
-    knots: np.ndarray,
-    method: Method,
-    table: str,
-    velocities: bool,
-    goals: np.ndarray,
-    reduced: np.ndarray,
-    space: str,
-    grid: float,
-    arm,
-) -> dict:
-    start = time.perf_counter()
-    synthesizer = method.make(velocities, knots).fit(library)
-    fit_s = time.perf_counter() - start
-    errors = evaluate_synthesizer(synthesizer, goals, space, arm)
+SUMMARY_KEYS = ("full_mean_cm", "full_max_cm", "reduced_mean_cm", "reduced_max_cm")
+
+
+def _summaries(errors: ThrowErrors, reduced: np.ndarray) -> dict:
+    """Mean and max error (cm) over the full and the reduced area."""
     full = errors.summary()
     red = errors.summary(reduced) if reduced.any() else {"mean_cm": None, "max_cm": None}
-    row = {
-        "table": table,
-        "space": space,
-        "grid_m": grid,
-        "n_examples": library.n_examples,
-        "method": method.name,
-        "velocities": velocities and method.uses_velocities,
-        "full_mean_cm": full["mean_cm"],
-        "full_max_cm": full["max_cm"],
-        "reduced_mean_cm": red["mean_cm"],
-        "reduced_max_cm": red["max_cm"],
-        "n_test": full["n"],
-        "n_knots": len(knots) - 12,
-        "fit_s": fit_s,
-    }
-    paper = PAPER.get((table, space, grid)) if method.paper else None
-    for key, value in zip(
-        ("full_mean_cm", "full_max_cm", "reduced_mean_cm", "reduced_max_cm"),
-        paper or (None,) * 4,
-        strict=True,
-    ):
-        row[f"paper_{key}"] = value
-    return row
+    return dict(
+        zip(
+            SUMMARY_KEYS,
+            (full["mean_cm"], full["max_cm"], red["mean_cm"], red["max_cm"]),
+            strict=True,
+        )
+    )
+
+
+def _physics_columns(batch, goals: np.ndarray, reduced: np.ndarray, run: bool) -> dict:
+    """PHYSICS columns (None unless ``run``): the same movements executed in MuJoCo."""
+    columns = {f"physics_{key}": None for key in SUMMARY_KEYS}
+    columns["physics_success_pct"] = None
+    if run:
+        errors, success = physics_errors(batch, goals)
+        columns.update({f"physics_{k}": v for k, v in _summaries(errors, reduced).items()})
+        columns["physics_success_pct"] = float(100 * success.mean())
+    return columns
 
 
 def _arm():
@@ -210,26 +230,39 @@ def _pair(mean: float | None, worst: float | None) -> str:
 def markdown_tables(rows: list[dict]) -> str:
     """Markdown of the rows, one table per (paper table, space): avg / max error in cm."""
     titles = {"I": "Table I (positions + velocities)", "II": "Table II (positions only)"}
+    columns = [
+        ("full avg / max (cm)", ""),
+        ("reduced avg / max (cm)", ""),
+        ("paper full", "paper_"),
+        ("paper reduced", "paper_"),
+    ]
+    physics = [("PHYSICS full", "physics_"), ("PHYSICS reduced", "physics_")]
     lines = []
     for table in TABLES:
         for space in sorted({r["space"] for r in rows}):
             sub = [r for r in rows if r["table"] == table and r["space"] == space]
             if not sub:
                 continue
+            with_physics = any(r.get("physics_full_mean_cm") is not None for r in sub)
+            shown = columns + (physics if with_physics else [])
+            header = ["grid", "examples", "method"] + [name for name, _ in shown]
+            header += ["PHYSICS success"] if with_physics else []
             lines += [
                 f"### {titles[table]}, {space} space",
                 "",
-                "| grid | examples | method | full avg / max (cm) | reduced avg / max (cm) "
-                "| paper full | paper reduced |",
-                "|---|---|---|---|---|---|---|",
+                "| " + " | ".join(header) + " |",
+                "|" + "---|" * len(header),
             ]
             for r in sub:
-                lines.append(
-                    f"| {r['grid_m']} m | {r['n_examples']} | {r['method']} "
-                    f"| {_pair(r['full_mean_cm'], r['full_max_cm'])} "
-                    f"| {_pair(r['reduced_mean_cm'], r['reduced_max_cm'])} "
-                    f"| {_pair(r['paper_full_mean_cm'], r['paper_full_max_cm'])} "
-                    f"| {_pair(r['paper_reduced_mean_cm'], r['paper_reduced_max_cm'])} |"
-                )
+                cells = [f"{r['grid_m']} m", str(r["n_examples"]), r["method"]]
+                for name, prefix in shown:
+                    area = "full" if "full" in name else "reduced"
+                    cells.append(
+                        _pair(r.get(f"{prefix}{area}_mean_cm"), r.get(f"{prefix}{area}_max_cm"))
+                    )
+                if with_physics:
+                    success = r.get("physics_success_pct")
+                    cells.append("" if success is None else f"{success:.2f} %")
+                lines.append("| " + " | ".join(cells) + " |")
             lines.append("")
     return "\n".join(lines)
