@@ -34,7 +34,7 @@ def main(argv: list[str] | None = None) -> int:
     env = gym.make("BasketThrow-v0", knots=synth.knots, render_mode="rgb_array_list",
                    width=args.width, height=args.height)
     obs, _ = env.reset(options={"basket": args.basket})
-    _, reward, _, _, info = env.step(env.unwrapped.encode(synth.synthesize(obs)))
+    *_, info = env.step(env.unwrapped.encode(synth.synthesize(obs)))
     frames = env.render()
     env.close()
     args.out.parent.mkdir(parents=True, exist_ok=True)

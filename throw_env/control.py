@@ -266,13 +266,15 @@ class ThrowController:
                 for k in range(n_full):
                     if k % observe_every == 0:
                         self._observe(data, observer, k * h, False)
-                    qs[k] = qpos
-                    taus[k] = drive[k] - kp * qs[k] - kd * qvel
-                    ctrl[:] = taus[k]
+                    q = qs[k]
+                    q[:] = qpos
+                    tau = taus[k]
+                    np.subtract(drive[k], kp * q + kd * qvel, out=tau)
+                    ctrl[:] = tau
                     mujoco.mj_step(model, data)
             if partial > 0:
                 qs[-1] = qpos
-                taus[-1] = drive[-1] - kp * qs[-1] - kd * qvel
+                np.subtract(drive[-1], kp * qs[-1] + kd * qvel, out=taus[-1])
                 ctrl[:] = taus[-1]
                 model.opt.timestep = partial
                 try:
@@ -351,6 +353,8 @@ class ThrowController:
             g = np.array([0.0, 0.0, -9.81])
             self._place_ball(data, pos0 + vel0 * dt + 0.5 * g * dt**2, vel0 + g * dt)
         mujoco.mj_kinematics(self.model, data)
+        mujoco.mj_comPos(self.model, data)
+        mujoco.mj_camlight(self.model, data)
         observer(data, t, released)
 
     def _follow_through(self, data: mujoco.MjData, movement: SplineMovement, kp: np.ndarray,

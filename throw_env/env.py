@@ -1,9 +1,11 @@
 """``BasketThrowEnv``: one throw per episode of a 7-DoF MuJoCo arm at a basket."""
 
+# ruff: noqa: E501  (the class docstring is the env's manual; its tables are wide)
+
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import mujoco
@@ -163,7 +165,7 @@ class BasketThrowEnv(gym.Env):
     * v0: initial version (issue 3 of basket-throw).
     """
 
-    metadata = {"render_modes": ["rgb_array", "rgb_array_list"], "render_fps": 50}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "rgb_array_list"], "render_fps": 50}
 
     def __init__(
         self,
@@ -230,6 +232,7 @@ class BasketThrowEnv(gym.Env):
         self._basket = np.array(low, dtype=np.float64)
         self._renderer: mujoco.Renderer | None = None
         self._frames: list[np.ndarray] = []
+        self._entry: np.ndarray | None = None
         self._pose_start()
 
     # ------------------------------------------------------------------ codec
@@ -332,6 +335,7 @@ class BasketThrowEnv(gym.Env):
         movement = self.decode(action)
         goal = self.basket_position
         self._frames = []
+        self._entry = None
         rendering = self.render_mode is not None
         observer = self._capture if self.render_mode == "rgb_array_list" else None
         result = self.controller.execute(
@@ -381,12 +385,17 @@ class BasketThrowEnv(gym.Env):
         self.controller._place_ball(self.data, self.data.site_xpos[self.controller.site].copy(),
                                     np.zeros(3))
         mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_comPos(self.model, self.data)
+        mujoco.mj_camlight(self.model, self.data)
 
     def _flight_hold(self, movement: SplineMovement, goal: np.ndarray) -> Any:
         """Seconds to keep simulating after T so the video shows the ball into the basket."""
         depth = 0.11  # the ball's centre rests this far below the rim
 
         def hold(pos: np.ndarray, vel: np.ndarray) -> float:
+            entry = rim_crossing(pos, vel, goal[2])
+            inside = np.hypot(*(entry.point[:2] - goal[:2])) < BASKET_RADIUS - BALL_RADIUS
+            self._entry = entry.point.copy() if bool(entry.reached) and inside else None
             crossing = rim_crossing(pos, vel, goal[2] - depth)
             flight = float(crossing.time) if bool(crossing.reached) else 1.0
             flight = min(flight, 3.0)
@@ -396,19 +405,21 @@ class BasketThrowEnv(gym.Env):
 
     def _capture(self, data: mujoco.MjData, t: float, released: bool) -> None:
         data.mocap_pos[self._basket_mocap] = self.basket_position
-        if released:
-            self._clamp_ball_in_basket(data)
+        self._clamp_ball_in_basket(data)
         self._frames.append(self._render_frame())
 
     def _clamp_ball_in_basket(self, data: mujoco.MjData) -> None:
-        """Stop the drawn ball at the basket's bottom once it has fallen in."""
+        """Once the drawn ball has entered the basket, let it drop straight down to the
+        bottom (the parabola would carry it through the wall: the env has no contacts)."""
         adr = self.controller.ball_qadr
         goal = self.basket_position
         ball = data.qpos[adr:adr + 3]
-        bottom = goal[2] - 0.11
-        if (ball[2] < bottom and np.hypot(*(ball[:2] - goal[:2])) < BASKET_RADIUS):
-            ball[2] = bottom
-            mujoco.mj_kinematics(self.model, data)
+        if self._entry is not None and ball[2] < goal[2]:
+            ball[:2] = self._entry[:2]
+            ball[2] = max(ball[2], goal[2] - 0.11)
+        mujoco.mj_kinematics(self.model, data)  # also moves the basket (mocap) into place
+        mujoco.mj_comPos(self.model, data)
+        mujoco.mj_camlight(self.model, data)
 
     def _render_frame(self) -> np.ndarray:
         if self._renderer is None:
@@ -437,8 +448,9 @@ class BasketThrowEnv(gym.Env):
 
     # --------------------------------------------------------------- pickling
     def __getstate__(self) -> dict[str, Any]:
+        rng = self._np_random
         return {"kwargs": self._kwargs, "basket": self._basket,
-                "np_random": None if self._np_random is None else self._np_random.bit_generator.state}
+                "np_random": None if rng is None else rng.bit_generator.state}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__init__(**state["kwargs"])

@@ -1,0 +1,192 @@
+"""BasketThrowEnv: the contract of DESIGN.md and issue 3."""
+
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import throw_env  # noqa: F401  (registers the envs)
+from synthesis.lwr import LWRSynthesizer
+from throw_env import ballistics
+from throw_env.env import BasketThrowEnv
+from throw_env.knots import DEFAULT_KNOTS
+
+
+@pytest.fixture(scope="module")
+def env() -> BasketThrowEnv:
+    return gym.make("BasketThrow-v0").unwrapped
+
+
+def test_spaces_and_contract(env) -> None:
+    n = len(DEFAULT_KNOTS) - 6
+    assert env.action_space.shape == (7 * n + 2,) and env.action_space.dtype == np.float32
+    assert np.all(env.action_space.low == -1) and np.all(env.action_space.high == 1)
+    assert env.observation_space.shape == (2,) and env.observation_space.dtype == np.float32
+    np.testing.assert_allclose(env.observation_space.low, [1.2, 0.1], rtol=1e-6)
+    np.testing.assert_allclose(env.observation_space.high, [5.2, 2.1], rtol=1e-6)
+    obs, info = env.reset(seed=3, options={"basket": (2.0, 1.0)})
+    assert obs.dtype == np.float32 and obs.shape == (2,)
+    np.testing.assert_allclose(obs, [2.0, 1.0], rtol=1e-6)
+    out = env.step(env.action_space.sample())
+    obs2, reward, terminated, truncated, info = out
+    assert type(terminated) is bool and type(truncated) is bool
+    assert terminated and not truncated and isinstance(reward, float)
+    assert obs2 is not obs and reward == -info["error_m"]
+    for key in ("error_m", "is_success", "release_position", "release_velocity",
+                "release_time", "crossing_point", "tracking_rmse", "torque_saturated"):
+        assert key in info
+    assert type(info["is_success"]) is bool and type(info["torque_saturated"]) is bool
+
+
+def test_checkers_pass_without_warnings() -> None:
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(gym.make("BasketThrow-v0").unwrapped, skip_render_check=True)
+        sb3_check_env(BasketThrowEnv(), warn=True)
+        check_env(gym.make("BasketThrowFloor-v0").unwrapped, skip_render_check=True)
+
+
+def test_determinism_and_pickle(env) -> None:
+    action = np.random.default_rng(0).uniform(-1, 1, env.action_space.shape).astype(np.float32)
+    results = []
+    for e in (env, BasketThrowEnv(), pickle.loads(pickle.dumps(env))):
+        e.reset(seed=7)
+        results.append(e.step(action))
+    for other in results[1:]:
+        np.testing.assert_array_equal(other[0], results[0][0])
+        assert other[1] == results[0][1]
+        np.testing.assert_array_equal(other[4]["release_velocity"],
+                                      results[0][4]["release_velocity"])
+    a, b = pickle.loads(pickle.dumps(env)), env
+    np.testing.assert_array_equal(a.reset()[0], b.reset()[0])  # the generator travels
+
+
+def test_bad_actions_and_options(env) -> None:
+    env.reset(seed=0)
+    a = np.zeros(env.action_space.shape, np.float32)
+    with pytest.raises(ValueError, match="NaN"):
+        env.step(np.where(np.arange(a.size) == 3, np.nan, a))
+    with pytest.raises(ValueError, match="shape"):
+        env.step(a[:-1])
+    with pytest.raises(ValueError, match=r"\[-1, 1\]"):
+        env.step(a + 2)
+    with pytest.raises(ValueError, match="outside the area"):
+        env.reset(options={"basket": (9.0, 1.0)})
+
+
+def test_random_actions_and_corners_give_finite_results(env) -> None:
+    rng = np.random.default_rng(1)
+    shape = env.action_space.shape
+    actions = [np.full(shape, v, np.float32) for v in (-1.0, 1.0)]
+    actions += [rng.choice([-1.0, 1.0], shape).astype(np.float32) for _ in range(4)]
+    actions += [rng.uniform(-1, 1, shape).astype(np.float32) for _ in range(6)]
+    for action in actions:
+        env.reset(seed=int(rng.integers(1000)))
+        _, reward, terminated, _, info = env.step(action)
+        assert terminated and np.isfinite(reward) and -env.max_error <= reward <= 0
+        for key in ("release_position", "release_velocity", "crossing_point"):
+            assert np.all(np.isfinite(info[key]))
+        assert np.isfinite(info["tracking_rmse"])
+
+
+def test_lwr_as_written_and_error_agrees_with_ballistics(joint_library_05, lwr_05) -> None:
+    env = gym.make("BasketThrow-v0").unwrapped
+    errors = []
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        obs, _ = env.reset(seed=int(rng.integers(1 << 30)))
+        movement = lwr_05.synthesize(obs)
+        *_, info = env.step(env.unwrapped.encode(movement))
+        err, _ = ballistics.miss_distance(info["release_position"], info["release_velocity"],
+                                          info["basket"])
+        assert abs(err - info["error_m"]) < 1e-3
+        errors.append(info["error_m"])
+    assert np.mean(errors) < 0.03 and np.max(errors) < 0.085
+
+
+def test_encode_decode_roundtrip_and_errors(lwr_05) -> None:
+    env = BasketThrowEnv()
+    movement = lwr_05.synthesize(np.array([3.0, 1.0]))
+    back = env.decode(env.encode(movement))
+    np.testing.assert_allclose(back.coefficients, movement.coefficients, atol=1e-6)
+    assert back.duration == pytest.approx(movement.duration, rel=1e-6)
+    other = LWRSynthesizer(knot_options={"tol": 1e-3})
+    from throw_env.demos import make_library
+
+    other.fit(make_library(grid=1.0, space="joint"))
+    with pytest.raises(ValueError, match="knots"):
+        env.encode(other.synthesize(np.array([3.0, 1.0])))
+    env2 = BasketThrowEnv(knots=other.knots)
+    env2.reset(options={"basket": (3.0, 1.0)})
+    env2.step(env2.encode(other.synthesize(np.array([3.0, 1.0]))))
+    from synthesis.bspline import SplineMovement
+
+    slow = SplineMovement(movement.knots, movement.coefficients, 2.5, movement.release_phase)
+    with pytest.raises(ValueError, match="duration"):
+        env.encode(slow)
+
+
+def test_vector_envs() -> None:
+    from gymnasium.vector import AutoresetMode
+
+    vec = gym.make_vec("BasketThrow-v0", num_envs=2, vectorization_mode="sync",
+                       vector_kwargs={"autoreset_mode": AutoresetMode.SAME_STEP})
+    vec.reset(seed=0)
+    for _ in range(2):
+        _, rewards, terminated, truncated, _ = vec.step(vec.action_space.sample())
+        assert terminated.all() and not truncated.any() and np.all(rewards < 0)
+    vec.close()
+
+
+@pytest.mark.slow
+def test_sb3_subproc_vec_env() -> None:
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    vec = make_vec_env("throw_env:BasketThrow-v0", n_envs=2, vec_env_cls=SubprocVecEnv)
+    vec.reset()
+    _, rewards, dones, _ = vec.step(np.stack([vec.action_space.sample() for _ in range(2)]))
+    assert dones.all() and np.all(np.isfinite(rewards))
+    vec.close()
+
+
+def test_floor_layout() -> None:
+    env = gym.make("BasketThrowFloor-v0").unwrapped
+    assert env.layout == "floor"
+    np.testing.assert_allclose(env.observation_space.low, [1.2, -1.0])
+    _, info = env.reset(options={"basket": (2.0, -0.5)})
+    assert info["basket"][1] == -0.5 and info["basket"][2] == pytest.approx(0.15)
+    _, reward, terminated, _, info = env.step(env.action_space.sample())
+    assert terminated and np.isfinite(reward)
+
+
+def _egl_available() -> bool:
+    try:
+        import mujoco
+
+        r = mujoco.Renderer(mujoco.MjModel.from_xml_string("<mujoco/>"), 8, 8)
+        r.close()
+        return True
+    except Exception:
+        return False
+
+
+@pytest.mark.skipif(not _egl_available(), reason="no OpenGL (MUJOCO_GL=egl) context here")
+def test_rendering(lwr_05) -> None:
+    env = gym.make("BasketThrow-v0", render_mode="rgb_array_list", width=160, height=120)
+    obs, _ = env.reset(options={"basket": (2.0, 0.6)})
+    _, _, _, _, info = env.step(env.unwrapped.encode(lwr_05.synthesize(obs)))
+    frames = env.render()
+    assert info["is_success"] and len(frames) > 20
+    assert frames[0].shape == (120, 160, 3) and frames[0].dtype == np.uint8
+    assert np.ptp(frames[0]) > 50
+    env.close()
+    env = gym.make("BasketThrow-v0", render_mode="rgb_array", width=160, height=120)
+    env.reset(seed=0)
+    assert env.render().shape == (120, 160, 3)
+    env.close()
