@@ -121,3 +121,23 @@ def speed_profiles(
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def line_errors(
+    distances: np.ndarray, errors: dict[str, np.ndarray], examples: tuple[float, ...], path: Path
+) -> Path:
+    """Fig. 5: error (cm) of throws along a line, one curve per method; examples marked."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.0, 3.4))
+    for name, e in errors.items():
+        ax.plot(distances, e * 100, ".-", label=name, ms=4)
+    for x in examples:
+        ax.axvline(x, color="0.8", lw=0.8, zorder=0)
+    ax.set_xlabel("basket x (m)")
+    ax.set_ylabel("error in physics (cm)")
+    ax.set_ylim(bottom=0)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

@@ -22,11 +22,12 @@ from baselines.interpolation import CoefficientInterpolator, NearestExample
 from synthesis.knots import select_common_knots
 from synthesis.lwr import LWRSynthesizer
 from synthesis.timing import TimingModel
-from throw_env.demos import PAPER_AREA, Area, make_library
+from throw_env.demos import PAPER_AREA, Area, library_for_goals, make_library
 
 GRIDS = (1.0, 0.5, 0.25)
 TUNED_KERNEL_SCALE = 1.3
 """Kernel scale of the tuned locally linear LWR (Eq. 8's factor; the paper's is 2)."""
+TUNED_NAME = f"LWR locally linear, kernel {TUNED_KERNEL_SCALE}"
 
 # Paper's tables, average / max error (cm): (table, space, grid) -> full avg, full max,
 # reduced avg, reduced max.
@@ -72,7 +73,7 @@ METHODS = (
     ),
     Method("LWR locally linear", lambda v, k: LWRSynthesizer("linear", v, knots=k)),
     Method(
-        f"LWR locally linear, kernel {TUNED_KERNEL_SCALE}",
+        TUNED_NAME,
         lambda v, k: LWRSynthesizer("linear", v, kernel_scale=TUNED_KERNEL_SCALE, knots=k),
     ),
     Method(
@@ -203,6 +204,81 @@ def _physics_columns(batch, goals: np.ndarray, reduced: np.ndarray, run: bool) -
         columns.update({f"physics_{k}": v for k, v in _summaries(errors, reduced).items()})
         columns["physics_success_pct"] = float(100 * success.mean())
     return columns
+
+
+ROBOT_LINE_X = (1.37, 1.63, 1.77, 1.98, 2.18)
+"""The paper's real-robot examples (m): five baskets along a line (Section IV-B)."""
+ROBOT_LINE_HEIGHT = 0.1
+"""Basket height of our robot-line experiment (m): the bottom edge of the paper's area."""
+PAPER_ROBOT_LINE_CM = 3.36
+
+
+def robot_line_rows(
+    methods: Iterable[Method] = METHODS, height: float = ROBOT_LINE_HEIGHT, step: float = 0.025
+) -> tuple[list[dict], np.ndarray, dict[str, np.ndarray]]:
+    """The paper's robot experiment: 5 joint-space examples along a line, throws tested every
+    ``step`` m from 1.4 to 2.1 m, executed in MuJoCo (the paper's robot: 3.36 cm average).
+
+    Returns the rows (one per method; a method that cannot synthesize every test goal, e.g.
+    a locally linear fit with too few examples in its kernel, gets a ``note``), the test
+    goals (Q, 2) and each method's physics errors (m).
+    """
+    library = library_for_goals(
+        np.column_stack([ROBOT_LINE_X, np.full(len(ROBOT_LINE_X), height)]), "joint"
+    )
+    knots = select_common_knots(library)
+    xs = np.arange(1.4, 2.1 + step / 2, step)
+    goals = np.column_stack([xs, np.full(len(xs), height)])
+    arm = _arm()
+    rows, errors = [], {}
+    for method in methods:
+        row = {
+            "method": method.name,
+            "n_examples": library.n_examples,
+            "n_test": len(goals),
+            "paper_mean_cm": PAPER_ROBOT_LINE_CM if method.paper else None,
+        }
+        try:
+            batch = method.make(True, knots).fit(library).synthesize_batch(goals)
+        except ValueError as exc:
+            rows.append({**row, "note": f"cannot synthesize: {exc}"})
+            continue
+        ideal = ballistic_errors(*ball_release_states(batch, "joint", arm), goals).summary()
+        physics, success = physics_errors(batch, goals)
+        errors[method.name] = physics.error_m
+        summary = physics.summary()
+        rows.append(
+            {
+                **row,
+                "ideal_mean_cm": ideal["mean_cm"],
+                "ideal_max_cm": ideal["max_cm"],
+                "physics_mean_cm": summary["mean_cm"],
+                "physics_max_cm": summary["max_cm"],
+                "physics_success_pct": float(100 * success.mean()),
+                "note": "",
+            }
+        )
+    return rows, goals, errors
+
+
+def robot_line_markdown(rows: list[dict]) -> str:
+    """Markdown table of :func:`robot_line_rows` (errors in cm)."""
+    lines = [
+        "| method | ideal avg / max (cm) | PHYSICS avg / max (cm) | PHYSICS success "
+        "| paper (robot) avg |",
+        "|---|---|---|---|---|",
+    ]
+    for r in rows:
+        if r.get("note"):
+            lines.append(f"| {r['method']} | {r['note']} | | | |")
+            continue
+        paper = "" if r["paper_mean_cm"] is None else f"{r['paper_mean_cm']:.2f}"
+        lines.append(
+            f"| {r['method']} | {_pair(r['ideal_mean_cm'], r['ideal_max_cm'])} "
+            f"| {_pair(r['physics_mean_cm'], r['physics_max_cm'])} "
+            f"| {r['physics_success_pct']:.1f} % | {paper} |"
+        )
+    return "\n".join(lines) + "\n"
 
 
 def _arm():

@@ -1,11 +1,15 @@
 #!/usr/bin/env python
 """Reproduce the paper's Tables I and II and its figures (Section IV).
 
-    python scripts/reproduce_tables.py --space cartesian --out results/tables
+    python scripts/reproduce_tables.py --space cartesian --out docs/results
+    python scripts/reproduce_tables.py --space joint --out docs/results
+    python scripts/reproduce_tables.py --robot-line --out docs/results
 
 writes tables_<space>.csv / .md (every synthesizer, grid and table, with the paper's
-numbers beside its own method) and the figures: error over the area (Fig. 3), the
-timing function (Fig. 4) and the speed profiles (Figs. 2/6).
+numbers beside its own method; in joint space also PHYSICS columns: the same movements
+executed in MuJoCo) and the figures: error over the area (Fig. 3), the timing function
+(Fig. 4) and the speed profiles (Figs. 2/6). ``--robot-line`` repeats the paper's robot
+experiment (5 examples along a line, Fig. 5) in physics.
 """
 
 from __future__ import annotations
@@ -19,14 +23,30 @@ from baselines import plots
 from baselines.reproduce import (
     GRIDS,
     METHODS,
+    ROBOT_LINE_X,
     TUNED_KERNEL_SCALE,
+    TUNED_NAME,
     evaluate_synthesizer,
+    physics_errors,
+    robot_line_markdown,
+    robot_line_rows,
     table_rows,
     write_rows,
 )
 from synthesis.knots import select_common_knots
 from synthesis.lwr import LWRSynthesizer
 from throw_env.demos import PAPER_AREA, make_library
+
+
+def robot_line(out: Path) -> list[Path]:
+    """The robot-line experiment: table and Fig. 5 (error over the distance)."""
+    rows, goals, errors = robot_line_rows()
+    out.mkdir(parents=True, exist_ok=True)
+    md = out / "robot_line.md"
+    md.write_text(robot_line_markdown(rows))
+    figure = plots.line_errors(goals[:, 0], errors, ROBOT_LINE_X, out / "robot_line.png")
+    print(md.read_text())
+    return [md, figure]
 
 
 def figures(space: str, out: Path, grid: float = 0.5) -> list[Path]:
@@ -43,11 +63,11 @@ def figures(space: str, out: Path, grid: float = 0.5) -> list[Path]:
     tuned = LWRSynthesizer("linear", kernel_scale=TUNED_KERNEL_SCALE, knots=knots).fit(library)
     panels = [
         ("LWR (paper, Eq. 6)", evaluate_synthesizer(paper, goals, space, arm).error_m),
-        (
-            f"LWR locally linear, kernel {TUNED_KERNEL_SCALE}",
-            evaluate_synthesizer(tuned, goals, space, arm).error_m,
-        ),
+        (TUNED_NAME, evaluate_synthesizer(tuned, goals, space, arm).error_m),
     ]
+    if space == "joint":
+        physics, _ = physics_errors(paper.synthesize_batch(goals), goals)
+        panels.insert(1, ("LWR (paper, Eq. 6), PHYSICS", physics.error_m))
     paths = [
         plots.error_maps(panels, goals, library.goals, out / f"error_map_{space}_{grid}.png"),
         plots.timing_surface(paper.timing, library, out / f"timing_{space}_{grid}.png"),
@@ -61,6 +81,19 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--space", choices=("cartesian", "joint"), default="cartesian")
     parser.add_argument(
+        "--robot-line",
+        action="store_true",
+        help="run the robot experiment (5 examples on a line) instead",
+    )
+    parser.add_argument(
+        "--physics",
+        nargs="*",
+        default=None,
+        metavar="METHOD",
+        help="joint space: methods also executed in MuJoCo (default: the "
+        "paper's LWR and the tuned locally linear LWR; none: no names)",
+    )
+    parser.add_argument(
         "--grids",
         type=float,
         nargs="+",
@@ -70,6 +103,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("results/tables"))
     parser.add_argument("--no-figures", action="store_true", help="tables only")
     args = parser.parse_args(argv)
+    if args.robot_line:
+        written = robot_line(args.out)
+        print("wrote:", *[str(p) for p in written], sep="\n  ")
+        return 0
+    physics = args.physics
+    if physics is None:
+        physics = [METHODS[0].name, TUNED_NAME] if args.space == "joint" else []
 
     bar = tqdm(total=len(args.grids) * 2 * len(METHODS), desc="cells", unit="cell")
 
@@ -77,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
         bar.set_postfix_str(label[-60:])
         bar.update()
 
-    rows = table_rows(args.space, grids=args.grids, progress=progress)
+    rows = table_rows(args.space, grids=args.grids, progress=progress, physics=physics)
     bar.close()
     written = list(write_rows(rows, args.out, f"tables_{args.space}"))
     if not args.no_figures:

@@ -531,20 +531,37 @@ def make_library(
     Raises:
         ValueError: on a bad grid, area, space or rate.
     """
-    if space not in ("cartesian", "joint"):
-        raise ValueError(f"space must be 'cartesian' or 'joint', got {space!r}")
     if not isinstance(area, Area):
         raise ValueError(f"area must be an Area, got {type(area).__name__}")
-    rate = _check_rate(rate)
-    goals = area.grid(grid)
-    designs = [design_throw(goal, rate) for goal in goals]
     meta = {
-        "source": "throw_env.demos.make_library",
-        "version": DESIGN_VERSION,
         "grid_m": float(grid),
         "grid_order": "x-major (x slowest, z fastest)",
         "area_m": {"x_min": area.x_min, "x_max": area.x_max,
                    "z_min": area.z_min, "z_max": area.z_max},
+    }
+    return library_for_goals(area.grid(grid), space, rate, meta)
+
+
+def library_for_goals(
+    goals: np.ndarray, space: str = "cartesian", rate: float = 500.0, meta: dict | None = None
+) -> MovementLibrary:
+    """A library with one designed example throw for each goal (K, 2) (x, z) (m), e.g. the
+    paper's robot experiment's five baskets along a line; see :func:`make_library`.
+
+    Raises:
+        ValueError: on a bad space or rate, or a goal the design cannot reach.
+    """
+    if space not in ("cartesian", "joint"):
+        raise ValueError(f"space must be 'cartesian' or 'joint', got {space!r}")
+    rate = _check_rate(rate)
+    goals = _goals_array(goals)
+    if goals.ndim != 2 or goals.shape[1] != 2:
+        raise ValueError(f"goals must have shape (K, 2), got {goals.shape}")
+    designs = [design_throw(goal, rate) for goal in goals]
+    meta = {
+        "source": "throw_env.demos",
+        "version": DESIGN_VERSION,
+        **(meta or {}),
         "rate_hz": rate,
         "entry_angle_rad": ENTRY_ANGLE,
         "goal": "basket rim centre (x, z) in the plane y = 0 (m)",

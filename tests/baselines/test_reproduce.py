@@ -1,7 +1,13 @@
 import numpy as np
 
 from baselines.interpolation import CoefficientInterpolator
-from baselines.reproduce import METHODS, evaluate_synthesizer, markdown_tables, reduced_mask, table_rows
+from baselines.reproduce import (
+    METHODS,
+    evaluate_synthesizer,
+    markdown_tables,
+    reduced_mask,
+    table_rows,
+)
 from throw_env import demos
 
 
@@ -30,3 +36,19 @@ def test_table_rows_cover_every_method_and_table():
     assert [r["paper_full_mean_cm"] for r in paper_rows] == [9.85, 10.23]
     text = markdown_tables(rows)
     assert "9.85 / 37.71" in text and "Table II" in text
+
+
+def test_robot_line_runs_in_physics_and_flags_unusable_methods():
+    from baselines.reproduce import METHODS, PAPER_ROBOT_LINE_CM, TUNED_NAME, robot_line_rows
+
+    chosen = [m for m in METHODS if m.paper or m.name == TUNED_NAME]
+    rows, goals, errors = robot_line_rows(chosen, step=0.1)
+    assert len(goals) == 8  # 1.4, 1.5, ..., 2.1 m
+    paper, tuned = rows
+    assert paper["paper_mean_cm"] == PAPER_ROBOT_LINE_CM
+    assert paper["physics_success_pct"] == 100.0
+    # physics executes the commanded movement: it agrees with the ideal judge to a millimetre
+    assert abs(paper["physics_mean_cm"] - paper["ideal_mean_cm"]) < 0.1
+    # a narrow locally linear kernel has goals with a single weighted example on this line
+    assert "cannot synthesize" in tuned["note"]
+    assert set(errors) == {paper["method"]}

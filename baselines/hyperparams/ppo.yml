@@ -1,0 +1,26 @@
+# PPO on BasketThrow-v0, RL Zoo format:
+#   python -m rl_zoo3.train --algo ppo --env BasketThrow-v0 --gym-packages throw_env \
+#       --conf-file baselines/hyperparams/ppo.yml
+# One episode = one throw, so gamma / gae_lambda do not matter (the advantage is the
+# reward minus the value of the basket). The LibraryBox wrapper narrows the 338-dim action
+# box to the region the 45 examples span (prior knowledge from the examples); remove the
+# env_wrapper entry (or pass --no-narrow to scripts/train_rl.py) for the raw action box.
+BasketThrow-v0:
+  n_envs: 2
+  n_timesteps: !!float 4e5
+  policy: 'MlpPolicy'
+  env_wrapper:
+    - baselines.sb3.LibraryBox:
+        margin: 0.1
+        min_half_width: 0.002
+  n_steps: 1024
+  batch_size: 256
+  n_epochs: 10
+  learning_rate: !!float 3e-4
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  policy_kwargs: "dict(log_std_init=-2.0, ortho_init=True, net_arch=dict(pi=[256, 256], vf=[64, 64]))"

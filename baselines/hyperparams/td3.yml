@@ -1,0 +1,21 @@
+# TD3 on BasketThrow-v0, RL Zoo format (see ppo.yml). SB3's TD3 explores only with
+# action_noise: noise_type / noise_std set a Gaussian one. log_interval counts throws.
+BasketThrow-v0:
+  n_envs: 2
+  n_timesteps: !!float 1e5
+  policy: 'MlpPolicy'
+  env_wrapper:
+    - baselines.sb3.LibraryBox:
+        margin: 0.1
+        min_half_width: 0.002
+  noise_type: 'normal'
+  noise_std: 0.1
+  learning_rate: !!float 1e-3
+  buffer_size: 200000
+  learning_starts: 2000
+  batch_size: 256
+  gamma: 0.0
+  train_freq: 2
+  gradient_steps: 1
+  log_interval: 1000
+  policy_kwargs: "dict(net_arch=[256, 256])"
