@@ -203,10 +203,18 @@ def miss_distance(
     Returns:
         ``(error, reached)``: (...,) distances (m) and (...,) bools.
     """
+    error, crossing = miss_and_crossing(pos0, vel0, goal_xyz)
+    return error, crossing.reached
+
+
+def miss_and_crossing(
+    pos0: np.ndarray, vel0: np.ndarray, goal_xyz: np.ndarray
+) -> tuple[np.ndarray, Crossing]:
+    """:func:`miss_distance`'s error (m) together with the :class:`Crossing` it is measured at."""
     goal_xyz = _vectors("goal_xyz", goal_xyz)
     crossing = rim_crossing(pos0, vel0, goal_xyz[..., 2])
     delta = crossing.point - goal_xyz
     horizontal = np.hypot(delta[..., 0], delta[..., 1])
     full = np.sqrt(horizontal**2 + delta[..., 2] ** 2)
     error = np.where(crossing.reached, horizontal, full)
-    return np.asarray(error, dtype=float), crossing.reached
+    return np.asarray(error, dtype=float), crossing

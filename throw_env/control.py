@@ -98,6 +98,14 @@ class ExecutionResult:
     n_steps: int
 
 
+_FATAL_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADCTRL,
+)
+"""MuJoCo warnings that mean the simulation blew up (checking only these is cheaper)."""
+
 Observer = Callable[[mujoco.MjData, float, bool], None]
 """Called as ``observer(data, t, released)`` with kinematics up to date (for rendering)."""
 
@@ -327,7 +335,7 @@ class ThrowController:
         return pos, vel
 
     def _unstable(self, data: mujoco.MjData) -> bool:
-        if any(w.number > 0 for w in data.warning):
+        if any(data.warning[w].number > 0 for w in _FATAL_WARNINGS):
             return True
         state = np.concatenate([data.qpos[:N_ARM], data.qvel[:N_ARM]])
         return bool(not np.all(np.isfinite(state))

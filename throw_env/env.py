@@ -14,7 +14,7 @@ from gymnasium import spaces
 
 from synthesis.bspline import SplineMovement, basis_count, validate_knots
 from throw_env.arm import JOINT_NAMES
-from throw_env.ballistics import miss_distance, rim_crossing
+from throw_env.ballistics import miss_and_crossing, rim_crossing
 from throw_env.control import DEFAULT_WN, ThrowController, load_model
 from throw_env.demos import PAPER_AREA
 from throw_env.knots import DEFAULT_KNOTS
@@ -354,9 +354,10 @@ class BasketThrowEnv(gym.Env):
         if result.unstable:
             error, point, reached = self.max_error, np.zeros(3), False
         else:
-            raw, reached = miss_distance(result.release_position, result.release_velocity, goal)
-            crossing = rim_crossing(result.release_position, result.release_velocity, goal[2])
-            error, point = min(float(raw), self.max_error), crossing.point
+            raw, crossing = miss_and_crossing(
+                result.release_position, result.release_velocity, goal
+            )
+            error, point, reached = min(float(raw), self.max_error), crossing.point, crossing.reached
         threshold = BASKET_RADIUS - BALL_RADIUS
         return {
             "error_m": float(error),
