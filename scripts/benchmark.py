@@ -6,6 +6,10 @@
 --synthesis: LWR ``fit`` (common knots included) on 45 and 153 Cartesian examples, one
 ``synthesize`` call, ``synthesize_batch`` over the 13041 test goals, and a brute-force
 sparse solve of Eq. 6 (what the paper did in Matlab) for the ratio.
+
+--env: ``BasketThrow-v0`` throws per second on one core (reset + step of LWR-synthesized
+actions), the same number of bare ``mj_step`` calls on the env's own model (the physical
+limit), their ratio, and the 13041-throw physics evaluation on all cores.
 """
 
 from __future__ import annotations
@@ -35,8 +39,13 @@ def machine() -> dict:
                 break
     except OSError:
         pass
-    return {"cpu": model, "cores": os.cpu_count(), "python": platform.python_version(),
-            "numpy": np.__version__, "scipy": scipy.__version__}
+    return {
+        "cpu": model,
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+    }
 
 
 def best_of(fn: Callable[[], object], repeats: int) -> float:
@@ -80,17 +89,77 @@ def synthesis_benchmark(repeats: int = 5) -> dict:
     return results
 
 
+def env_benchmark(n_throws: int = 300) -> dict:
+    """Env cost per throw against a bare ``mj_step`` loop, and the 13041-throw evaluation."""
+    import gymnasium as gym
+    import mujoco
+
+    import throw_env  # noqa: F401  (registers the env)
+    from throw_env.batch import evaluate_movements
+    from throw_env.control import load_model
+
+    library = make_library(grid=0.5, space="joint")
+    lwr = LWRSynthesizer().fit(library)
+    env = gym.make("BasketThrow-v0").unwrapped
+    goals = np.random.default_rng(0).uniform([1.2, 0.1], [5.2, 2.1], size=(n_throws, 2))
+    actions = [env.encode(lwr.synthesize(goal)) for goal in goals]
+
+    def run_env() -> None:
+        for goal, action in zip(goals, actions, strict=True):
+            env.reset(options={"basket": tuple(goal)})
+            env.step(action)
+
+    run_env()
+    env_s = best_of(run_env, 3)
+    batch = lwr.synthesize_batch(goals)
+    n_steps = int(
+        evaluate_movements(
+            goals,
+            batch.coefficients,
+            batch.durations,
+            batch.release_phases,
+            batch.knots,
+            n_workers=1,
+        ).n_steps.sum()
+    )
+    model = load_model()
+    data = mujoco.MjData(model)
+
+    def bare() -> None:
+        mujoco.mj_resetData(model, data)
+        for _ in range(n_steps):
+            mujoco.mj_step(model, data)
+
+    bare_s = best_of(bare, 3)
+    grid = PAPER_AREA.test_grid()
+    full = lwr.synthesize_batch(grid)
+    start = time.perf_counter()
+    evaluate_movements(grid, full.coefficients, full.durations, full.release_phases, full.knots)
+    grid_s = time.perf_counter() - start
+    return {
+        "env_throws_per_s_one_core": n_throws / env_s,
+        "env_ms_per_throw": env_s / n_throws * 1e3,
+        "steps_per_throw": n_steps / n_throws,
+        "bare_mj_step_ms_per_throw": bare_s / n_throws * 1e3,
+        "env_over_bare_mj_step": env_s / bare_s,
+        "physics_13041_throws_s": grid_s,
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--synthesis", action="store_true", help="benchmark the synthesizer")
+    parser.add_argument("--env", action="store_true", help="benchmark the environment")
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--out", type=Path, default=Path("results/benchmark"))
     args = parser.parse_args(argv)
-    if not args.synthesis:
-        parser.error("choose at least one benchmark: --synthesis")
+    if not (args.synthesis or args.env):
+        parser.error("choose at least one benchmark: --synthesis and/or --env")
     report = {"machine": machine()}
     if args.synthesis:
         report["synthesis"] = synthesis_benchmark(args.repeats)
+    if args.env:
+        report["env"] = env_benchmark()
     print(f"machine: {report['machine']}")
     for section, figures in report.items():
         if section == "machine":
