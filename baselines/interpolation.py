@@ -18,7 +18,7 @@ from scipy.spatial import cKDTree
 from synthesis import MovementLibrary, SplineMovement
 from synthesis.bspline import validate_knots
 from synthesis.goals import GoalDomain, check_goals
-from synthesis.knots import fit_examples, select_common_knots
+from synthesis.knots import fit_examples, library_knots
 from synthesis.lwr import SynthesisBatch
 
 
@@ -32,12 +32,7 @@ class _ExampleFitSynthesizer:
 
     def fit(self, library: MovementLibrary):
         """Fit every example on the common knots and build the interpolant; return self."""
-        if not isinstance(library, MovementLibrary):
-            raise TypeError(f"fit expects a MovementLibrary, got {type(library).__name__}")
-        knots = self._given_knots
-        if knots is None:
-            knots = select_common_knots(library, **self.knot_options)
-        self.knots = knots
+        knots = self.knots = library_knots(library, self._given_knots, self.knot_options)
         self.goal_dim = library.goal_dim
         self.domain = GoalDomain(library.goals)
         fits = fit_examples(library, knots)

@@ -69,6 +69,18 @@ def design_matrix(s: np.ndarray, knots: np.ndarray, derivative: int = 0) -> sp.c
     return sp.csr_array(lower @ sp.csr_array(deriv.c[: lower.shape[1]]))
 
 
+def check_times(t: float | np.ndarray, duration: float) -> np.ndarray:
+    """Times ``t`` (s) as a float array clipped to [0, T]; ValueError if not finite or outside
+    [0, T] by more than rounding (1e-12 T)."""
+    t = np.asarray(t, dtype=float)
+    if not np.all(np.isfinite(t)):
+        raise ValueError("times must be finite")
+    tol = 1e-12 * duration
+    if t.size and (t.min() < -tol or t.max() > duration + tol):
+        raise ValueError(f"times must lie in [0, T={duration:.6g} s]")
+    return np.clip(t, 0.0, duration)
+
+
 @dataclass(frozen=True, eq=False)
 class SplineMovement:
     """A movement ``M(t) = sum_k b_k B_k(t / T)`` with a release at ``t = s_r T``.
@@ -140,13 +152,7 @@ class SplineMovement:
         return self.release_phase * self.duration
 
     def _phase(self, t: float | np.ndarray) -> np.ndarray:
-        t = np.asarray(t, dtype=float)
-        if not np.all(np.isfinite(t)):
-            raise ValueError("times must be finite")
-        tol = 1e-12 * self.duration
-        if t.size and (t.min() < -tol or t.max() > self.duration + tol):
-            raise ValueError(f"times must lie in [0, T={self.duration:.6g} s]")
-        return np.clip(t / self.duration, 0.0, 1.0)
+        return check_times(t, self.duration) / self.duration
 
     def _evaluate(self, t: float | np.ndarray, nu: int) -> np.ndarray:
         values = self._spline(self._phase(t), nu) / self.duration**nu

@@ -204,4 +204,18 @@ def select_common_knots(
         n_interior += 1
 
 
-__all__ = ["ExampleFits", "fit_examples", "select_common_knots"]
+def library_knots(
+    library: MovementLibrary, knots: np.ndarray | None, knot_options: dict
+) -> np.ndarray:
+    """The knots a synthesizer fits ``library`` on: ``knots`` if given (already validated),
+    else the library's common knots from :func:`select_common_knots` with ``knot_options``.
+
+    Raises:
+        TypeError: if ``library`` is not a :class:`MovementLibrary`.
+    """
+    if not isinstance(library, MovementLibrary):
+        raise TypeError(f"fit expects a MovementLibrary, got {type(library).__name__}")
+    return select_common_knots(library, **knot_options) if knots is None else knots
+
+
+__all__ = ["ExampleFits", "fit_examples", "library_knots", "select_common_knots"]

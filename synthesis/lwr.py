@@ -28,7 +28,7 @@ from synthesis.banded import dense_to_lower_band, solve_banded_spd, solveh_bande
 from synthesis.bspline import DEGREE, SplineMovement, basis_count, design_matrix, validate_knots
 from synthesis.goals import GoalDomain, check_goals
 from synthesis.gram import StackedDesign
-from synthesis.knots import select_common_knots
+from synthesis.knots import library_knots
 from synthesis.library import MovementLibrary
 from synthesis.timing import TimingModel
 
@@ -148,12 +148,7 @@ class LWRSynthesizer:
     # ------------------------------------------------------------------ fit
     def fit(self, library: MovementLibrary) -> LWRSynthesizer:
         """Precompute every example's normal equations on the common knots; return self."""
-        if not isinstance(library, MovementLibrary):
-            raise TypeError(f"fit expects a MovementLibrary, got {type(library).__name__}")
-        knots = self._given_knots
-        if knots is None:
-            knots = select_common_knots(library, **self.knot_options)
-        self.knots = knots
+        knots = self.knots = library_knots(library, self._given_knots, self.knot_options)
         self.goal_dim = library.goal_dim
         self.n_dof = library.n_dof
         self.domain = GoalDomain(library.goals)

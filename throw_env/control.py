@@ -262,24 +262,15 @@ class ThrowController:
             qs = np.empty((n_total, N_ARM))
             taus = np.empty((n_total, N_ARM))
             qpos, qvel, ctrl = data.qpos[:N_ARM], data.qvel[:N_ARM], data.ctrl
-            if observer is None:
-                for k in range(n_full):
-                    q = qs[k]
-                    q[:] = qpos
-                    tau = taus[k]
-                    np.subtract(drive[k], kp * q + kd * qvel, out=tau)
-                    ctrl[:] = tau
-                    mujoco.mj_step(model, data)
-            else:
-                for k in range(n_full):
-                    if k % observe_every == 0:
-                        self._observe(data, observer, k * h, False)
-                    q = qs[k]
-                    q[:] = qpos
-                    tau = taus[k]
-                    np.subtract(drive[k], kp * q + kd * qvel, out=tau)
-                    ctrl[:] = tau
-                    mujoco.mj_step(model, data)
+            for k in range(n_full):
+                if observer is not None and k % observe_every == 0:
+                    self._observe(data, observer, k * h, False)
+                q = qs[k]
+                q[:] = qpos
+                tau = taus[k]
+                np.subtract(drive[k], kp * q + kd * qvel, out=tau)
+                ctrl[:] = tau
+                mujoco.mj_step(model, data)
             if partial > 0:
                 qs[-1] = qpos
                 np.subtract(drive[-1], kp * qs[-1] + kd * qvel, out=taus[-1])

@@ -53,6 +53,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from synthesis.bspline import check_times
 from synthesis.library import MovementLibrary
 from throw_env.ballistics import DEFAULT_ENTRY_ANGLE, G, release_velocity
 
@@ -371,13 +372,7 @@ class ThrowDesign:
 
         Scalar t gives (3,) arrays, t of shape (n,) gives (n, 3) arrays.
         """
-        t = np.asarray(t, dtype=float)
-        if not np.all(np.isfinite(t)):
-            raise ValueError("times must be finite")
-        tol = 1e-12 * self.duration
-        if t.size and (t.min() < -tol or t.max() > self.duration + tol):
-            raise ValueError(f"times must lie in [0, T={self.duration:.6g} s]")
-        t = np.clip(t, 0.0, self.duration)
+        t = check_times(t, self.duration)
         sigma, speed, tangential = self.arc_length(t)
         return _kinematics(sigma, speed, tangential)
 
