@@ -39,17 +39,19 @@ class Crossing(NamedTuple):
     reached: np.ndarray
 
 
-def _vectors(name: str, value: object) -> np.ndarray:
-    """``value`` as a finite float array whose last axis has length 3."""
+def finitefinite_vectors(name: str, value: object, width: int = 3) -> np.ndarray:
+    """``value`` as a finite float array whose last axis has length ``width``; ValueError
+    naming ``name`` otherwise."""
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a numeric array of 3-vectors: {exc}") from None
-    if array.ndim < 1 or array.shape[-1] != 3:
-        raise ValueError(f"{name} must have shape (..., 3), got {array.shape}")
+        raise ValueError(f"{name} must be a numeric array of {width}-vectors: {exc}") from None
+    if array.ndim < 1 or array.shape[-1] != width:
+        raise ValueError(f"{name} must have shape (..., {width}), got {array.shape}")
     if not np.all(np.isfinite(array)):
         raise ValueError(f"{name} holds NaN or infinite values")
     return array
+
 
 
 def _scalars(name: str, value: object) -> np.ndarray:
@@ -79,8 +81,8 @@ def flight(pos0: np.ndarray, vel0: np.ndarray, t: np.ndarray) -> np.ndarray:
         vel0: (..., 3) release velocity (m/s).
         t: (...) time after release (s), broadcast against the leading axes.
     """
-    pos0 = _vectors("pos0", pos0)
-    vel0 = _vectors("vel0", vel0)
+    pos0 = finite_vectors("pos0", pos0)
+    vel0 = finite_vectors("vel0", vel0)
     t = _scalars("t", t)
     _broadcast(("pos0", "vel0", "t"), pos0.shape[:-1], vel0.shape[:-1], t.shape)
     t3 = t[..., None]
@@ -111,8 +113,8 @@ def release_velocity(
             a target straight above or below the release point (D = 0), or a target that
             cannot be reached descending at ``entry_angle`` (D tan(beta) <= dz).
     """
-    release_pos = _vectors("release_pos", release_pos)
-    target = _vectors("target", target)
+    release_pos = finite_vectors("release_pos", release_pos)
+    target = finite_vectors("target", target)
     beta = _scalars("entry_angle", entry_angle)
     _broadcast(("release_pos", "target", "entry_angle"),
                release_pos.shape[:-1], target.shape[:-1], beta.shape)
@@ -141,7 +143,7 @@ def release_velocity(
 
 def launch_angle(velocity: np.ndarray) -> np.ndarray:
     """Elevation (...,) of a velocity (..., 3) above the horizontal (rad), in [-pi/2, pi/2]."""
-    velocity = _vectors("velocity", velocity)
+    velocity = finite_vectors("velocity", velocity)
     return np.arctan2(velocity[..., 2], np.hypot(velocity[..., 0], velocity[..., 1]))
 
 
@@ -162,8 +164,8 @@ def rim_crossing(pos0: np.ndarray, vel0: np.ndarray, height: float | np.ndarray)
     Returns:
         :class:`Crossing` with ``point`` (..., 3) (m), ``time`` (...,) (s), ``reached`` (...,).
     """
-    pos0 = _vectors("pos0", pos0)
-    vel0 = _vectors("vel0", vel0)
+    pos0 = finite_vectors("pos0", pos0)
+    vel0 = finite_vectors("vel0", vel0)
     height = _scalars("height", height)
     shape = _broadcast(("pos0", "vel0", "height"), pos0.shape[:-1], vel0.shape[:-1], height.shape)
     z0 = np.broadcast_to(pos0[..., 2], shape)
@@ -211,7 +213,7 @@ def miss_and_crossing(
     pos0: np.ndarray, vel0: np.ndarray, goal_xyz: np.ndarray
 ) -> tuple[np.ndarray, Crossing]:
     """:func:`miss_distance`'s error (m) together with the :class:`Crossing` it is measured at."""
-    goal_xyz = _vectors("goal_xyz", goal_xyz)
+    goal_xyz = finite_vectors("goal_xyz", goal_xyz)
     crossing = rim_crossing(pos0, vel0, goal_xyz[..., 2])
     delta = crossing.point - goal_xyz
     horizontal = np.hypot(delta[..., 0], delta[..., 1])

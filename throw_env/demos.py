@@ -55,7 +55,7 @@ import numpy as np
 
 from synthesis.bspline import check_times
 from synthesis.library import MovementLibrary
-from throw_env.ballistics import DEFAULT_ENTRY_ANGLE, G, release_velocity
+from throw_env.ballistics import DEFAULT_ENTRY_ANGLE, G, finite_vectors, release_velocity
 
 DESIGN_VERSION = "demos-1"
 """Identifies this throw design in a library's ``meta``."""
@@ -187,15 +187,7 @@ test_grid.__test__ = False  # not a pytest test, whatever imports it
 
 
 def _goals_array(goals: object) -> np.ndarray:
-    try:
-        g = np.asarray(goals, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"goals must be numeric (x, z) pairs: {exc}") from None
-    if g.ndim < 1 or g.shape[-1] != 2:
-        raise ValueError(f"goals must have shape (..., 2) (x, z), got {g.shape}")
-    if not np.all(np.isfinite(g)):
-        raise ValueError("goals hold NaN or infinite values")
-    return g
+    return finite_vectors("goals (x, z)", goals, width=2)
 
 
 def _to_xyz(xz: np.ndarray) -> np.ndarray:
