@@ -39,7 +39,7 @@ class Crossing(NamedTuple):
     reached: np.ndarray
 
 
-def finitefinite_vectors(name: str, value: object, width: int = 3) -> np.ndarray:
+def finite_vectors(name: str, value: object, width: int = 3) -> np.ndarray:
     """``value`` as a finite float array whose last axis has length ``width``; ValueError
     naming ``name`` otherwise."""
     try:
