@@ -175,6 +175,15 @@ PAPER_AREA = Area()
 """The paper's goal area: rim centre x in [1.2, 5.2] m, z in [0.1, 2.1] m (plane y = 0)."""
 
 
+FLOOR_AREA = Area(x_min=1.2, x_max=5.2, z_min=-1.0, z_max=1.0)
+"""Goal area of the floor layout (``BasketThrowFloor-v0``): the basket's (x, y) on the floor
+(m); :class:`Area`'s second coordinate is y here."""
+
+FLOOR_RIM_HEIGHT = 0.15
+"""Rim height (m) of the basket standing on the floor in the floor layout (the 0.15 m deep
+cup rests on the floor)."""
+
+
 def test_grid(area: Area = PAPER_AREA) -> np.ndarray:
     """(13041, 2) goals of the paper's 2.5 cm test grid (m), x-major; see :meth:`Area.grid`.
 
@@ -569,6 +578,42 @@ def library_for_goals(
     if space == "joint":
         return joint_library(library)
     return library
+
+
+def floor_library(grid: float = 0.5, space: str = "joint", rate: float = 500.0) -> MovementLibrary:
+    """Example throws for baskets on the floor at (x, y) on ``FLOOR_AREA.grid(grid)``.
+
+    Each is the planar design for the basket's horizontal distance from the shoulder and the
+    rim height :data:`FLOOR_RIM_HEIGHT`, turned about the vertical axis through the shoulder
+    towards the basket: the arm aims sideways (up to 30 degrees). Goals are (x, y) (m).
+
+    Raises:
+        ValueError: on a bad grid, space or rate.
+    """
+    if space not in ("cartesian", "joint"):
+        raise ValueError(f"space must be 'cartesian' or 'joint', got {space!r}")
+    goals = FLOOR_AREA.grid(grid)
+    offsets = goals - SHOULDER[:2]
+    distances = np.hypot(offsets[:, 0], offsets[:, 1])
+    planar = library_for_goals(
+        np.column_stack([SHOULDER[0] + distances, np.full(len(goals), FLOOR_RIM_HEIGHT)]),
+        "cartesian", rate,
+    )
+    trajectories, velocities = [], []
+    for i, (dx, dy) in enumerate(offsets):
+        c, s = np.array([dx, dy]) / distances[i]
+        turn = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        trajectories.append((planar.trajectories[i] - SHOULDER) @ turn.T + SHOULDER)
+        velocities.append(planar.velocities[i] @ turn.T)
+    meta = {**planar.meta, "layout": "floor", "grid_m": float(grid),
+            "goal": "basket rim centre (x, y) on the floor (m)",
+            "rim_height_m": FLOOR_RIM_HEIGHT}
+    library = MovementLibrary(
+        goals=goals, trajectories=trajectories, durations=planar.durations,
+        release_phases=planar.release_phases, space="cartesian", dof_names=("x", "y", "z"),
+        meta=meta, times=planar.times, velocities=velocities,
+    )
+    return joint_library(library) if space == "joint" else library
 
 
 # --- joint space ----------------------------------------------------------------------------

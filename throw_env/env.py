@@ -16,7 +16,7 @@ from synthesis.bspline import SplineMovement, basis_count, validate_knots
 from throw_env.arm import JOINT_NAMES
 from throw_env.ballistics import miss_and_crossing, rim_crossing
 from throw_env.control import DEFAULT_WN, ThrowController, load_model
-from throw_env.demos import PAPER_AREA
+from throw_env.demos import FLOOR_AREA, FLOOR_RIM_HEIGHT, PAPER_AREA
 from throw_env.knots import DEFAULT_KNOTS
 
 __all__ = [
@@ -43,11 +43,6 @@ BASKET_RADIUS = 0.12
 """Inner radius of the basket's rim (m), as in ``assets/scene.xml``."""
 BALL_RADIUS = 0.035
 """Radius of the ball (m), as in ``assets/scene.xml``."""
-FLOOR_RIM_HEIGHT = 0.15
-"""Rim height (m) of the basket standing on the floor in the ``"floor"`` layout
-(the 0.15 m deep cup then rests on the floor)."""
-FLOOR_AREA = ((1.2, 5.2), (-1.0, 1.0))
-"""Goal area (x range, y range) (m) of the ``"floor"`` layout."""
 RENDER_EVERY = 10
 """Physics steps between video frames (500 Hz / 10 = 50 frames per second)."""
 
@@ -225,8 +220,8 @@ class BasketThrowEnv(gym.Env):
             low = (PAPER_AREA.x_min, PAPER_AREA.z_min)
             high = (PAPER_AREA.x_max, PAPER_AREA.z_max)
         else:
-            low = (FLOOR_AREA[0][0], FLOOR_AREA[1][0])
-            high = (FLOOR_AREA[0][1], FLOOR_AREA[1][1])
+            low = (FLOOR_AREA.x_min, FLOOR_AREA.z_min)
+            high = (FLOOR_AREA.x_max, FLOOR_AREA.z_max)
         self.observation_space = spaces.Box(np.array(low, np.float32),
                                             np.array(high, np.float32), (2,), np.float32)
         self._basket = np.array(low, dtype=np.float64)
