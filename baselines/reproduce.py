@@ -22,7 +22,14 @@ from baselines.interpolation import CoefficientInterpolator, NearestExample
 from synthesis.knots import select_common_knots
 from synthesis.lwr import LWRSynthesizer
 from synthesis.timing import TimingModel
-from throw_env.demos import PAPER_AREA, Area, library_for_goals, make_library
+from throw_env.demos import (
+    FLOOR_AREA,
+    PAPER_AREA,
+    Area,
+    floor_library,
+    library_for_goals,
+    make_library,
+)
 
 GRIDS = (1.0, 0.5, 0.25)
 TUNED_KERNEL_SCALE = 1.3
@@ -278,6 +285,53 @@ def robot_line_markdown(rows: list[dict]) -> str:
             f"| {_pair(r['physics_mean_cm'], r['physics_max_cm'])} "
             f"| {r['physics_success_pct']:.1f} % | {paper} |"
         )
+    return "\n".join(lines) + "\n"
+
+
+def floor_rows(
+    methods: Iterable[Method] = METHODS, grid: float = 0.5, n_goals: int = 2000, seed: int = 0
+) -> list[dict]:
+    """``BasketThrowFloor-v0``: synthesizers fitted on the floor library (the arm aims
+    sideways), executed in MuJoCo for ``n_goals`` baskets drawn uniformly (seeded) on the
+    floor area. Rows: method, mean / max error (cm), success (%)."""
+    from throw_env.batch import evaluate_movements
+
+    library = floor_library(grid=grid)
+    knots = select_common_knots(library)
+    goals = np.random.default_rng(seed).uniform(
+        (FLOOR_AREA.x_min, FLOOR_AREA.z_min), (FLOOR_AREA.x_max, FLOOR_AREA.z_max), (n_goals, 2)
+    )
+    rows = []
+    for method in methods:
+        batch = method.make(True, knots).fit(library).synthesize_batch(goals)
+        result = evaluate_movements(
+            goals, batch.coefficients, batch.durations, batch.release_phases, knots, layout="floor"
+        )
+        rows.append(
+            {
+                "method": method.name,
+                "n_examples": library.n_examples,
+                "n_test": n_goals,
+                "physics_mean_cm": float(result.error_m.mean() * 100),
+                "physics_max_cm": float(result.error_m.max() * 100),
+                "physics_success_pct": float(result.is_success.mean() * 100),
+            }
+        )
+    return rows
+
+
+def floor_markdown(rows: list[dict]) -> str:
+    """Markdown table of :func:`floor_rows`."""
+    lines = [
+        "| method | examples | PHYSICS avg / max (cm) | PHYSICS success |",
+        "|---|---|---|---|",
+    ]
+    lines += [
+        f"| {r['method']} | {r['n_examples']} "
+        f"| {_pair(r['physics_mean_cm'], r['physics_max_cm'])} "
+        f"| {r['physics_success_pct']:.1f} % |"
+        for r in rows
+    ]
     return "\n".join(lines) + "\n"
 
 

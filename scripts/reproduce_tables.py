@@ -4,12 +4,14 @@
     python scripts/reproduce_tables.py --space cartesian --out docs/results
     python scripts/reproduce_tables.py --space joint --out docs/results
     python scripts/reproduce_tables.py --robot-line --out docs/results
+    python scripts/reproduce_tables.py --floor --out docs/results
 
 writes tables_<space>.csv / .md (every synthesizer, grid and table, with the paper's
 numbers beside its own method; in joint space also PHYSICS columns: the same movements
 executed in MuJoCo) and the figures: error over the area (Fig. 3), the timing function
 (Fig. 4) and the speed profiles (Figs. 2/6). ``--robot-line`` repeats the paper's robot
-experiment (5 examples along a line, Fig. 5) in physics.
+experiment (5 examples along a line, Fig. 5) in physics; ``--floor`` evaluates the
+synthesizers on BasketThrowFloor-v0 (baskets on the floor, the arm aims sideways).
 """
 
 from __future__ import annotations
@@ -27,6 +29,8 @@ from baselines.reproduce import (
     TUNED_KERNEL_SCALE,
     TUNED_NAME,
     evaluate_synthesizer,
+    floor_markdown,
+    floor_rows,
     physics_errors,
     robot_line_markdown,
     robot_line_rows,
@@ -102,10 +106,22 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--out", type=Path, default=Path("results/tables"))
     parser.add_argument("--no-figures", action="store_true", help="tables only")
+    parser.add_argument(
+        "--floor",
+        action="store_true",
+        help="evaluate on BasketThrowFloor-v0 (2000 seeded baskets) instead",
+    )
     args = parser.parse_args(argv)
     if args.robot_line:
         written = robot_line(args.out)
         print("wrote:", *[str(p) for p in written], sep="\n  ")
+        return 0
+    if args.floor:
+        args.out.mkdir(parents=True, exist_ok=True)
+        path = args.out / "floor.md"
+        path.write_text(floor_markdown(floor_rows()))
+        print(path.read_text())
+        print("wrote:", path)
         return 0
     physics = args.physics
     if physics is None:
