@@ -78,25 +78,33 @@ def _solve_chunk(band: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     skewed = as_strided(  # skewed[b, d] = padded[b + d]: the rank-1 update without a copy
         padded, shape=(u, u, n_sys), strides=(padded.strides[0],) * 2 + (padded.strides[1],)
     )
-    for j in range(n):
-        pivot = col[j, 0]
-        if not np.all(pivot > 0.0):
-            bad = int(np.sum(~(pivot > 0.0)))
-            raise ValueError(
-                f"{bad} of {n_sys} weighted normal-equation matrices are not positive definite "
-                "(too few examples carry weight at those goals)"
-            )
-        np.sqrt(pivot, out=pivot)
-        col[j, 1:] /= pivot
-        padded[:u] = col[j, 1:]
-        col[j + 1 : j + u + 1, :u] -= skewed * padded[:u, None, :]
-    b = np.zeros((n + u, rhs.shape[2], n_sys))
+    n_dof = rhs.shape[2]
+    inverse = np.empty((n, n_sys))  # 1 / L[j, j]
+    update = np.empty((u, u, n_sys))
+    with np.errstate(invalid="ignore", divide="ignore"):  # checked once, after the loop
+        for j in range(n):
+            np.sqrt(col[j, 0], out=col[j, 0])
+            np.divide(1.0, col[j, 0], out=inverse[j])
+            np.multiply(col[j, 1:], inverse[j], out=padded[:u])
+            col[j, 1:] = padded[:u]
+            np.multiply(skewed, padded[:u, None, :], out=update)
+            col[j + 1 : j + u + 1, :u] -= update
+    pivots = col[:n, 0]
+    if not np.all(pivots > 0.0):  # NaN (negative pivot) or zero
+        bad = int(np.sum(~np.all(pivots > 0.0, axis=0)))
+        raise ValueError(
+            f"{bad} of {n_sys} weighted normal-equation matrices are not positive definite "
+            "(too few examples carry weight at those goals)"
+        )
+    b = np.zeros((n + u, n_dof, n_sys))
     b[:n] = np.moveaxis(rhs, 0, -1)
+    step = np.empty((u, n_dof, n_sys))
     for j in range(n):  # forward substitution: L y = b
-        b[j] /= col[j, 0]
-        b[j + 1 : j + u + 1] -= col[j, 1:, None, :] * b[j]
+        b[j] *= inverse[j]
+        np.multiply(col[j, 1:, None, :], b[j], out=step)
+        b[j + 1 : j + u + 1] -= step
     b[n:] = 0.0
     for j in range(n - 1, -1, -1):  # back substitution: L^T x = y
         b[j] -= np.einsum("eq,edq->dq", col[j, 1:], b[j + 1 : j + u + 1])
-        b[j] /= col[j, 0]
+        b[j] *= inverse[j]
     return np.moveaxis(b[:n], -1, 0)
