@@ -19,13 +19,14 @@ import numpy as np
 
 from baselines.evaluate import ThrowErrors, ball_release_states, ballistic_errors
 from baselines.interpolation import CoefficientInterpolator, NearestExample
-from synthesis.knots import select_common_knots
-from synthesis.lwr import LWRSynthesizer
+from synthesis.knots import fit_examples, select_common_knots
+from synthesis.lwr import LWRSynthesizer, SynthesisBatch, release_states
 from synthesis.timing import TimingModel
 from throw_env.demos import (
     FLOOR_AREA,
     PAPER_AREA,
     Area,
+    design_timing,
     floor_library,
     library_for_goals,
     make_library,
@@ -218,6 +219,76 @@ ROBOT_LINE_X = (1.37, 1.63, 1.77, 1.98, 2.18)
 ROBOT_LINE_HEIGHT = 0.1
 """Basket height of our robot-line experiment (m): the bottom edge of the paper's area."""
 PAPER_ROBOT_LINE_CM = 3.36
+
+
+def error_budget_rows(
+    grids: Iterable[float] = GRIDS, goals: np.ndarray | None = None
+) -> list[dict]:
+    """Where the Cartesian errors come from, per grid, for the paper's LWR and the tuned one.
+
+    Columns: the examples' own spline fits judged at their own goals (the fit floor); the
+    synthesizer's error on the test goals with its timing model, and with the design's
+    exact T and s_r substituted (the shape alone); the timing model's largest errors in
+    T and in the release time s_r T (ms).
+    """
+    goals = PAPER_AREA.test_grid() if goals is None else goals
+    exact = design_timing(goals)
+    rows = []
+    for grid in grids:
+        library = make_library(grid=grid)
+        knots = select_common_knots(library)
+        fits = fit_examples(library, knots)
+        own = ballistic_errors(
+            *release_states(knots, fits.coefficients, library.durations, library.release_phases),
+            library.goals,
+        ).summary()
+        for method in (METHODS[0], next(m for m in METHODS if m.name == TUNED_NAME)):
+            batch = method.make(True, knots).fit(library).synthesize_batch(goals)
+            total = ballistic_errors(*batch.release_states(), goals).summary()
+            shape_only = SynthesisBatch(
+                knots, batch.coefficients, exact.duration, exact.release_phase
+            )
+            shape = ballistic_errors(*shape_only.release_states(), goals).summary()
+            release_error = batch.durations * batch.release_phases - (
+                exact.duration * exact.release_phase
+            )
+            rows.append(
+                {
+                    "grid_m": grid,
+                    "n_examples": library.n_examples,
+                    "n_knots": len(knots) - 12,
+                    "method": method.name,
+                    "own_fit_mean_cm": own["mean_cm"],
+                    "own_fit_max_cm": own["max_cm"],
+                    "total_mean_cm": total["mean_cm"],
+                    "total_max_cm": total["max_cm"],
+                    "exact_timing_mean_cm": shape["mean_cm"],
+                    "exact_timing_max_cm": shape["max_cm"],
+                    "duration_error_max_ms": float(
+                        np.abs(batch.durations - exact.duration).max() * 1e3
+                    ),
+                    "release_time_error_max_ms": float(np.abs(release_error).max() * 1e3),
+                }
+            )
+    return rows
+
+
+def error_budget_markdown(rows: list[dict]) -> str:
+    """Markdown table of :func:`error_budget_rows` (cm, ms)."""
+    lines = [
+        "| grid | method | examples' own fits avg / max (cm) | synthesized avg / max (cm) "
+        "| with exact timing avg / max (cm) | max timing error T / t_r (ms) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['grid_m']} m ({r['n_examples']} ex., {r['n_knots']} knots) | {r['method']} "
+            f"| {_pair(r['own_fit_mean_cm'], r['own_fit_max_cm'])} "
+            f"| {_pair(r['total_mean_cm'], r['total_max_cm'])} "
+            f"| {_pair(r['exact_timing_mean_cm'], r['exact_timing_max_cm'])} "
+            f"| {r['duration_error_max_ms']:.2f} / {r['release_time_error_max_ms']:.2f} |"
+        )
+    return "\n".join(lines) + "\n"
 
 
 def robot_line_rows(

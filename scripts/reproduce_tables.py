@@ -28,6 +28,8 @@ from baselines.reproduce import (
     ROBOT_LINE_X,
     TUNED_KERNEL_SCALE,
     TUNED_NAME,
+    error_budget_markdown,
+    error_budget_rows,
     evaluate_synthesizer,
     floor_markdown,
     floor_rows,
@@ -136,6 +138,11 @@ def main(argv: list[str] | None = None) -> int:
     rows = table_rows(args.space, grids=args.grids, progress=progress, physics=physics)
     bar.close()
     written = list(write_rows(rows, args.out, f"tables_{args.space}"))
+    if args.space == "cartesian":
+        budget = args.out / "error_budget.md"
+        budget.write_text(error_budget_markdown(error_budget_rows(args.grids)))
+        print(budget.read_text())
+        written.append(budget)
     if not args.no_figures:
         written += figures(args.space, args.out)
     print((args.out / f"tables_{args.space}.md").read_text())

@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -430,6 +431,36 @@ def _check_rate(rate: float) -> float:
     return rate
 
 
+class DesignTiming(NamedTuple):
+    """Timing of designed throws, each (...,): release arc angle (rad), release speed (m/s),
+    duration T (s) and release phase s_r."""
+
+    release_angle: np.ndarray
+    release_speed: np.ndarray
+    duration: np.ndarray
+    release_phase: np.ndarray
+
+
+def design_timing(goals: np.ndarray) -> DesignTiming:
+    """The exact duration T and release phase s_r of the designed throws for goals (..., 2)
+    (x, z) (m), vectorized: the ground truth that a timing model (Eqs. 10-11) estimates.
+
+    Raises:
+        ValueError: for goals the design cannot reach.
+    """
+    g = _goals_array(goals)
+    phi_r = release_angles(g)
+    if np.any(phi_r <= ARC_START) or np.any(phi_r + FOLLOW_THROUGH >= np.pi):
+        raise ValueError(f"some goals need a release angle outside the arc "
+                         f"({ARC_START:.3f}, {np.pi - FOLLOW_THROUGH:.3f}) rad")
+    release_pos = _to_xyz(_arc_point(phi_r))
+    speed = np.linalg.norm(release_velocity(release_pos, _to_xyz(g), ENTRY_ANGLE), axis=-1)
+    sigma_r = _PRE_ARC + ARC_RADIUS * (phi_r - ARC_START)
+    sigma_f = ARC_RADIUS * FOLLOW_THROUGH
+    return DesignTiming(phi_r, speed, 2.0 * (sigma_r + sigma_f) / speed,
+                        sigma_r / (sigma_r + sigma_f))
+
+
 def design_throw(goal_xz: np.ndarray, rate: float = 500.0) -> ThrowDesign:
     """Design the example throw for the basket rim centre ``goal_xz`` = (x, z) (m).
 
@@ -448,19 +479,16 @@ def design_throw(goal_xz: np.ndarray, rate: float = 500.0) -> ThrowDesign:
     if goal.shape != (2,):
         raise ValueError(f"goal_xz must have shape (2,), got {goal.shape}")
     rate = _check_rate(rate)
-    phi_r = float(release_angles(goal))
-    if phi_r <= ARC_START or phi_r + FOLLOW_THROUGH >= np.pi:
-        raise ValueError(f"goal {tuple(goal)} needs a release angle {phi_r:.3f} rad outside "
-                         f"the arc ({ARC_START:.3f}, {np.pi - FOLLOW_THROUGH:.3f}) rad")
+    timing = design_timing(goal)
+    phi_r, speed = float(timing.release_angle), float(timing.release_speed)
     goal_xyz = _to_xyz(goal)
     release_pos = _to_xyz(_arc_point(np.array(phi_r)))
     release_vel = release_velocity(release_pos, goal_xyz, ENTRY_ANGLE)
-    speed = float(np.linalg.norm(release_vel))
     sigma_r = _PRE_ARC + ARC_RADIUS * (phi_r - ARC_START)
     sigma_f = ARC_RADIUS * FOLLOW_THROUGH
     t_a = 2.0 * sigma_r / speed
     t_d = 2.0 * sigma_f / speed
-    duration = t_a + t_d
+    duration = float(timing.duration)
     n = math.ceil(duration * rate) + 1
     times = np.linspace(0.0, duration, n)
     sigma, sigma_dot, sigma_ddot = _profile(times, speed, t_a, t_d, sigma_r)

@@ -52,3 +52,15 @@ def test_robot_line_runs_in_physics_and_flags_unusable_methods():
     # a narrow locally linear kernel has goals with a single weighted example on this line
     assert "cannot synthesize" in tuned["note"]
     assert set(errors) == {paper["method"]}
+
+
+def test_error_budget_separates_fit_floor_timing_and_shape():
+    from baselines.reproduce import error_budget_rows
+
+    goals = demos.PAPER_AREA.grid(0.1)
+    paper, tuned = error_budget_rows(grids=[0.5], goals=goals)
+    # the examples' own fits are far more accurate than any synthesis between them
+    assert paper["own_fit_mean_cm"] < 0.1 < paper["total_mean_cm"]
+    assert tuned["total_mean_cm"] < paper["total_mean_cm"]
+    # both synthesizers share the library's timing model
+    assert paper["duration_error_max_ms"] == tuned["duration_error_max_ms"]

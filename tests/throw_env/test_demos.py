@@ -239,3 +239,12 @@ def test_make_library_is_fast() -> None:
     start = time.perf_counter()
     demos.make_library(grid=0.25)
     assert time.perf_counter() - start < 2.0
+
+
+def test_design_timing_matches_the_designed_throws():
+    goals = np.array([[1.2, 0.1], [3.3, 1.7], [5.2, 2.1]])
+    timing = demos.design_timing(goals)
+    for goal, duration, phase in zip(goals, timing.duration, timing.release_phase, strict=True):
+        design = demos.design_throw(goal)
+        assert duration == pytest.approx(design.duration, rel=1e-14)
+        assert phase == pytest.approx(design.release_phase, rel=1e-14)
