@@ -16,15 +16,23 @@ Training follows RL Zoo conventions: one YAML file of hyperparameters per algori
 ``EvalCallback`` on a fixed set of evaluation baskets (``eval/success_rate``,
 ``eval/mean_error_cm``, best model kept), ``CheckpointCallback``, TensorBoard logs, a
 progress bar, and ``resume=True`` from the last checkpoint.
+
+The shipped agent (``load()``; ``baselines/agents/ppo_basket_throw.{zip,json}`` and
+``_curve.csv``) is PPO inside :class:`LibraryBox`, made on a 2-core CPU machine in 1583 s by
+``python scripts/train_rl.py --algo ppo --timesteps 300000 --seed 0
+--out results/agents/ppo_narrow_s0`` and exported (its best evaluated model, after
+290,000 of the 301,056 throws) with :func:`export_agent`.
 """
 
 from __future__ import annotations
 
 import json
+import pickle
 import platform
 import re
 import shutil
 import time
+import zipfile
 from dataclasses import dataclass, field
 from functools import lru_cache
 from importlib import resources
@@ -43,12 +51,15 @@ __all__ = [
     "LibraryBox",
     "ThrowAgent",
     "eval_baskets",
+    "export_agent",
     "library_box",
     "load",
     "load_hyperparams",
     "make_env",
+    "read_curve",
     "shipped_agent_path",
     "train",
+    "write_curve",
 ]
 
 ENV_ID = "BasketThrow-v0"
@@ -57,8 +68,8 @@ CHECKPOINT_PREFIX = "rl_model"
 DEFAULT_MARGIN = 0.1
 """Relative margin of :class:`LibraryBox`: the box is widened by this fraction of the
 library's range on each side."""
-DEFAULT_MIN_HALF_WIDTH = 0.02
-"""Absolute margin of :class:`LibraryBox` in the env's normalized action units (1 % of a
+DEFAULT_MIN_HALF_WIDTH = 0.002
+"""Absolute margin of :class:`LibraryBox` in the env's normalized action units (0.1 % of a
 joint's range): coefficients that are equal in every example can still move a little."""
 N_EVAL_BASKETS = 200
 EVAL_SEED = 12345
@@ -310,14 +321,21 @@ class TrainResult:
     metadata: dict[str, Any] = field(default_factory=dict)
 
 
-def latest_checkpoint(out: str | Path) -> Path | None:
-    """The checkpoint with most timesteps in ``out/checkpoints`` (None if there is none)."""
-    best, best_steps = None, -1
+def checkpoints(out: str | Path) -> list[Path]:
+    """Complete model checkpoints in ``out/checkpoints``, most timesteps first (a file cut
+    short by a kill while it was being written is not a readable zip and is left out)."""
+    found = []
     for p in (Path(out) / "checkpoints").glob(f"{CHECKPOINT_PREFIX}_*_steps.zip"):
         m = re.fullmatch(rf"{CHECKPOINT_PREFIX}_(\d+)_steps\.zip", p.name)
-        if m and int(m.group(1)) > best_steps:
-            best, best_steps = p, int(m.group(1))
-    return best
+        if m and zipfile.is_zipfile(p):
+            found.append((int(m.group(1)), p))
+    return [p for _, p in sorted(found, reverse=True)]
+
+
+def latest_checkpoint(out: str | Path) -> Path | None:
+    """The complete checkpoint with most timesteps in ``out/checkpoints`` (None if none)."""
+    found = checkpoints(out)
+    return found[0] if found else None
 
 
 def train(algo: str = "ppo", total_timesteps: int | None = None, seed: int = 0,
@@ -338,7 +356,10 @@ def train(algo: str = "ppo", total_timesteps: int | None = None, seed: int = 0,
     Args:
         algo: ``"ppo"``, ``"sac"`` or ``"td3"``.
         total_timesteps: env throws in all (default: the YAML file's ``n_timesteps``).
-        seed: seed of the agent and of the training envs (env i gets ``seed + i``).
+        seed: seed of the agent and of the training envs (env i gets ``seed + i``; a
+            resumed run ``seed + i + throws done``). Same seed, same run (a resumed run
+            is not bitwise the uninterrupted one: the optimizer's and samplers' RNG
+            states are not in the checkpoint).
         out: output folder.
         n_envs: parallel envs (default: the YAML file's ``n_envs``).
         narrow: use :class:`LibraryBox` (default: whether the YAML lists it in ``env_wrapper``).
@@ -382,8 +403,14 @@ def train(algo: str = "ppo", total_timesteps: int | None = None, seed: int = 0,
                        box_kwargs["min_half_width"]) if narrow else None)
     t_start = time.perf_counter()
 
-    env = make_env(n_envs, seed, narrow=narrow, subproc=subproc, box=box,
-                   monitor_dir=str(out / "monitor"))
+    resumed_from = latest_checkpoint(out) if resume else None
+    if resume and resumed_from is None:
+        print(f"--resume: no checkpoint under {out / 'checkpoints'}; starting afresh")
+    start = 0 if resumed_from is None else int(resumed_from.stem.split("_")[-2])
+    # A resumed run draws new baskets (env seeds shifted by the throws done) and keeps the
+    # earlier Monitor logs (one folder per start).
+    env = make_env(n_envs, seed + start, narrow=narrow, subproc=subproc, box=box,
+                   monitor_dir=str(out / "monitor" / f"from_{start}"))
     baskets = eval_baskets(n_eval_baskets)
     eval_env = make_env(1, EVAL_SEED, narrow=narrow, subproc=False, baskets=baskets, box=box)
     cls = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
@@ -391,9 +418,6 @@ def train(algo: str = "ppo", total_timesteps: int | None = None, seed: int = 0,
     kw.update(overrides or {})
     off_policy = algo in ("sac", "td3")
 
-    resumed_from = latest_checkpoint(out) if resume else None
-    if resume and resumed_from is None:
-        print(f"--resume: no checkpoint under {out / 'checkpoints'}; starting afresh")
     prev_eval: dict[str, np.ndarray] | None = None
     if resumed_from is not None:
         model = cls.load(resumed_from, env=env, device="cpu",
@@ -402,13 +426,21 @@ def train(algo: str = "ppo", total_timesteps: int | None = None, seed: int = 0,
             resumed_from.name.replace("_steps.zip", "_steps.pkl").replace(
                 CHECKPOINT_PREFIX, f"{CHECKPOINT_PREFIX}_replay_buffer"))
         if off_policy and buffer.exists():
-            model.load_replay_buffer(buffer)
+            try:
+                model.load_replay_buffer(buffer)
+            except (EOFError, OSError, ValueError, pickle.UnpicklingError) as exc:
+                # killed while the buffer was written: the policy is intact, the data not
+                print(f"replay buffer {buffer} is unreadable ({exc}); resuming without it")
         if (out / "evaluations.npz").exists():
             prev_eval = dict(np.load(out / "evaluations.npz"))
         print(f"resuming from {resumed_from} at {model.num_timesteps} throws")
     else:
         model = cls(hp.get("policy", "MlpPolicy"), env, device="cpu", verbose=verbose,
                     tensorboard_log=str(out / "tb"), **kw)
+    # Saved inside every zip (checkpoints, best and final model): how to map the model's
+    # actions onto the env's own action box, even where agent.json is not installed.
+    model.basket_throw = {"algo": algo, "seed": int(seed), "narrow": narrow,
+                          "box": box_kwargs if narrow else None}
     torch.set_num_threads(1)
 
     class ErrorLogger(BaseCallback):
@@ -437,9 +469,12 @@ def train(algo: str = "ppo", total_timesteps: int | None = None, seed: int = 0,
     ckpt_cb = CheckpointCallback(max(1, checkpoint_freq // n_envs), str(out / "checkpoints"),
                                  name_prefix=CHECKPOINT_PREFIX,
                                  save_replay_buffer=off_policy, verbose=verbose)
+    # Count callback calls from the run's start, so that evaluations and checkpoints of a
+    # resumed run fall on the same throw counts as an uninterrupted one.
+    eval_cb.n_calls = ckpt_cb.n_calls = model.num_timesteps // n_envs
     # Log by throws: off-policy log_interval counts episodes (= throws), PPO's rollouts.
     if off_policy:
-        log_interval = int(hp.get("log_interval", 1000))
+        log_interval = 1000  # episodes = throws
     else:
         log_interval = 1
     remaining = total - model.num_timesteps
@@ -530,16 +565,104 @@ def load(path: str | Path | None = None, algo: str | None = None) -> ThrowAgent:
                                                       "with scripts/train_rl.py)"
                                                       if path is None else ""))
     meta: dict[str, Any] = {}
-    for name in (p.with_suffix(".json").name, "agent.json", "train_meta.json"):
-        if (p.parent / name).exists():
-            meta = json.loads((p.parent / name).read_text())
+    candidates = [p.with_suffix(".json"), p.parent / "agent.json", p.parent / "train_meta.json"]
+    if p.parent.name == "checkpoints":
+        candidates.append(p.parent.parent / "train_meta.json")
+    for c in candidates:
+        if c.exists():
+            meta = json.loads(c.read_text())
             break
+    if not meta.get("curve") and (p.parent / "evaluations.npz").exists():
+        meta["curve"] = read_curve(p.parent / "evaluations.npz")
+    if algo is None and "algo" not in meta:
+        import zipfile
+
+        with zipfile.ZipFile(p) as z:
+            policy_class = json.loads(z.read("data")).get("policy_class", {})
+        text = json.dumps(policy_class)
+        algo = ("sac" if "sac.policies" in text else "td3" if "td3.policies" in text
+                else "ppo")
     a = _check_algo(algo or meta.get("algo", "ppo"))
     cls = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[a]
     model = cls.load(p, device="cpu")
+    inside = getattr(model, "basket_throw", None)
+    if isinstance(inside, dict):
+        meta = {**inside, **meta} if meta else dict(inside)
+    if "narrow" not in meta:
+        import warnings
+
+        warnings.warn(f"{p}: no metadata (train_meta.json / agent json / saved attribute) "
+                      f"says whether the agent acted inside LibraryBox; assuming the raw "
+                      f"action box", stacklevel=2)
     box = None
     if meta.get("narrow"):
         b = meta.get("box") or {}
         box = library_box(None, b.get("grid", 0.5), b.get("margin", DEFAULT_MARGIN),
                           b.get("min_half_width", DEFAULT_MIN_HALF_WIDTH))
     return ThrowAgent(model, meta, box)
+
+
+def read_curve(evaluations: str | Path) -> list[dict[str, float]]:
+    """Rows (timesteps = env throws, mean/median/max error (cm), success rate) of an
+    ``evaluations.npz`` written by :func:`train`'s ``EvalCallback`` ([] if there is none)."""
+    if not Path(evaluations).exists():
+        return []
+    d = np.load(evaluations)
+    rows = []
+    for i, ts in enumerate(d["timesteps"]):
+        err = -np.asarray(d["results"][i], dtype=float) * 100.0
+        succ = d["successes"][i] if "successes" in d and len(d["successes"]) > i else []
+        rows.append({"timesteps": int(ts), "mean_error_cm": float(err.mean()),
+                     "median_error_cm": float(np.median(err)),
+                     "max_error_cm": float(err.max()),
+                     "success_rate": float(np.mean(succ)) if len(succ) else float("nan")})
+    return rows
+
+
+def write_curve(evaluations: str | Path, path: str | Path) -> list[dict[str, float]]:
+    """Write :func:`read_curve`'s rows as a CSV at ``path``; return them."""
+    import csv
+
+    rows = read_curve(evaluations) if Path(evaluations).exists() else []
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=["timesteps", "mean_error_cm", "median_error_cm",
+                                          "max_error_cm", "success_rate"])
+        w.writeheader()
+        w.writerows(rows)
+    return rows
+
+
+def export_agent(run_dir: str | Path, dest_dir: str | Path | None = None,
+                 name: str = "ppo_basket_throw", model: str = "best_model.zip") -> Path:
+    """Copy a training run's model into ``dest_dir`` (default: the package's agents folder)
+    as ``<name>.zip`` with ``<name>.json`` (how it was made, its learning curve) and
+    ``<name>_curve.csv``; return the zip's path.
+
+    ``total_timesteps`` in the JSON is the whole training budget (env throws);
+    ``best_model_timesteps`` the throws after which the exported (best evaluated) model
+    was saved.
+    """
+    import stable_baselines3 as sb3
+
+    run_dir = Path(run_dir)
+    dest = Path(dest_dir) if dest_dir is not None else shipped_agent_path().parent
+    dest.mkdir(parents=True, exist_ok=True)
+    meta = json.loads((run_dir / "train_meta.json").read_text())
+    cls = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[_check_algo(meta["algo"])]
+    loaded = cls.load(run_dir / model, device="cpu")
+    curve = read_curve(run_dir / "evaluations.npz")
+    meta.update({"best_model_timesteps": int(loaded.num_timesteps), "curve": curve,
+                 "exported_from": str(run_dir / model),
+                 "curve_note": ("mean/median/max error (cm) and success rate of the "
+                                "deterministic policy on the fixed training-evaluation "
+                                "baskets (baselines.sb3.eval_baskets) vs env throws")})
+    zip_path = dest / f"{name}.zip"
+    loaded.basket_throw = {"algo": meta["algo"], "seed": meta["seed"],
+                           "narrow": meta["narrow"], "box": meta.get("box"),
+                           "total_timesteps": meta["total_timesteps"],
+                           "best_model_timesteps": int(loaded.num_timesteps),
+                           "command": meta.get("command")}
+    loaded.save(zip_path)
+    (dest / f"{name}.json").write_text(json.dumps(meta, indent=2))
+    write_curve(run_dir / "evaluations.npz", dest / f"{name}_curve.csv")
+    return zip_path

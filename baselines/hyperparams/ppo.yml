@@ -1,13 +1,16 @@
 # PPO on BasketThrow-v0, RL Zoo format:
 #   python -m rl_zoo3.train --algo ppo --env BasketThrow-v0 --gym-packages throw_env \
-#       --conf-file baselines/hyperparams/ppo.yml
+#       --conf-file baselines/hyperparams/ppo.yml --env-kwargs render_mode:None
+# (SB3's make_vec_env defaults to render_mode="rgb_array", which would render every throw.)
+# The shipped agent was trained with these values by
+#   python scripts/train_rl.py --algo ppo --timesteps 300000 --seed 0 --out results/agents/ppo_narrow_s0
 # One episode = one throw, so gamma / gae_lambda do not matter (the advantage is the
 # reward minus the value of the basket). The LibraryBox wrapper narrows the 338-dim action
 # box to the region the 45 examples span (prior knowledge from the examples); remove the
 # env_wrapper entry (or pass --no-narrow to scripts/train_rl.py) for the raw action box.
 BasketThrow-v0:
   n_envs: 2
-  n_timesteps: !!float 4e5
+  n_timesteps: !!float 3e5
   policy: 'MlpPolicy'
   env_wrapper:
     - baselines.sb3.LibraryBox:

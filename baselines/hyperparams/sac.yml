@@ -17,5 +17,4 @@ BasketThrow-v0:
   gradient_steps: 1
   ent_coef: 'auto_0.01'
   target_entropy: -338.0
-  log_interval: 1000
   policy_kwargs: "dict(log_std_init=-2.0, net_arch=[256, 256])"

@@ -17,5 +17,4 @@ BasketThrow-v0:
   gamma: 0.0
   train_freq: 2
   gradient_steps: 1
-  log_interval: 1000
   policy_kwargs: "dict(net_arch=[256, 256])"
