@@ -11,7 +11,6 @@ are placed.
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -104,38 +103,6 @@ class _StackedSamples:
         )
 
 
-class _ParallelFits:
-    """The examples split in two halves, fitted on two threads (numpy releases the GIL)."""
-
-    def __init__(self, library: MovementLibrary) -> None:
-        halves = np.array_split(np.arange(library.n_examples), 2 if library.n_examples > 1 else 1)
-        self.parts = [_StackedSamples(library, idx) for idx in halves]
-        self.phases = np.concatenate([part.phases for part in self.parts])
-
-    def _each(self, method: str, *args) -> list:
-        with ThreadPoolExecutor(max_workers=len(self.parts)) as pool:
-            return list(pool.map(lambda part: getattr(part, method)(*args), self.parts))
-
-    def set_knots(self, knots: np.ndarray) -> None:
-        """Use ``knots`` from now on (a full rebuild)."""
-        self._each("set_knots", knots)
-
-    def insert_knot(self, knot: float) -> None:
-        """Insert one interior knot (an incremental update)."""
-        self._each("insert_knot", knot)
-
-    def fit(self) -> ExampleFits:
-        """Fit every example on the current knots."""
-        fits = self._each("fit")
-        return ExampleFits(
-            knots=fits[0].knots,
-            coefficients=np.concatenate([f.coefficients for f in fits]),
-            max_errors=np.concatenate([f.max_errors for f in fits]),
-            worst_phases=np.concatenate([f.worst_phases for f in fits]),
-            errors=[e for f in fits for e in f.errors],
-        )
-
-
 def _end_conditions(library: MovementLibrary, i: int) -> np.ndarray:
     """(6, D) position, d/ds and d2/ds2 of example ``i`` at s = 0, then at s = 1."""
     t, p = library.times[i], library.trajectories[i]
@@ -158,7 +125,7 @@ def _end_derivative(t: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def fit_examples(library: MovementLibrary, knots: np.ndarray) -> ExampleFits:
     """Fit every example of ``library`` on ``knots`` with pinned end conditions."""
-    samples = _ParallelFits(library)
+    samples = _StackedSamples(library, np.arange(library.n_examples))
     samples.set_knots(validate_knots(knots))
     return samples.fit()
 
@@ -184,7 +151,7 @@ def select_common_knots(
     """
     if not tol > 0 or not min_gap > 0 or max_knots < 0:
         raise ValueError("tol and min_gap must be positive and max_knots non-negative")
-    samples = _ParallelFits(library)
+    samples = _StackedSamples(library, np.arange(library.n_examples))
     samples.set_knots(clamped_knots())
     n_interior = 0
     while True:
