@@ -275,19 +275,34 @@ def error_budget_rows(
 
 def error_budget_markdown(rows: list[dict]) -> str:
     """Markdown table of :func:`error_budget_rows` (cm, ms)."""
-    lines = [
-        "| grid | method | examples' own fits avg / max (cm) | synthesized avg / max (cm) "
-        "| with exact timing avg / max (cm) | max timing error T / t_r (ms) |",
-        "|---|---|---|---|---|---|",
+    header = [
+        "grid",
+        "method",
+        "examples' own fits avg / max (cm)",
+        "synthesized avg / max (cm)",
+        "with exact timing avg / max (cm)",
+        "max timing error T / t_r (ms)",
     ]
-    for r in rows:
-        lines.append(
-            f"| {r['grid_m']} m ({r['n_examples']} ex., {r['n_knots']} knots) | {r['method']} "
-            f"| {_pair(r['own_fit_mean_cm'], r['own_fit_max_cm'])} "
-            f"| {_pair(r['total_mean_cm'], r['total_max_cm'])} "
-            f"| {_pair(r['exact_timing_mean_cm'], r['exact_timing_max_cm'])} "
-            f"| {r['duration_error_max_ms']:.2f} / {r['release_time_error_max_ms']:.2f} |"
-        )
+    return _markdown(
+        header,
+        [
+            [
+                f"{r['grid_m']} m ({r['n_examples']} ex., {r['n_knots']} knots)",
+                r["method"],
+                _pair(r["own_fit_mean_cm"], r["own_fit_max_cm"]),
+                _pair(r["total_mean_cm"], r["total_max_cm"]),
+                _pair(r["exact_timing_mean_cm"], r["exact_timing_max_cm"]),
+                f"{r['duration_error_max_ms']:.2f} / {r['release_time_error_max_ms']:.2f}",
+            ]
+            for r in rows
+        ],
+    )
+
+
+def _markdown(header: list[str], rows: list[list[str]]) -> str:
+    """A markdown table."""
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
     return "\n".join(lines) + "\n"
 
 
@@ -341,22 +356,29 @@ def robot_line_rows(
 
 def robot_line_markdown(rows: list[dict]) -> str:
     """Markdown table of :func:`robot_line_rows` (errors in cm)."""
-    lines = [
-        "| method | ideal avg / max (cm) | PHYSICS avg / max (cm) | PHYSICS success "
-        "| paper (robot) avg |",
-        "|---|---|---|---|---|",
+    header = [
+        "method",
+        "ideal avg / max (cm)",
+        "PHYSICS avg / max (cm)",
+        "PHYSICS success",
+        "paper (robot) avg",
     ]
+    cells = []
     for r in rows:
         if r.get("note"):
-            lines.append(f"| {r['method']} | {r['note']} | | | |")
+            cells.append([r["method"], r["note"], "", "", ""])
             continue
         paper = "" if r["paper_mean_cm"] is None else f"{r['paper_mean_cm']:.2f}"
-        lines.append(
-            f"| {r['method']} | {_pair(r['ideal_mean_cm'], r['ideal_max_cm'])} "
-            f"| {_pair(r['physics_mean_cm'], r['physics_max_cm'])} "
-            f"| {r['physics_success_pct']:.1f} % | {paper} |"
+        cells.append(
+            [
+                r["method"],
+                _pair(r["ideal_mean_cm"], r["ideal_max_cm"]),
+                _pair(r["physics_mean_cm"], r["physics_max_cm"]),
+                f"{r['physics_success_pct']:.1f} %",
+                paper,
+            ]
         )
-    return "\n".join(lines) + "\n"
+    return _markdown(header, cells)
 
 
 def floor_rows(
@@ -393,17 +415,19 @@ def floor_rows(
 
 def floor_markdown(rows: list[dict]) -> str:
     """Markdown table of :func:`floor_rows`."""
-    lines = [
-        "| method | examples | PHYSICS avg / max (cm) | PHYSICS success |",
-        "|---|---|---|---|",
-    ]
-    lines += [
-        f"| {r['method']} | {r['n_examples']} "
-        f"| {_pair(r['physics_mean_cm'], r['physics_max_cm'])} "
-        f"| {r['physics_success_pct']:.1f} % |"
-        for r in rows
-    ]
-    return "\n".join(lines) + "\n"
+    header = ["method", "examples", "PHYSICS avg / max (cm)", "PHYSICS success"]
+    return _markdown(
+        header,
+        [
+            [
+                r["method"],
+                str(r["n_examples"]),
+                _pair(r["physics_mean_cm"], r["physics_max_cm"]),
+                f"{r['physics_success_pct']:.1f} %",
+            ]
+            for r in rows
+        ],
+    )
 
 
 def _arm():
