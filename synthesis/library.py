@@ -176,7 +176,7 @@ class MovementLibrary:
         fourth-order finite differences of the positions when none are stored."""
         if self.velocities is not None:
             return self.velocities[i]
-        return _finite_difference(self.times[i], self.trajectories[i])
+        return finite_difference(self.times[i], self.trajectories[i])
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the library to ``path`` (``.npz``, no pickle) atomically; return the path."""
@@ -272,7 +272,7 @@ class MovementLibrary:
             raise LibraryFormatError(f"{path}: invalid data: {exc}") from None
 
 
-def _finite_difference(t: np.ndarray, p: np.ndarray) -> np.ndarray:
+def finite_difference(t: np.ndarray, p: np.ndarray) -> np.ndarray:
     """Derivative of samples ``p`` (n, D) at times ``t`` (n,) by local quartic interpolation
     (five-point stencils, exact for polynomials of degree four, also at the ends)."""
     n = len(t)

@@ -694,7 +694,7 @@ def joint_library(
             0.1 mm or only outside the joint limits.
     """
     # Imported here so that the throw designer itself stays free of MuJoCo.
-    from synthesis.library import _finite_difference
+    from synthesis.library import finite_difference
     from throw_env.arm import JOINT_NAMES, Arm
 
     if cartesian.space != "cartesian" or tuple(cartesian.dof_names) != ("x", "y", "z"):
@@ -723,7 +723,7 @@ def joint_library(
         margin = float(np.min(np.minimum(q - arm.lower, arm.upper - q)))
         if margin < 0.0:
             raise ValueError(f"example {i}: a joint leaves its limits")
-        qd = _finite_difference(cartesian.times[i], q)
+        qd = finite_difference(cartesian.times[i], q)
         jac = np.stack([arm.ball_jacobian(x) for x in q])  # (n, 3, 7)
         v = cartesian.sample_velocities(i)
         task_err = v - np.einsum("nij,nj->ni", jac, qd)
