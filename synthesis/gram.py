@@ -18,6 +18,8 @@ from scipy.interpolate import BSpline
 from synthesis.bspline import DEGREE, basis_count
 
 WIDTH = DEGREE + 1
+_UPPER = np.triu_indices(WIDTH)
+"""(a, b) with a <= b: the stored entries of each run's symmetric WIDTH x WIDTH sum."""
 
 
 @dataclass(frozen=True)
@@ -84,17 +86,24 @@ class StackedDesign:
         return design, changed, part
 
     def segment_sums(self, targets: np.ndarray) -> SegmentSums:
-        """Sums of ``a_j a_j^T`` and ``a_j p_j^T`` over each run of rows that share an example
-        and a knot interval (rows must be sorted by example, then phase); targets (n, D)."""
+        """Sums of ``a_j a_j^T`` (upper triangle) and ``a_j p_j^T`` over each run of rows that
+        share an example and a knot interval (rows sorted by example, then phase); targets
+        (n, D)."""
         key = self.owner * self.n_basis + self.first
         starts = np.r_[0, np.flatnonzero(np.diff(key)) + 1] if len(key) else np.zeros(0, int)
         n_rows = len(self.values)
-        outer = np.einsum("ni,nj->nij", self.values, self.values).reshape(n_rows, -1)
-        cross = np.einsum("ni,nd->nid", self.values, targets).reshape(n_rows, -1)
+        # Rows as the last axis: the products and the run sums (reduceat) are contiguous.
+        columns = np.ascontiguousarray(self.values.T)  # (WIDTH, n)
+        outer = np.empty((len(_UPPER[0]), n_rows))
+        k = 0
+        for a in range(WIDTH):
+            np.multiply(columns[a], columns[a:], out=outer[k : k + WIDTH - a])
+            k += WIDTH - a
+        cross = (columns[:, None, :] * np.ascontiguousarray(targets.T)).reshape(-1, n_rows)
         if n_rows:
-            outer = np.add.reduceat(outer, starts, axis=0)
-            cross = np.add.reduceat(cross, starts, axis=0)
-        return SegmentSums(self.owner[starts], self.first[starts], outer, cross)
+            outer = np.add.reduceat(outer, starts, axis=1)
+            cross = np.add.reduceat(cross, starts, axis=1)
+        return SegmentSums(self.owner[starts], self.first[starts], outer.T, cross.T)
 
     def normal_equations(self, targets: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per-example ``A_i^T A_i`` (K, N, N) and ``A_i^T P_i`` (K, N, D) for targets (n, D)."""
@@ -118,7 +127,7 @@ class SegmentSums:
     Attributes:
         owner: (S,) example of each run.
         first: (S,) first active basis function of each run.
-        outer: (S, WIDTH * WIDTH) sum of the rows' outer products.
+        outer: (S, 21) upper triangle (``_UPPER`` order) of the rows' summed outer products.
         cross: (S, WIDTH * D) sum of the rows' products with their targets.
     """
 
@@ -130,11 +139,21 @@ class SegmentSums:
     def assemble(self, n_examples: int, n_basis: int) -> tuple[np.ndarray, np.ndarray]:
         """Per-example Gram matrices (K, N, N) and right-hand sides (K, N, D)."""
         n_dof = self.cross.shape[1] // WIDTH
-        rows = self.first[:, None] + np.arange(WIDTH)  # (S, WIDTH)
-        base = self.owner[:, None] * n_basis + rows
-        gram_index = (base[:, :, None] * n_basis + rows[:, None, :]).ravel()
-        gram = np.bincount(gram_index, self.outer.ravel(), minlength=n_examples * n_basis**2)
-        rhs_index = (base[:, :, None] * n_dof + np.arange(n_dof)).ravel()
+        upper_a, upper_b = _UPPER
+        base = (self.owner * n_basis + self.first)[:, None]  # (S, 1)
+        row = base + upper_a  # (S, 21): global row of entry (a, b)
+        col = self.first[:, None] + upper_b
+        off = upper_a != upper_b
+        gram_index = np.concatenate(
+            [
+                (row * n_basis + col).ravel(),  # (a, b)
+                ((base + upper_b[off]) * n_basis + self.first[:, None] + upper_a[off]).ravel(),
+            ]
+        )
+        weights = np.concatenate([self.outer.ravel(), self.outer[:, off].ravel()])
+        gram = np.bincount(gram_index, weights, minlength=n_examples * n_basis**2)
+        rhs_rows = base + np.arange(WIDTH)
+        rhs_index = (rhs_rows[:, :, None] * n_dof + np.arange(n_dof)).ravel()
         rhs = np.bincount(rhs_index, self.cross.ravel(), minlength=n_examples * n_basis * n_dof)
         return (
             gram.reshape(n_examples, n_basis, n_basis),
