@@ -14,8 +14,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.interpolate import BSpline
 
-from synthesis.bspline import basis_count, clamped_knots, design_matrix, validate_knots
+from synthesis.bspline import DEGREE, basis_count, clamped_knots, validate_knots
 from synthesis.gram import StackedDesign
 from synthesis.library import MovementLibrary
 
@@ -82,9 +83,9 @@ class _StackedSamples:
         # first two derivatives at an end involve only the three outermost coefficients).
         ends = np.r_[np.arange(n_end), np.arange(n_basis - n_end, n_basis)]
         inner = np.arange(n_end, n_basis - n_end)
+        basis = BSpline(knots, np.eye(n_basis), DEGREE)  # basis values = identity coefficients
         constraint = np.concatenate(
-            [design_matrix([0.0], knots, nu).toarray() for nu in END_ORDERS]
-            + [design_matrix([1.0], knots, nu).toarray() for nu in END_ORDERS]
+            [basis(np.array([end]), nu) for end in (0.0, 1.0) for nu in END_ORDERS]
         )[:, ends]
         coef = np.zeros((self.n_examples, n_basis, self.positions.shape[1]))
         coef[:, ends] = np.linalg.solve(constraint, self.end_values)
