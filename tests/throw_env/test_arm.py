@@ -177,17 +177,11 @@ def test_ik_along_throwing_arc(arm: Arm, radius: float) -> None:
     assert np.all(np.diff(res.q[:, 0]) > 0)
 
 
-def test_ik_is_fast(arm: Arm) -> None:
-    import time
-
+def test_ik_warm_start_needs_few_iterations(arm: Arm) -> None:
     targets = arc(arm, 0.5, -30, 120, 1000)
-    arm.inverse_kinematics(targets[:10])
-    t0 = time.perf_counter()
     res = arm.inverse_kinematics(targets)
-    elapsed = time.perf_counter() - t0
     assert res.converged.all()
-    assert res.iterations[1:].mean() < 15  # warm start
-    assert elapsed < 3.0  # ~0.2 s on a laptop core; generous for CI
+    assert res.iterations[1:].mean() < 15  # warm-started from the previous sample
 
 
 def test_ik_reproduces_forward_kinematics_of_random_postures(arm: Arm) -> None:

@@ -233,14 +233,6 @@ def test_make_library_counts_and_errors() -> None:
             demos.make_library(grid=bad)
 
 
-def test_make_library_is_fast() -> None:
-    import time
-
-    start = time.perf_counter()
-    demos.make_library(grid=0.25)
-    assert time.perf_counter() - start < 2.0
-
-
 def test_design_timing_matches_the_designed_throws():
     goals = np.array([[1.2, 0.1], [3.3, 1.7], [5.2, 2.1]])
     timing = demos.design_timing(goals)

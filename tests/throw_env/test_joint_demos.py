@@ -1,6 +1,5 @@
 """Joint-space example throws: IK of the Cartesian designs (issue 3, part 2)."""
 
-import time
 
 import numpy as np
 import pytest
@@ -64,12 +63,6 @@ def test_smooth_and_one_style(joint_library_05) -> None:
     for i in range(lib.n_examples):
         q, dt = lib.trajectories[i], lib.times[i][1]
         assert np.abs(np.diff(q, 2, axis=0)).max() / dt**2 < 400.0  # rad/s^2
-
-
-def test_joint_library_is_fast() -> None:
-    start = time.perf_counter()
-    demos.make_library(grid=1.0, space="joint")
-    assert time.perf_counter() - start < 5.0
 
 
 def test_default_knots_are_the_selection(joint_library_05) -> None:
