@@ -54,8 +54,13 @@ class GoalDomain:
         self.tol = rel_tol * self.extent
         local = self.to_local(goals)
         self.lower, self.upper = local.min(axis=0), local.max(axis=0)
-        # Facets as half-spaces n . x + c <= 0 (unit normals): one small product per query.
-        self._facets = ConvexHull(local).equations if rank >= 2 else None
+        # The hull as half-spaces n . x + c <= tol (unit normals): one product per query.
+        if rank >= 2:
+            facets = ConvexHull(local).equations
+        else:  # an interval
+            facets = np.array([[1.0, -self.upper[0]], [-1.0, self.lower[0]]])
+        self._normals_t = np.ascontiguousarray(facets[:, :-1].T)
+        self._bounds = self.tol - facets[:, -1]
 
     @property
     def rank(self) -> int:
@@ -73,13 +78,7 @@ class GoalDomain:
         """
         goals = np.asarray(goals, dtype=float)
         local = self.to_local(goals) if local is None else local
-        if self._facets is None:
-            inside = (local[:, 0] >= self.lower[0] - self.tol) & (
-                local[:, 0] <= self.upper[0] + self.tol
-            )
-        else:
-            normals, offsets = self._facets[:, :-1], self._facets[:, -1]
-            inside = np.all(local @ normals.T + offsets <= self.tol, axis=1)
+        inside = np.all(local @ self._normals_t <= self._bounds, axis=1)
         if self.rank < goals.shape[1]:
             off_span = np.linalg.norm(goals - self.origin - local @ self.basis, axis=1)
             inside &= off_span <= self.tol
