@@ -37,9 +37,21 @@ __all__ = [
 
 COMPARE_SEED = 2007
 """Seed of the comparison's random baskets (the agent's training evaluation uses another)."""
-CSV_FIELDS = ("policy", "mean_error_cm", "median_error_cm", "max_error_cm", "success_rate",
-              "learned_from", "n_examples", "n_env_throws", "fit_or_train_time_s",
-              "s_per_decision", "n_goals", "prior_knowledge", "notes")
+CSV_FIELDS = (
+    "policy",
+    "mean_error_cm",
+    "median_error_cm",
+    "max_error_cm",
+    "success_rate",
+    "learned_from",
+    "n_examples",
+    "n_env_throws",
+    "fit_or_train_time_s",
+    "s_per_decision",
+    "n_goals",
+    "prior_knowledge",
+    "notes",
+)
 
 
 @dataclass
@@ -61,17 +73,26 @@ class PolicyResult:
     def row(self) -> dict[str, Any]:
         """The CSV row."""
         e = self.errors_m * 100.0
-        return {"policy": self.policy, "mean_error_cm": float(e.mean()),
-                "median_error_cm": float(np.median(e)), "max_error_cm": float(e.max()),
-                "success_rate": float(self.success.mean()), "learned_from": self.learned_from,
-                "n_examples": self.n_examples, "n_env_throws": self.n_env_throws,
-                "fit_or_train_time_s": float(self.fit_or_train_time_s),
-                "s_per_decision": float(self.s_per_decision), "n_goals": len(e),
-                "prior_knowledge": self.prior_knowledge, "notes": self.notes}
+        return {
+            "policy": self.policy,
+            "mean_error_cm": float(e.mean()),
+            "median_error_cm": float(np.median(e)),
+            "max_error_cm": float(e.max()),
+            "success_rate": float(self.success.mean()),
+            "learned_from": self.learned_from,
+            "n_examples": self.n_examples,
+            "n_env_throws": self.n_env_throws,
+            "fit_or_train_time_s": float(self.fit_or_train_time_s),
+            "s_per_decision": float(self.s_per_decision),
+            "n_goals": len(e),
+            "prior_knowledge": self.prior_knowledge,
+            "notes": self.notes,
+        }
 
 
-def comparison_goals(n_goals: int = 2000, grid: bool = False,
-                     seed: int = COMPARE_SEED) -> np.ndarray:
+def comparison_goals(
+    n_goals: int = 2000, grid: bool = False, seed: int = COMPARE_SEED
+) -> np.ndarray:
     """Baskets (Q, 2) (x, z) (m): the paper's 13041-goal test grid if ``grid``, else
     ``n_goals`` drawn uniformly over the paper's area from ``seed``."""
     if grid:
@@ -91,8 +112,10 @@ def synthesizers(knots: np.ndarray) -> list[tuple[str, Callable[[], Any]]]:
 
     return [
         ("LWR (paper, Eq. 6, constant)", lambda: LWRSynthesizer("constant", knots=knots)),
-        (f"LWR locally linear, kernel {TUNED_KERNEL_SCALE}",
-         lambda: LWRSynthesizer("linear", kernel_scale=TUNED_KERNEL_SCALE, knots=knots)),
+        (
+            f"LWR locally linear, kernel {TUNED_KERNEL_SCALE}",
+            lambda: LWRSynthesizer("linear", kernel_scale=TUNED_KERNEL_SCALE, knots=knots),
+        ),
         ("Eq. 5 coefficient interpolation", lambda: CoefficientInterpolator(knots=knots)),
         ("nearest example", lambda: NearestExample(knots=knots)),
     ]
@@ -108,8 +131,9 @@ def seconds_per_decision(policy: Any, goals: np.ndarray, repeats: int = 50) -> f
     return (time.perf_counter() - t) / len(obs)
 
 
-def evaluate_policy_physics(policy: Any, env: Any, goals: np.ndarray, n_workers: int = 2,
-                            chunk: int = 1024) -> tuple[np.ndarray, np.ndarray]:
+def evaluate_policy_physics(
+    policy: Any, env: Any, goals: np.ndarray, n_workers: int = 2, chunk: int = 1024
+) -> tuple[np.ndarray, np.ndarray]:
     """Errors (Q,) (m) and success flags (Q,) of ``policy`` on baskets (Q, 2) (m).
 
     The policy's batched actions are decoded by the env's codec and executed by
@@ -118,18 +142,33 @@ def evaluate_policy_physics(policy: Any, env: Any, goals: np.ndarray, n_workers:
     from throw_env.batch import evaluate_movements
 
     goals = np.asarray(goals, dtype=np.float64)
-    actions = np.concatenate([
-        np.asarray(policy.predict(goals[s:s + chunk].astype(np.float32),
-                                  deterministic=True)[0]).reshape(-1, env.action_space.shape[0])
-        for s in range(0, len(goals), chunk)])
+    actions = np.concatenate(
+        [
+            np.asarray(
+                policy.predict(goals[s : s + chunk].astype(np.float32), deterministic=True)[0]
+            ).reshape(-1, env.action_space.shape[0])
+            for s in range(0, len(goals), chunk)
+        ]
+    )
     coef, durations, phases = decode_actions(env, actions)
-    result = evaluate_movements(goals, coef, durations, phases, env.unwrapped.knots,
-                                layout=env.unwrapped.layout, n_workers=n_workers)
+    result = evaluate_movements(
+        goals,
+        coef,
+        durations,
+        phases,
+        env.unwrapped.knots,
+        layout=env.unwrapped.layout,
+        n_workers=n_workers,
+    )
     return result.error_m, result.is_success
 
 
-def run_comparison(goals: np.ndarray, agents: list[tuple[str, Any]], n_workers: int = 2,
-                   progress: Callable[[str], None] | None = None) -> list[PolicyResult]:
+def run_comparison(
+    goals: np.ndarray,
+    agents: list[tuple[str, Any]],
+    n_workers: int = 2,
+    progress: Callable[[str], None] | None = None,
+) -> list[PolicyResult]:
     """Fit the synthesizers on the 45-example joint-space library and evaluate them and the
     ``agents`` ((name, :class:`baselines.sb3.ThrowAgent`)) on ``goals`` (Q, 2) (m)."""
     from throw_env.demos import make_library
@@ -146,28 +185,55 @@ def run_comparison(goals: np.ndarray, agents: list[tuple[str, Any]], n_workers: 
         fit_time = time.perf_counter() - t
         policy = SynthesisPolicy(synth, env)
         errors, success = evaluate_policy_physics(policy, env, goals, n_workers)
-        results.append(PolicyResult(
-            name, errors, success, f"{len(library.goals)} examples", len(library.goals), None,
-            fit_time, seconds_per_decision(policy, goals),
-            notes=(f"{policy.n_clipped} actions clipped to the box" if policy.n_clipped
-                   else "")))
+        results.append(
+            PolicyResult(
+                name,
+                errors,
+                success,
+                f"{len(library.goals)} examples",
+                len(library.goals),
+                None,
+                fit_time,
+                seconds_per_decision(policy, goals),
+                notes=(
+                    f"{policy.n_clipped} actions clipped to the box" if policy.n_clipped else ""
+                ),
+            )
+        )
     for name, agent in agents:
         say(f"evaluating {name}")
         meta = agent.metadata
         errors, success = evaluate_policy_physics(agent, env, goals, n_workers)
         wall = meta.get("wall_time_s_total", meta.get("wall_time_s_this_run", float("nan")))
         throws = int(meta.get("total_timesteps", 0)) or None
-        prior = ("action box narrowed to the 45 examples' coefficient range (LibraryBox)"
-                 if meta.get("narrow") else "none (raw action box)")
+        prior = (
+            "action box narrowed to the 45 examples' coefficient range (LibraryBox)"
+            if meta.get("narrow")
+            else "none (raw action box)"
+        )
         best_at = meta.get("best_model_timesteps")
-        notes = (f"{meta.get('algo', '?').upper()}, seed {meta.get('seed', '?')}, "
-                 f"{throws or 0:,} training throws in {float(wall):.0f} s, best evaluated "
-                 f"model" + (f" (saved after {best_at:,} throws)" if best_at else "") +
-                 f"; made by `{meta.get('command', '?')}`")
-        results.append(PolicyResult(name, errors, success, f"{throws or 0:,} env throws", None,
-                                    throws, float(wall), seconds_per_decision(agent, goals),
-                                    prior_knowledge=prior, notes=notes,
-                                    extra={"best_model_timesteps": best_at}))
+        notes = (
+            f"{meta.get('algo', '?').upper()}, seed {meta.get('seed', '?')}, "
+            f"{throws or 0:,} training throws in {float(wall):.0f} s, best evaluated "
+            f"model"
+            + (f" (saved after {best_at:,} throws)" if best_at else "")
+            + f"; made by `{meta.get('command', '?')}`"
+        )
+        results.append(
+            PolicyResult(
+                name,
+                errors,
+                success,
+                f"{throws or 0:,} env throws",
+                None,
+                throws,
+                float(wall),
+                seconds_per_decision(agent, goals),
+                prior_knowledge=prior,
+                notes=notes,
+                extra={"best_model_timesteps": best_at},
+            )
+        )
     env.close()
     return results
 
@@ -182,8 +248,9 @@ def write_csv(results: list[PolicyResult], path: Path) -> Path:
     return path
 
 
-def answer_line(results: list[PolicyResult], curve: list[dict[str, float]] | None,
-                agent_name: str | None) -> str:
+def answer_line(
+    results: list[PolicyResult], curve: list[dict[str, float]] | None, agent_name: str | None
+) -> str:
     """One line: how many throws the agent needs to match 45 examples, and does it ever."""
     synth = [r for r in results if r.n_examples]
     agent = next((r for r in results if r.policy == agent_name), None)
@@ -197,35 +264,52 @@ def answer_line(results: list[PolicyResult], curve: list[dict[str, float]] | Non
     if curve:
         matched = next((c["timesteps"] for c in curve if c["mean_error_cm"] <= target), None)
     if a_mean <= target:
-        when = (f"its training evaluation first reached that level after {matched:,} throws"
-                if matched else "")
-        return (f"Yes: the agent ({throws:,} env throws) matches {paper.n_examples} examples "
-                f"of {paper.policy} ({a_mean:.2f} vs {target:.2f} cm mean error){'; ' + when}.")
+        when = (
+            f"its training evaluation first reached that level after {matched:,} throws"
+            if matched
+            else ""
+        )
+        return (
+            f"Yes: the agent ({throws:,} env throws) matches {paper.n_examples} examples "
+            f"of {paper.policy} ({a_mean:.2f} vs {target:.2f} cm mean error){'; ' + when}."
+        )
     best = min(curve, key=lambda c: c["mean_error_cm"]) if curve else None
-    tail = (f" (its best training evaluation: {best['mean_error_cm']:.1f} cm at "
-            f"{best['timesteps']:,} throws)" if best else "")
+    tail = (
+        f" (its best training evaluation: {best['mean_error_cm']:.1f} cm at "
+        f"{best['timesteps']:,} throws)"
+        if best
+        else ""
+    )
     ratio = a_mean / target if target > 0 else float("inf")
-    return (f"No: after {throws:,} env throws the agent still misses by {a_mean:.1f} cm on "
-            f"average{tail}, {ratio:.1f}x the {target:.2f} cm that {paper.policy} gets from "
-            f"{paper.n_examples} examples: it does not match them within this budget.")
+    return (
+        f"No: after {throws:,} env throws the agent still misses by {a_mean:.1f} cm on "
+        f"average{tail}, {ratio:.1f}x the {target:.2f} cm that {paper.policy} gets from "
+        f"{paper.n_examples} examples: it does not match them within this budget."
+    )
 
 
-def markdown_table(results: list[PolicyResult], answer: str, goals_desc: str,
-                   wall_s: float | None = None) -> str:
+def markdown_table(
+    results: list[PolicyResult], answer: str, goals_desc: str, wall_s: float | None = None
+) -> str:
     """The comparison as a markdown table with the one-line answer above it."""
-    lines = [f"**{answer}**", "",
-             f"Physics errors (MuJoCo, `BasketThrow-v0`'s controller and flight) on "
-             f"{goals_desc}; success = error < 8.5 cm (basket radius minus ball radius).", "",
-             "| policy | mean (cm) | median (cm) | max (cm) | success | learned from | "
-             "fit / train time (s) | s per decision | prior knowledge |",
-             "|---|---:|---:|---:|---:|---|---:|---:|---|"]
+    lines = [
+        f"**{answer}**",
+        "",
+        f"Physics errors (MuJoCo, `BasketThrow-v0`'s controller and flight) on "
+        f"{goals_desc}; success = error < 8.5 cm (basket radius minus ball radius).",
+        "",
+        "| policy | mean (cm) | median (cm) | max (cm) | success | learned from | "
+        "fit / train time (s) | s per decision | prior knowledge |",
+        "|---|---:|---:|---:|---:|---|---:|---:|---|",
+    ]
     for r in results:
         row = r.row()
         lines.append(
             f"| {row['policy']} | {row['mean_error_cm']:.2f} | {row['median_error_cm']:.2f} | "
             f"{row['max_error_cm']:.2f} | {row['success_rate']:.1%} | {row['learned_from']} | "
             f"{row['fit_or_train_time_s']:.3g} | {row['s_per_decision']:.2e} | "
-            f"{row['prior_knowledge'] or 'the examples'} |")
+            f"{row['prior_knowledge'] or 'the examples'} |"
+        )
     for r in results:
         if r.n_env_throws:
             lines += ["", f"{r.policy}: {r.notes}."]
@@ -243,8 +327,13 @@ def _pyplot():
     return plt
 
 
-def plot_error_maps(results: list[PolicyResult], goals: np.ndarray, example_goals: np.ndarray,
-                    path: Path, grid: bool) -> Path:
+def plot_error_maps(
+    results: list[PolicyResult],
+    goals: np.ndarray,
+    example_goals: np.ndarray,
+    path: Path,
+    grid: bool,
+) -> Path:
     """The paper's Fig. 3 for every policy side by side: error (cm) over the area.
 
     ``grid``: ``goals`` are the x-major test grid (drawn as an image); otherwise scattered
@@ -258,24 +347,41 @@ def plot_error_maps(results: list[PolicyResult], goals: np.ndarray, example_goal
     ncols = min(3, len(results))
     nrows = -(-len(results) // ncols)
     fig, axes = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 2.9 * nrows), squeeze=False)
-    for ax in axes.ravel()[len(results):]:
+    for ax in axes.ravel()[len(results) :]:
         ax.set_visible(False)
     xs, zs = np.unique(goals[:, 0]), np.unique(goals[:, 1])
     for ax, r in zip(axes.ravel(), results, strict=False):
         if grid:
-            sc = ax.imshow((r.errors_m * 100).reshape(len(xs), len(zs)).T, origin="lower",
-                           extent=(a.x_min, a.x_max, a.z_min, a.z_max), vmin=0, vmax=vmax,
-                           cmap="viridis")
+            sc = ax.imshow(
+                (r.errors_m * 100).reshape(len(xs), len(zs)).T,
+                origin="lower",
+                extent=(a.x_min, a.x_max, a.z_min, a.z_max),
+                vmin=0,
+                vmax=vmax,
+                cmap="viridis",
+            )
         else:
-            sc = ax.scatter(goals[:, 0], goals[:, 1], c=r.errors_m * 100, s=6,
-                            cmap="viridis", vmin=0, vmax=vmax, linewidths=0)
-        ax.plot(example_goals[:, 0], example_goals[:, 1], "w.", ms=5, mec="k", mew=0.4,
-                clip_on=False)
+            sc = ax.scatter(
+                goals[:, 0],
+                goals[:, 1],
+                c=r.errors_m * 100,
+                s=6,
+                cmap="viridis",
+                vmin=0,
+                vmax=vmax,
+                linewidths=0,
+            )
+        ax.plot(
+            example_goals[:, 0], example_goals[:, 1], "w.", ms=5, mec="k", mew=0.4, clip_on=False
+        )
         ax.set_xlim(a.x_min, a.x_max)
         ax.set_ylim(a.z_min, a.z_max)
         ax.set_aspect("equal")
-        ax.set_title(f"{r.policy}\nmean {r.errors_m.mean() * 100:.2f} cm, "
-                     f"max {r.errors_m.max() * 100:.1f} cm", fontsize=8)
+        ax.set_title(
+            f"{r.policy}\nmean {r.errors_m.mean() * 100:.2f} cm, "
+            f"max {r.errors_m.max() * 100:.1f} cm",
+            fontsize=8,
+        )
         ax.set_xlabel("basket distance x (m)")
         ax.set_ylabel("basket height z (m)")
         fig.colorbar(sc, ax=ax, label="error (cm)", shrink=0.8, extend="max")
@@ -285,31 +391,55 @@ def plot_error_maps(results: list[PolicyResult], goals: np.ndarray, example_goal
     return path
 
 
-def plot_learning_curve(curve: list[dict[str, float]], results: list[PolicyResult],
-                        agent_name: str, path: Path) -> Path:
+def plot_learning_curve(
+    curve: list[dict[str, float]], results: list[PolicyResult], agent_name: str, path: Path
+) -> Path:
     """The agent's mean error (cm) on its fixed evaluation baskets vs env throws, with the
     synthesizers' mean errors on the comparison goals as horizontal lines."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7.0, 4.2))
     if curve:
         ts = np.array([c["timesteps"] for c in curve])
-        ax.plot(ts, [c["mean_error_cm"] for c in curve], "k.-", ms=3, lw=1,
-                label=f"{agent_name}: mean error, training evaluation")
-        ax.plot(ts, [c["median_error_cm"] for c in curve], color="0.6", lw=1,
-                label="median error, training evaluation")
+        ax.plot(
+            ts,
+            [c["mean_error_cm"] for c in curve],
+            "k.-",
+            ms=3,
+            lw=1,
+            label=f"{agent_name}: mean error, training evaluation",
+        )
+        ax.plot(
+            ts,
+            [c["median_error_cm"] for c in curve],
+            color="0.6",
+            lw=1,
+            label="median error, training evaluation",
+        )
     agent = next((r for r in results if r.policy == agent_name), None)
     if agent is not None and agent.n_env_throws:
         at = agent.extra.get("best_model_timesteps") or agent.n_env_throws
-        ax.plot([at], [agent.errors_m.mean() * 100], "r*", ms=12,
-                label="the evaluated (best) model on the comparison goals")
+        ax.plot(
+            [at],
+            [agent.errors_m.mean() * 100],
+            "r*",
+            ms=12,
+            label="the evaluated (best) model on the comparison goals",
+        )
     colors = ["C0", "C1", "C2", "C3", "C4"]
     for c, r in zip(colors, [r for r in results if r.n_examples], strict=False):
-        ax.axhline(r.errors_m.mean() * 100, color=c, ls="--", lw=1.2,
-                   label=f"{r.policy} ({r.n_examples} examples)")
+        ax.axhline(
+            r.errors_m.mean() * 100,
+            color=c,
+            ls="--",
+            lw=1.2,
+            label=f"{r.policy} ({r.n_examples} examples)",
+        )
     ax.set_yscale("log")
     ax.set_xlim(left=0)
-    ax.set_title("Learning curve (training evaluation: 200 fixed baskets; lines: the "
-                 "comparison goals)", fontsize=9)
+    ax.set_title(
+        "Learning curve (training evaluation: 200 fixed baskets; lines: the comparison goals)",
+        fontsize=9,
+    )
     ax.set_xlabel("env throws")
     ax.set_ylabel("mean error (cm)")
     ax.axhline(8.5, color="0.3", ls=":", lw=1, label="success threshold (8.5 cm)")
@@ -323,6 +453,5 @@ def plot_learning_curve(curve: list[dict[str, float]], results: list[PolicyResul
 
 def write_json(results: list[PolicyResult], answer: str, path: Path) -> Path:
     """Summary rows and the answer as JSON."""
-    path.write_text(json.dumps({"answer": answer, "rows": [r.row() for r in results]},
-                               indent=2))
+    path.write_text(json.dumps({"answer": answer, "rows": [r.row() for r in results]}, indent=2))
     return path

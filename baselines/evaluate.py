@@ -74,3 +74,8 @@ def ballistic_errors(
     """The ideal judge: errors of free flights from the given release states (m, m/s)."""
     error, reached = miss_distance(release_positions, release_velocities, goals_to_xyz(goals_xz))
     return ThrowErrors(error_m=error, reached=reached)
+
+
+def ideal_errors(batch: SynthesisBatch, goals_xz: np.ndarray, space: str, arm=None) -> ThrowErrors:
+    """The ideal judge applied to synthesized movements' commanded release states."""
+    return ballistic_errors(*ball_release_states(batch, space, arm), goals_xz)

@@ -18,10 +18,12 @@ __all__ = ["SynthesisPolicy", "decode_actions", "encode_batch"]
 def _codec_bounds(env: Any) -> tuple[np.ndarray, np.ndarray]:
     """Physical bounds (7N+2,) of the env's action entries (rad, rad, ..., s, -)."""
     u = env.unwrapped
-    lo = np.concatenate([np.repeat(u.joint_lower, u.n_basis),
-                         [u.duration_range[0], u.release_phase_range[0]]])
-    hi = np.concatenate([np.repeat(u.joint_upper, u.n_basis),
-                         [u.duration_range[1], u.release_phase_range[1]]])
+    lo = np.concatenate(
+        [np.repeat(u.joint_lower, u.n_basis), [u.duration_range[0], u.release_phase_range[0]]]
+    )
+    hi = np.concatenate(
+        [np.repeat(u.joint_upper, u.n_basis), [u.duration_range[1], u.release_phase_range[1]]]
+    )
     return lo, hi
 
 
@@ -41,15 +43,20 @@ def encode_batch(env: Any, batch: Any, clip: bool = True) -> tuple[np.ndarray, n
     actions = np.zeros((n, *u.action_space.shape), dtype=np.float32)
     clipped = np.zeros(n, dtype=bool)
     for i in range(n):
-        movement = SplineMovement(batch.knots, batch.coefficients[i],
-                                  float(batch.durations[i]), float(batch.release_phases[i]))
+        movement = SplineMovement(
+            batch.knots,
+            batch.coefficients[i],
+            float(batch.durations[i]),
+            float(batch.release_phases[i]),
+        )
         try:
             actions[i] = u.encode(movement)
         except ValueError:
             if not clip:
                 raise
-            x = np.concatenate([movement.coefficients.T.ravel(),
-                                [movement.duration, movement.release_phase]])
+            x = np.concatenate(
+                [movement.coefficients.T.ravel(), [movement.duration, movement.release_phase]]
+            )
             if not np.allclose(movement.knots, u.knots, rtol=0.0, atol=1e-12):
                 raise
             actions[i] = np.clip(2.0 * (x - lo) / (hi - lo) - 1.0, -1.0, 1.0)
@@ -65,9 +72,11 @@ def decode_actions(env: Any, actions: np.ndarray) -> tuple[np.ndarray, np.ndarra
     if a.ndim != 2 or a.shape[1:] != u.action_space.shape:
         raise ValueError(f"actions must have shape (Q, {u.action_space.shape[0]}), got {a.shape}")
     movements = [u.decode(row) for row in a]
-    return (np.stack([m.coefficients for m in movements]),
-            np.array([m.duration for m in movements]),
-            np.array([m.release_phase for m in movements]))
+    return (
+        np.stack([m.coefficients for m in movements]),
+        np.array([m.duration for m in movements]),
+        np.array([m.release_phase for m in movements]),
+    )
 
 
 class SynthesisPolicy:
@@ -88,16 +97,20 @@ class SynthesisPolicy:
 
     def __init__(self, synthesizer: Any, env: Any, clip: bool = True) -> None:
         if not hasattr(synthesizer, "synthesize_batch"):
-            raise TypeError(f"synthesizer must have synthesize_batch(goals), got "
-                            f"{type(synthesizer).__name__}")
+            raise TypeError(
+                f"synthesizer must have synthesize_batch(goals), got {type(synthesizer).__name__}"
+            )
         knots = getattr(synthesizer, "knots", None)
         if knots is None:
             raise ValueError("fit the synthesizer (on the env's knots) before wrapping it")
         u = env.unwrapped
-        if np.shape(knots) != u.knots.shape or not np.allclose(knots, u.knots, atol=1e-12,
-                                                               rtol=0.0):
-            raise ValueError("the synthesizer's knots differ from the env's: fit it with "
-                             "knots=env.unwrapped.knots")
+        if np.shape(knots) != u.knots.shape or not np.allclose(
+            knots, u.knots, atol=1e-12, rtol=0.0
+        ):
+            raise ValueError(
+                "the synthesizer's knots differ from the env's: fit it with "
+                "knots=env.unwrapped.knots"
+            )
         self.synthesizer = synthesizer
         self.env = env
         self.clip = bool(clip)
@@ -105,8 +118,13 @@ class SynthesisPolicy:
         self.action_space = u.action_space
         self.n_clipped = 0
 
-    def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None,
-                deterministic: bool = True) -> tuple[np.ndarray, None]:
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: Any = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, None]:
         """The action(s) that encode the synthesized movement(s) for the basket(s) (m)."""
         obs = np.asarray(observation, dtype=np.float64)
         single = obs.ndim == 1

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from baselines.evaluate import ThrowErrors, ball_release_states, ballistic_errors
+from baselines.evaluate import ThrowErrors, ballistic_errors, ideal_errors
 from baselines.interpolation import CoefficientInterpolator, NearestExample
 from synthesis.knots import fit_examples, select_common_knots
 from synthesis.lwr import LWRSynthesizer, SynthesisBatch, release_states
@@ -95,18 +95,24 @@ METHODS = (
 
 def evaluate_synthesizer(synthesizer, goals: np.ndarray, space: str, arm=None) -> ThrowErrors:
     """Ideal-ballistic errors of a fitted synthesizer's movements for goals (Q, 2) (m)."""
-    batch = synthesizer.synthesize_batch(goals)
-    positions, velocities = ball_release_states(batch, space, arm)
-    return ballistic_errors(positions, velocities, goals)
+    return ideal_errors(synthesizer.synthesize_batch(goals), goals, space, arm)
 
 
-def physics_errors(batch, goals: np.ndarray) -> tuple[ThrowErrors, np.ndarray]:
+def physics_errors(
+    batch, goals: np.ndarray, layout: str = "paper"
+) -> tuple[ThrowErrors, np.ndarray]:
     """Errors of joint-space movements executed in MuJoCo (the env's controller and flight)
-    and the success flags (error below basket radius minus ball radius)."""
+    and the success flags (error below basket radius minus ball radius); ``layout`` as in
+    :func:`throw_env.batch.evaluate_movements`."""
     from throw_env.batch import evaluate_movements
 
     result = evaluate_movements(
-        goals, batch.coefficients, batch.durations, batch.release_phases, batch.knots
+        goals,
+        batch.coefficients,
+        batch.durations,
+        batch.release_phases,
+        batch.knots,
+        layout=layout,
     )
     return ThrowErrors(error_m=result.error_m, reached=result.reached), result.is_success
 
@@ -163,7 +169,7 @@ def table_rows(
                 synthesizer = method.make(velocities, knots).fit(library)
                 fit_s = time.perf_counter() - start
                 batch = synthesizer.synthesize_batch(goals)
-                ideal = ballistic_errors(*ball_release_states(batch, space, arm), goals)
+                ideal = ideal_errors(batch, goals, space, arm)
                 row = {
                     "table": table,
                     "space": space,
@@ -244,11 +250,11 @@ def error_budget_rows(
         ).summary()
         for method in (METHODS[0], next(m for m in METHODS if m.name == TUNED_NAME)):
             batch = method.make(True, knots).fit(library).synthesize_batch(goals)
-            total = ballistic_errors(*batch.release_states(), goals).summary()
+            total = ideal_errors(batch, goals, "cartesian").summary()
             shape_only = SynthesisBatch(
                 knots, batch.coefficients, exact.duration, exact.release_phase
             )
-            shape = ballistic_errors(*shape_only.release_states(), goals).summary()
+            shape = ideal_errors(shape_only, goals, "cartesian").summary()
             release_error = batch.durations * batch.release_phases - (
                 exact.duration * exact.release_phase
             )
@@ -336,7 +342,7 @@ def robot_line_rows(
         except ValueError as exc:
             rows.append({**row, "note": f"cannot synthesize: {exc}"})
             continue
-        ideal = ballistic_errors(*ball_release_states(batch, "joint", arm), goals).summary()
+        ideal = ideal_errors(batch, goals, "joint", arm).summary()
         physics, success = physics_errors(batch, goals)
         errors[method.name] = physics.error_m
         summary = physics.summary()
@@ -387,7 +393,6 @@ def floor_rows(
     """``BasketThrowFloor-v0``: synthesizers fitted on the floor library (the arm aims
     sideways), executed in MuJoCo for ``n_goals`` baskets drawn uniformly (seeded) on the
     floor area. Rows: method, mean / max error (cm), success (%)."""
-    from throw_env.batch import evaluate_movements
 
     library = floor_library(grid=grid)
     knots = select_common_knots(library)
@@ -397,17 +402,16 @@ def floor_rows(
     rows = []
     for method in methods:
         batch = method.make(True, knots).fit(library).synthesize_batch(goals)
-        result = evaluate_movements(
-            goals, batch.coefficients, batch.durations, batch.release_phases, knots, layout="floor"
-        )
+        errors, success = physics_errors(batch, goals, layout="floor")
+        summary = errors.summary()
         rows.append(
             {
                 "method": method.name,
                 "n_examples": library.n_examples,
                 "n_test": n_goals,
-                "physics_mean_cm": float(result.error_m.mean() * 100),
-                "physics_max_cm": float(result.error_m.max() * 100),
-                "physics_success_pct": float(result.is_success.mean() * 100),
+                "physics_mean_cm": summary["mean_cm"],
+                "physics_max_cm": summary["max_cm"],
+                "physics_success_pct": float(success.mean() * 100),
             }
         )
     return rows

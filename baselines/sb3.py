@@ -78,8 +78,9 @@ EVAL_SEED = 12345
 
 # --------------------------------------------------------------------------- wrappers
 @lru_cache(maxsize=8)
-def _library_box_cached(knots_key: tuple[float, ...], grid: float, margin: float,
-                        min_half_width: float) -> tuple[np.ndarray, np.ndarray]:
+def _library_box_cached(
+    knots_key: tuple[float, ...], grid: float, margin: float, min_half_width: float
+) -> tuple[np.ndarray, np.ndarray]:
     from synthesis.bspline import SplineMovement
     from synthesis.knots import fit_examples
     from throw_env.demos import make_library
@@ -87,19 +88,31 @@ def _library_box_cached(knots_key: tuple[float, ...], grid: float, margin: float
     env = gym.make(ENV_ID, knots=np.array(knots_key)).unwrapped
     library = make_library(grid, space="joint")
     fits = fit_examples(library, env.knots)
-    actions = np.stack([
-        env.encode(SplineMovement(env.knots, fits.coefficients[i], float(library.durations[i]),
-                                  float(library.release_phases[i])))
-        for i in range(len(library.durations))]).astype(np.float64)
+    actions = np.stack(
+        [
+            env.encode(
+                SplineMovement(
+                    env.knots,
+                    fits.coefficients[i],
+                    float(library.durations[i]),
+                    float(library.release_phases[i]),
+                )
+            )
+            for i in range(len(library.durations))
+        ]
+    ).astype(np.float64)
     lo, hi = actions.min(axis=0), actions.max(axis=0)
     half = np.maximum(0.5 * (hi - lo) * (1.0 + 2.0 * margin), min_half_width)
     mid = 0.5 * (lo + hi)
     return np.clip(mid - half, -1.0, 1.0), np.clip(mid + half, -1.0, 1.0)
 
 
-def library_box(knots: np.ndarray | None = None, grid: float = 0.5,
-                margin: float = DEFAULT_MARGIN,
-                min_half_width: float = DEFAULT_MIN_HALF_WIDTH) -> tuple[np.ndarray, np.ndarray]:
+def library_box(
+    knots: np.ndarray | None = None,
+    grid: float = 0.5,
+    margin: float = DEFAULT_MARGIN,
+    min_half_width: float = DEFAULT_MIN_HALF_WIDTH,
+) -> tuple[np.ndarray, np.ndarray]:
     """The region (low, high), each (7N+2,), of the env's action box the examples span.
 
     The examples of ``make_library(grid, "joint")`` are fitted on the env's knots and
@@ -114,8 +127,9 @@ def library_box(knots: np.ndarray | None = None, grid: float = 0.5,
     if not (np.isfinite(min_half_width) and 0 < min_half_width <= 1):
         raise ValueError(f"min_half_width must lie in (0, 1] (action units), got {min_half_width}")
     k = DEFAULT_KNOTS if knots is None else np.asarray(knots, dtype=float)
-    lo, hi = _library_box_cached(tuple(float(v) for v in k), float(grid), float(margin),
-                                 float(min_half_width))
+    lo, hi = _library_box_cached(
+        tuple(float(v) for v in k), float(grid), float(margin), float(min_half_width)
+    )
     return lo.copy(), hi.copy()
 
 
@@ -139,9 +153,15 @@ class LibraryBox(gym.ActionWrapper):
         low, high: an explicit box (env action units); overrides the library's.
     """
 
-    def __init__(self, env: gym.Env, margin: float = DEFAULT_MARGIN,
-                 min_half_width: float = DEFAULT_MIN_HALF_WIDTH, grid: float = 0.5,
-                 low: np.ndarray | None = None, high: np.ndarray | None = None) -> None:
+    def __init__(
+        self,
+        env: gym.Env,
+        margin: float = DEFAULT_MARGIN,
+        min_half_width: float = DEFAULT_MIN_HALF_WIDTH,
+        grid: float = 0.5,
+        low: np.ndarray | None = None,
+        high: np.ndarray | None = None,
+    ) -> None:
         super().__init__(env)
         if low is None or high is None:
             low, high = library_box(env.unwrapped.knots, grid, margin, min_half_width)
@@ -193,9 +213,16 @@ def _wrapper_for(narrow: bool, box: tuple[np.ndarray, np.ndarray] | None):
     return LibraryBox, {"low": low, "high": high}
 
 
-def make_env(n_envs: int = 2, seed: int = 0, narrow: bool = True, subproc: bool | None = None,
-             baskets: np.ndarray | None = None, monitor_dir: str | None = None,
-             env_kwargs: dict | None = None, box: tuple[np.ndarray, np.ndarray] | None = None):
+def make_env(
+    n_envs: int = 2,
+    seed: int = 0,
+    narrow: bool = True,
+    subproc: bool | None = None,
+    baskets: np.ndarray | None = None,
+    monitor_dir: str | None = None,
+    env_kwargs: dict | None = None,
+    box: tuple[np.ndarray, np.ndarray] | None = None,
+):
     """A SB3 VecEnv of ``n_envs`` copies of ``BasketThrow-v0``, seeded ``seed + i``.
 
     Args:
@@ -228,10 +255,16 @@ def make_env(n_envs: int = 2, seed: int = 0, narrow: bool = True, subproc: bool 
             env = wrapper_cls(env, **wrapper_kwargs)
         return env
 
-    return make_vec_env(ENV_ID, n_envs=int(n_envs), seed=int(seed), monitor_dir=monitor_dir,
-                        wrapper_class=wrap, env_kwargs=kwargs,
-                        vec_env_cls=SubprocVecEnv if subproc else DummyVecEnv,
-                        monitor_kwargs={"info_keywords": ("is_success", "error_m")})
+    return make_vec_env(
+        ENV_ID,
+        n_envs=int(n_envs),
+        seed=int(seed),
+        monitor_dir=monitor_dir,
+        wrapper_class=wrap,
+        env_kwargs=kwargs,
+        vec_env_cls=SubprocVecEnv if subproc else DummyVecEnv,
+        monitor_kwargs={"info_keywords": ("is_success", "error_m")},
+    )
 
 
 # ---------------------------------------------------------------------- hyperparams
@@ -268,10 +301,26 @@ def _algo_kwargs(hp: dict[str, Any], n_actions: int, seed: int) -> dict[str, Any
     import torch.nn as nn
     from stable_baselines3.common.noise import NormalActionNoise
 
-    kw = {k: v for k, v in hp.items()
-          if k not in ("n_envs", "n_timesteps", "policy", "env_wrapper", "normalize",
-                       "frame_stack", "callback", "vec_env_wrapper", "noise_type", "noise_std",
-                       "eval_freq", "checkpoint_freq", "log_interval")}
+    kw = {
+        k: v
+        for k, v in hp.items()
+        if k
+        not in (
+            "n_envs",
+            "n_timesteps",
+            "policy",
+            "env_wrapper",
+            "normalize",
+            "frame_stack",
+            "callback",
+            "vec_env_wrapper",
+            "noise_type",
+            "noise_std",
+            "eval_freq",
+            "checkpoint_freq",
+            "log_interval",
+        )
+    }
     if isinstance(kw.get("policy_kwargs"), str):
         kw["policy_kwargs"] = eval(kw["policy_kwargs"], {"dict": dict, "nn": nn})  # as RL Zoo
     if hp.get("noise_type"):
@@ -299,10 +348,11 @@ def _box_kwargs_from_hp(hp: dict[str, Any]) -> dict[str, Any] | None:
         name = w if isinstance(w, str) else next(iter(w))
         if name.endswith("LibraryBox"):
             kwargs = {} if isinstance(w, str) else dict(w[name] or {})
-            return {"margin": float(kwargs.get("margin", DEFAULT_MARGIN)),
-                    "min_half_width": float(kwargs.get("min_half_width",
-                                                       DEFAULT_MIN_HALF_WIDTH)),
-                    "grid": float(kwargs.get("grid", 0.5))}
+            return {
+                "margin": float(kwargs.get("margin", DEFAULT_MARGIN)),
+                "min_half_width": float(kwargs.get("min_half_width", DEFAULT_MIN_HALF_WIDTH)),
+                "grid": float(kwargs.get("grid", 0.5)),
+            }
     return None
 
 
@@ -338,13 +388,25 @@ def latest_checkpoint(out: str | Path) -> Path | None:
     return found[0] if found else None
 
 
-def train(algo: str = "ppo", total_timesteps: int | None = None, seed: int = 0,
-          out: str | Path = "results/train_rl", *, n_envs: int | None = None,
-          narrow: bool | None = None, hyperparams: str | Path | None = None,
-          eval_freq: int = 10_000, n_eval_baskets: int = N_EVAL_BASKETS,
-          checkpoint_freq: int = 20_000, resume: bool = False, progress_bar: bool = True,
-          subproc: bool | None = None, overrides: dict[str, Any] | None = None,
-          verbose: int = 0, command: str | None = None) -> TrainResult:
+def train(
+    algo: str = "ppo",
+    total_timesteps: int | None = None,
+    seed: int = 0,
+    out: str | Path = "results/train_rl",
+    *,
+    n_envs: int | None = None,
+    narrow: bool | None = None,
+    hyperparams: str | Path | None = None,
+    eval_freq: int = 10_000,
+    n_eval_baskets: int = N_EVAL_BASKETS,
+    checkpoint_freq: int = 20_000,
+    resume: bool = False,
+    progress_bar: bool = True,
+    subproc: bool | None = None,
+    overrides: dict[str, Any] | None = None,
+    verbose: int = 0,
+    command: str | None = None,
+) -> TrainResult:
     """Train a SB3 agent on ``BasketThrow-v0`` and save it under ``out``.
 
     Writes ``out/final_model.zip``, ``out/best_model.zip`` (the best by the periodic
@@ -393,14 +455,20 @@ def train(algo: str = "ppo", total_timesteps: int | None = None, seed: int = 0,
         narrow = box_kwargs is not None
     narrow = bool(narrow)
     if narrow and box_kwargs is None:
-        box_kwargs = {"margin": DEFAULT_MARGIN, "min_half_width": DEFAULT_MIN_HALF_WIDTH,
-                      "grid": 0.5}
+        box_kwargs = {
+            "margin": DEFAULT_MARGIN,
+            "min_half_width": DEFAULT_MIN_HALF_WIDTH,
+            "grid": 0.5,
+        }
     if total < 1:
         raise ValueError(f"total_timesteps must be positive, got {total}")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    box = (library_box(None, box_kwargs["grid"], box_kwargs["margin"],
-                       box_kwargs["min_half_width"]) if narrow else None)
+    box = (
+        library_box(None, box_kwargs["grid"], box_kwargs["margin"], box_kwargs["min_half_width"])
+        if narrow
+        else None
+    )
     t_start = time.perf_counter()
 
     resumed_from = latest_checkpoint(out) if resume else None
@@ -409,8 +477,14 @@ def train(algo: str = "ppo", total_timesteps: int | None = None, seed: int = 0,
     start = 0 if resumed_from is None else int(resumed_from.stem.split("_")[-2])
     # A resumed run draws new baskets (env seeds shifted by the throws done) and keeps the
     # earlier Monitor logs (one folder per start).
-    env = make_env(n_envs, seed + start, narrow=narrow, subproc=subproc, box=box,
-                   monitor_dir=str(out / "monitor" / f"from_{start}"))
+    env = make_env(
+        n_envs,
+        seed + start,
+        narrow=narrow,
+        subproc=subproc,
+        box=box,
+        monitor_dir=str(out / "monitor" / f"from_{start}"),
+    )
     baskets = eval_baskets(n_eval_baskets)
     eval_env = make_env(1, EVAL_SEED, narrow=narrow, subproc=False, baskets=baskets, box=box)
     cls = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
@@ -420,11 +494,12 @@ def train(algo: str = "ppo", total_timesteps: int | None = None, seed: int = 0,
 
     prev_eval: dict[str, np.ndarray] | None = None
     if resumed_from is not None:
-        model = cls.load(resumed_from, env=env, device="cpu",
-                         tensorboard_log=str(out / "tb"))
+        model = cls.load(resumed_from, env=env, device="cpu", tensorboard_log=str(out / "tb"))
         buffer = resumed_from.with_name(
             resumed_from.name.replace("_steps.zip", "_steps.pkl").replace(
-                CHECKPOINT_PREFIX, f"{CHECKPOINT_PREFIX}_replay_buffer"))
+                CHECKPOINT_PREFIX, f"{CHECKPOINT_PREFIX}_replay_buffer"
+            )
+        )
         if off_policy and buffer.exists():
             try:
                 model.load_replay_buffer(buffer)
@@ -435,12 +510,22 @@ def train(algo: str = "ppo", total_timesteps: int | None = None, seed: int = 0,
             prev_eval = dict(np.load(out / "evaluations.npz"))
         print(f"resuming from {resumed_from} at {model.num_timesteps} throws")
     else:
-        model = cls(hp.get("policy", "MlpPolicy"), env, device="cpu", verbose=verbose,
-                    tensorboard_log=str(out / "tb"), **kw)
+        model = cls(
+            hp.get("policy", "MlpPolicy"),
+            env,
+            device="cpu",
+            verbose=verbose,
+            tensorboard_log=str(out / "tb"),
+            **kw,
+        )
     # Saved inside every zip (checkpoints, best and final model): how to map the model's
     # actions onto the env's own action box, even where agent.json is not installed.
-    model.basket_throw = {"algo": algo, "seed": int(seed), "narrow": narrow,
-                          "box": box_kwargs if narrow else None}
+    model.basket_throw = {
+        "algo": algo,
+        "seed": int(seed),
+        "narrow": narrow,
+        "box": box_kwargs if narrow else None,
+    }
     torch.set_num_threads(1)
 
     class ErrorLogger(BaseCallback):
@@ -453,10 +538,17 @@ def train(algo: str = "ppo", total_timesteps: int | None = None, seed: int = 0,
             return True
 
     per_env = max(1, eval_freq // n_envs)
-    eval_cb = EvalCallback(eval_env, n_eval_episodes=len(baskets), eval_freq=per_env,
-                           log_path=str(out), best_model_save_path=str(out),
-                           deterministic=True, verbose=verbose, warn=False,
-                           callback_after_eval=ErrorLogger())
+    eval_cb = EvalCallback(
+        eval_env,
+        n_eval_episodes=len(baskets),
+        eval_freq=per_env,
+        log_path=str(out),
+        best_model_save_path=str(out),
+        deterministic=True,
+        verbose=verbose,
+        warn=False,
+        callback_after_eval=ErrorLogger(),
+    )
     if prev_eval is not None:
         keep = prev_eval["timesteps"] <= model.num_timesteps
         eval_cb.evaluations_timesteps = [int(t) for t in prev_eval["timesteps"][keep]]
@@ -466,9 +558,13 @@ def train(algo: str = "ppo", total_timesteps: int | None = None, seed: int = 0,
             eval_cb.evaluations_successes = [list(r) for r in prev_eval["successes"][keep]]
         if len(prev_eval["results"]):
             eval_cb.best_mean_reward = float(np.max(prev_eval["results"].mean(axis=1)))
-    ckpt_cb = CheckpointCallback(max(1, checkpoint_freq // n_envs), str(out / "checkpoints"),
-                                 name_prefix=CHECKPOINT_PREFIX,
-                                 save_replay_buffer=off_policy, verbose=verbose)
+    ckpt_cb = CheckpointCallback(
+        max(1, checkpoint_freq // n_envs),
+        str(out / "checkpoints"),
+        name_prefix=CHECKPOINT_PREFIX,
+        save_replay_buffer=off_policy,
+        verbose=verbose,
+    )
     # Count callback calls from the run's start, so that evaluations and checkpoints of a
     # resumed run fall on the same throw counts as an uninterrupted one.
     eval_cb.n_calls = ckpt_cb.n_calls = model.num_timesteps // n_envs
@@ -479,9 +575,14 @@ def train(algo: str = "ppo", total_timesteps: int | None = None, seed: int = 0,
         log_interval = 1
     remaining = total - model.num_timesteps
     if remaining > 0:
-        model.learn(remaining, callback=CallbackList([ckpt_cb, eval_cb]),
-                    log_interval=log_interval, tb_log_name=algo.upper(),
-                    reset_num_timesteps=resumed_from is None, progress_bar=progress_bar)
+        model.learn(
+            remaining,
+            callback=CallbackList([ckpt_cb, eval_cb]),
+            log_interval=log_interval,
+            tb_log_name=algo.upper(),
+            reset_num_timesteps=resumed_from is None,
+            progress_bar=progress_bar,
+        )
     model.save(out / "final_model.zip")
     if not (out / "best_model.zip").exists():
         shutil.copy(out / "final_model.zip", out / "best_model.zip")
@@ -490,28 +591,45 @@ def train(algo: str = "ppo", total_timesteps: int | None = None, seed: int = 0,
     eval_env.close()
 
     meta = {
-        "algo": algo, "seed": int(seed), "total_timesteps": int(model.num_timesteps),
-        "n_envs": n_envs, "narrow": narrow,
+        "algo": algo,
+        "seed": int(seed),
+        "total_timesteps": int(model.num_timesteps),
+        "n_envs": n_envs,
+        "narrow": narrow,
         "box": box_kwargs if narrow else None,
-        "hyperparams": {k: (v if isinstance(v, (int, float, str, bool, list, dict)) or v is None
-                            else str(v)) for k, v in hp.items()},
+        "hyperparams": {
+            k: (v if isinstance(v, (int, float, str, bool, list, dict)) or v is None else str(v))
+            for k, v in hp.items()
+        },
         "overrides": {k: str(v) for k, v in (overrides or {}).items()},
         "eval_baskets": {"n": int(n_eval_baskets), "seed": EVAL_SEED},
-        "wall_time_s_this_run": wall, "resumed_from": str(resumed_from) if resumed_from else None,
-        "command": command, "sb3": sb3.__version__, "torch": torch.__version__,
-        "python": platform.python_version(), "machine": platform.machine(),
+        "wall_time_s_this_run": wall,
+        "resumed_from": str(resumed_from) if resumed_from else None,
+        "command": command,
+        "sb3": sb3.__version__,
+        "torch": torch.__version__,
+        "python": platform.python_version(),
+        "machine": platform.machine(),
     }
     prev_meta = out / "train_meta.json"
     if resumed_from is not None and prev_meta.exists():
         old = json.loads(prev_meta.read_text())
-        meta["wall_time_s_total"] = float(old.get("wall_time_s_total", old.get(
-            "wall_time_s_this_run", 0.0))) + wall
+        meta["wall_time_s_total"] = (
+            float(old.get("wall_time_s_total", old.get("wall_time_s_this_run", 0.0))) + wall
+        )
     else:
         meta["wall_time_s_total"] = wall
     prev_meta.write_text(json.dumps(meta, indent=2))
-    return TrainResult(out, out / "final_model.zip", out / "best_model.zip",
-                       out / "evaluations.npz", int(model.num_timesteps), wall, resumed_from,
-                       meta)
+    return TrainResult(
+        out,
+        out / "final_model.zip",
+        out / "best_model.zip",
+        out / "evaluations.npz",
+        int(model.num_timesteps),
+        wall,
+        resumed_from,
+        meta,
+    )
 
 
 # ------------------------------------------------------------------------------ load
@@ -528,17 +646,27 @@ class ThrowAgent:
         box: (low, high) of its :class:`LibraryBox`, or None.
     """
 
-    def __init__(self, model: Any, metadata: dict[str, Any] | None = None,
-                 box: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+    def __init__(
+        self,
+        model: Any,
+        metadata: dict[str, Any] | None = None,
+        box: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
         self.model = model
         self.metadata = dict(metadata or {})
         self.box = box
 
-    def predict(self, observation: np.ndarray, deterministic: bool = True,
-                state: Any = None, episode_start: Any = None) -> tuple[np.ndarray, None]:
+    def predict(
+        self,
+        observation: np.ndarray,
+        deterministic: bool = True,
+        state: Any = None,
+        episode_start: Any = None,
+    ) -> tuple[np.ndarray, None]:
         """Actions (B, 7N+2) (or (7N+2,)) of the env's own box for observations (B, 2)."""
-        action, _ = self.model.predict(np.asarray(observation, dtype=np.float32),
-                                       deterministic=deterministic)
+        action, _ = self.model.predict(
+            np.asarray(observation, dtype=np.float32), deterministic=deterministic
+        )
         if self.box is not None:
             action = box_to_env(action, *self.box)
         return np.asarray(action, dtype=np.float32), None
@@ -561,9 +689,14 @@ def load(path: str | Path | None = None, algo: str | None = None) -> ThrowAgent:
 
     p = shipped_agent_path() if path is None else Path(path)
     if not p.exists():
-        raise FileNotFoundError(f"no agent at {p}" + (" (the package ships none: train one "
-                                                      "with scripts/train_rl.py)"
-                                                      if path is None else ""))
+        raise FileNotFoundError(
+            f"no agent at {p}"
+            + (
+                " (the package ships none: train one with scripts/train_rl.py)"
+                if path is None
+                else ""
+            )
+        )
     meta: dict[str, Any] = {}
     candidates = [p.with_suffix(".json"), p.parent / "agent.json", p.parent / "train_meta.json"]
     if p.parent.name == "checkpoints":
@@ -580,8 +713,7 @@ def load(path: str | Path | None = None, algo: str | None = None) -> ThrowAgent:
         with zipfile.ZipFile(p) as z:
             policy_class = json.loads(z.read("data")).get("policy_class", {})
         text = json.dumps(policy_class)
-        algo = ("sac" if "sac.policies" in text else "td3" if "td3.policies" in text
-                else "ppo")
+        algo = "sac" if "sac.policies" in text else "td3" if "td3.policies" in text else "ppo"
     a = _check_algo(algo or meta.get("algo", "ppo"))
     cls = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[a]
     model = cls.load(p, device="cpu")
@@ -591,14 +723,21 @@ def load(path: str | Path | None = None, algo: str | None = None) -> ThrowAgent:
     if "narrow" not in meta:
         import warnings
 
-        warnings.warn(f"{p}: no metadata (train_meta.json / agent json / saved attribute) "
-                      f"says whether the agent acted inside LibraryBox; assuming the raw "
-                      f"action box", stacklevel=2)
+        warnings.warn(
+            f"{p}: no metadata (train_meta.json / agent json / saved attribute) "
+            f"says whether the agent acted inside LibraryBox; assuming the raw "
+            f"action box",
+            stacklevel=2,
+        )
     box = None
     if meta.get("narrow"):
         b = meta.get("box") or {}
-        box = library_box(None, b.get("grid", 0.5), b.get("margin", DEFAULT_MARGIN),
-                          b.get("min_half_width", DEFAULT_MIN_HALF_WIDTH))
+        box = library_box(
+            None,
+            b.get("grid", 0.5),
+            b.get("margin", DEFAULT_MARGIN),
+            b.get("min_half_width", DEFAULT_MIN_HALF_WIDTH),
+        )
     return ThrowAgent(model, meta, box)
 
 
@@ -612,10 +751,15 @@ def read_curve(evaluations: str | Path) -> list[dict[str, float]]:
     for i, ts in enumerate(d["timesteps"]):
         err = -np.asarray(d["results"][i], dtype=float) * 100.0
         succ = d["successes"][i] if "successes" in d and len(d["successes"]) > i else []
-        rows.append({"timesteps": int(ts), "mean_error_cm": float(err.mean()),
-                     "median_error_cm": float(np.median(err)),
-                     "max_error_cm": float(err.max()),
-                     "success_rate": float(np.mean(succ)) if len(succ) else float("nan")})
+        rows.append(
+            {
+                "timesteps": int(ts),
+                "mean_error_cm": float(err.mean()),
+                "median_error_cm": float(np.median(err)),
+                "max_error_cm": float(err.max()),
+                "success_rate": float(np.mean(succ)) if len(succ) else float("nan"),
+            }
+        )
     return rows
 
 
@@ -625,15 +769,27 @@ def write_curve(evaluations: str | Path, path: str | Path) -> list[dict[str, flo
 
     rows = read_curve(evaluations) if Path(evaluations).exists() else []
     with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=["timesteps", "mean_error_cm", "median_error_cm",
-                                          "max_error_cm", "success_rate"])
+        w = csv.DictWriter(
+            f,
+            fieldnames=[
+                "timesteps",
+                "mean_error_cm",
+                "median_error_cm",
+                "max_error_cm",
+                "success_rate",
+            ],
+        )
         w.writeheader()
         w.writerows(rows)
     return rows
 
 
-def export_agent(run_dir: str | Path, dest_dir: str | Path | None = None,
-                 name: str = "ppo_basket_throw", model: str = "best_model.zip") -> Path:
+def export_agent(
+    run_dir: str | Path,
+    dest_dir: str | Path | None = None,
+    name: str = "ppo_basket_throw",
+    model: str = "best_model.zip",
+) -> Path:
     """Copy a training run's model into ``dest_dir`` (default: the package's agents folder)
     as ``<name>.zip`` with ``<name>.json`` (how it was made, its learning curve) and
     ``<name>_curve.csv``; return the zip's path.
@@ -651,17 +807,28 @@ def export_agent(run_dir: str | Path, dest_dir: str | Path | None = None,
     cls = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[_check_algo(meta["algo"])]
     loaded = cls.load(run_dir / model, device="cpu")
     curve = read_curve(run_dir / "evaluations.npz")
-    meta.update({"best_model_timesteps": int(loaded.num_timesteps), "curve": curve,
-                 "exported_from": str(run_dir / model),
-                 "curve_note": ("mean/median/max error (cm) and success rate of the "
-                                "deterministic policy on the fixed training-evaluation "
-                                "baskets (baselines.sb3.eval_baskets) vs env throws")})
+    meta.update(
+        {
+            "best_model_timesteps": int(loaded.num_timesteps),
+            "curve": curve,
+            "exported_from": str(run_dir / model),
+            "curve_note": (
+                "mean/median/max error (cm) and success rate of the "
+                "deterministic policy on the fixed training-evaluation "
+                "baskets (baselines.sb3.eval_baskets) vs env throws"
+            ),
+        }
+    )
     zip_path = dest / f"{name}.zip"
-    loaded.basket_throw = {"algo": meta["algo"], "seed": meta["seed"],
-                           "narrow": meta["narrow"], "box": meta.get("box"),
-                           "total_timesteps": meta["total_timesteps"],
-                           "best_model_timesteps": int(loaded.num_timesteps),
-                           "command": meta.get("command")}
+    loaded.basket_throw = {
+        "algo": meta["algo"],
+        "seed": meta["seed"],
+        "narrow": meta["narrow"],
+        "box": meta.get("box"),
+        "total_timesteps": meta["total_timesteps"],
+        "best_model_timesteps": int(loaded.num_timesteps),
+        "command": meta.get("command"),
+    }
     loaded.save(zip_path)
     (dest / f"{name}.json").write_text(json.dumps(meta, indent=2))
     write_curve(run_dir / "evaluations.npz", dest / f"{name}_curve.csv")
