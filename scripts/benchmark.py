@@ -4,8 +4,10 @@
     python scripts/benchmark.py --synthesis --out results/benchmark
 
 --synthesis: LWR ``fit`` (common knots included) on 45 and 153 Cartesian examples, one
-``synthesize`` call, ``synthesize_batch`` over the 13041 test goals, and a brute-force
-sparse solve of Eq. 6 (what the paper did in Matlab) for the ratio.
+``synthesize`` call, ``synthesize_batch`` over the 13041 test goals (with the compiled
+kernels when numba is installed, and with the numpy engine for comparison), and a
+brute-force sparse solve of Eq. 6 (what the paper did in Matlab) for the ratio. The
+compiled kernels are compiled (or loaded from numba's cache) before timing.
 
 --env: ``BasketThrow-v0`` throws per second on one core (reset + step of LWR-synthesized
 actions), the same number of bare ``mj_step`` calls on the env's own model (the physical
@@ -20,11 +22,13 @@ import os
 import platform
 import time
 from collections.abc import Callable
+from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 import scipy
 
+from synthesis.banded import compiled_kernels
 from synthesis.lwr import LWRSynthesizer, brute_force_lwr
 from throw_env.demos import PAPER_AREA, make_library
 
@@ -39,12 +43,14 @@ def machine() -> dict:
                 break
     except OSError:
         pass
+    engine = "numpy" if compiled_kernels() is None else f"numba {metadata.version('numba')}"
     return {
         "cpu": model,
         "cores": os.cpu_count(),
         "python": platform.python_version(),
         "numpy": np.__version__,
         "scipy": scipy.__version__,
+        "batch_engine": engine,
     }
 
 
@@ -73,8 +79,12 @@ def synthesis_benchmark(repeats: int = 5) -> dict:
             lwr.synthesize(singles[0])
             per_call = best_of(lambda s=lwr: [s.synthesize(q) for q in singles], repeats)
             results[f"synthesize_{local}_{k}_us"] = per_call / len(singles) * 1e6
+            lwr.synthesize_batch(goals[:1])  # compile the kernels (or load them from the cache)
             results[f"batch_{local}_{k}_13041_ms"] = (
                 best_of(lambda s=lwr: s.synthesize_batch(goals), repeats) * 1e3
+            )
+            results[f"batch_{local}_{k}_13041_numpy_engine_ms"] = (
+                best_of(lambda s=lwr: s.synthesize_batch(goals, engine="numpy"), repeats) * 1e3
             )
         plain = LWRSynthesizer(velocities=False).fit(library)
         brute = best_of(

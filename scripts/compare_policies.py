@@ -22,19 +22,38 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("--out", type=Path, default=Path("results/compare"))
-    p.add_argument("--n-goals", type=int, default=2000,
-                   help="random baskets over the paper's area (default 2000)")
-    p.add_argument("--grid", action="store_true",
-                   help="the paper's 2.5 cm test grid (13041 baskets) instead")
-    p.add_argument("--seed", type=int, default=None,
-                   help="seed of the random baskets (default: baselines.compare.COMPARE_SEED)")
-    p.add_argument("--agent", type=Path, default=None,
-                   help="an agent zip (default: the one shipped in the package)")
-    p.add_argument("--extra-agent", type=Path, action="append", default=[],
-                   help="further agent zips to compare (repeatable), e.g. a raw-box agent")
+    p.add_argument(
+        "--n-goals",
+        type=int,
+        default=2000,
+        help="random baskets over the paper's area (default 2000)",
+    )
+    p.add_argument(
+        "--grid", action="store_true", help="the paper's 2.5 cm test grid (13041 baskets) instead"
+    )
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="seed of the random baskets (default: baselines.compare.COMPARE_SEED)",
+    )
+    p.add_argument(
+        "--agent",
+        type=Path,
+        default=None,
+        help="an agent zip (default: the one shipped in the package)",
+    )
+    p.add_argument(
+        "--extra-agent",
+        type=Path,
+        action="append",
+        default=[],
+        help="further agent zips to compare (repeatable), e.g. a raw-box agent",
+    )
     p.add_argument("--no-agent", action="store_true", help="compare the synthesizers only")
     p.add_argument("--train", action="store_true", help="train a fresh agent first")
     p.add_argument("--algo", choices=("ppo", "sac", "td3"), default="ppo")
@@ -52,8 +71,11 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     seed = compare.COMPARE_SEED if args.seed is None else args.seed
     goals = compare.comparison_goals(args.n_goals, args.grid, seed)
-    goals_desc = ("the paper's 13041-basket 2.5 cm test grid" if args.grid else
-                  f"{len(goals)} random baskets over the paper's area (seed {seed})")
+    goals_desc = (
+        "the paper's 13041-basket 2.5 cm test grid"
+        if args.grid
+        else f"{len(goals)} random baskets over the paper's area (seed {seed})"
+    )
 
     agents, curves = [], {}
     if not args.no_agent:
@@ -62,10 +84,15 @@ def main(argv: list[str] | None = None) -> int:
             hp_steps = int(float(sb3.load_hyperparams(args.algo)["n_timesteps"]))
             steps = args.timesteps or hp_steps
             freq = max(256, min(10_000, steps // 10))  # about ten evaluations at least
-            result = sb3.train(args.algo, steps, args.train_seed, run, eval_freq=freq,
-                               checkpoint_freq=max(freq, 20_000),
-                               command="python scripts/compare_policies.py "
-                                       + " ".join(sys.argv[1:]))
+            result = sb3.train(
+                args.algo,
+                steps,
+                args.train_seed,
+                run,
+                eval_freq=freq,
+                checkpoint_freq=max(freq, 20_000),
+                command="python scripts/compare_policies.py " + " ".join(sys.argv[1:]),
+            )
             agent = sb3.load(result.best_model_path, algo=args.algo)
             agent.metadata = result.metadata
             curves_src = result.evaluations_path
@@ -107,18 +134,19 @@ def main(argv: list[str] | None = None) -> int:
     compare.write_csv(results, args.out / "compare.csv")
     compare.write_json(results, answer, args.out / "compare.json")
     example_goals = PAPER_AREA.grid(0.5)  # the 45 examples' baskets
-    compare.plot_error_maps(results, goals, example_goals, args.out / "error_maps.png",
-                            args.grid)
+    compare.plot_error_maps(results, goals, example_goals, args.out / "error_maps.png", args.grid)
     if main_agent is not None:
-        compare.plot_learning_curve(curves.get(main_agent) or [], results, main_agent,
-                                    args.out / "learning_curve.png")
+        compare.plot_learning_curve(
+            curves.get(main_agent) or [], results, main_agent, args.out / "learning_curve.png"
+        )
     wall = time.perf_counter() - t0
-    (args.out / "compare.md").write_text(compare.markdown_table(results, answer, goals_desc,
-                                                                wall))
+    (args.out / "compare.md").write_text(compare.markdown_table(results, answer, goals_desc, wall))
     print(compare.markdown_table(results, answer, goals_desc, wall))
     print(answer)
-    print(f"wrote {args.out}/compare.csv, compare.md, compare.json, error_maps.png"
-          + (", learning_curve.png" if main_agent else ""))
+    print(
+        f"wrote {args.out}/compare.csv, compare.md, compare.json, error_maps.png"
+        + (", learning_curve.png" if main_agent else "")
+    )
     return 0
 
 

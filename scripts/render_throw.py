@@ -13,12 +13,24 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 def main(argv: list[str] | None = None) -> int:
     """Parse arguments, synthesize, execute and write the video; return the exit code."""
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--basket", nargs=2, type=float, default=(3.2, 1.1),
-                        metavar=("X", "Z"), help="basket rim centre (m), default 3.2 1.1")
-    parser.add_argument("--grid", type=float, default=0.5, choices=(1.0, 0.5, 0.25),
-                        help="training-grid spacing of the library (m)")
-    parser.add_argument("--out", type=Path, default=Path("throw.mp4"),
-                        help="output video (.mp4 or .gif)")
+    parser.add_argument(
+        "--basket",
+        nargs=2,
+        type=float,
+        default=(3.2, 1.1),
+        metavar=("X", "Z"),
+        help="basket rim centre (m), default 3.2 1.1",
+    )
+    parser.add_argument(
+        "--grid",
+        type=float,
+        default=0.5,
+        choices=(1.0, 0.5, 0.25),
+        help="training-grid spacing of the library (m)",
+    )
+    parser.add_argument(
+        "--out", type=Path, default=Path("throw.mp4"), help="output video (.mp4 or .gif)"
+    )
     parser.add_argument("--width", type=int, default=640)
     parser.add_argument("--height", type=int, default=480)
     args = parser.parse_args(argv)
@@ -31,8 +43,13 @@ def main(argv: list[str] | None = None) -> int:
     from throw_env.demos import make_library
 
     synth = LWRSynthesizer().fit(make_library(grid=args.grid, space="joint"))
-    env = gym.make("BasketThrow-v0", knots=synth.knots, render_mode="rgb_array_list",
-                   width=args.width, height=args.height)
+    env = gym.make(
+        "BasketThrow-v0",
+        knots=synth.knots,
+        render_mode="rgb_array_list",
+        width=args.width,
+        height=args.height,
+    )
     obs, _ = env.reset(options={"basket": args.basket})
     *_, info = env.step(env.unwrapped.encode(synth.synthesize(obs)))
     frames = env.render()
@@ -49,8 +66,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"no mp4 writer (pip install imageio[ffmpeg]); writing {gif} instead")
             imageio.mimsave(gif, frames, duration=1000 / fps, loop=0)
             args.out = gif
-    print(f"basket {tuple(args.basket)} m: error {100 * info['error_m']:.2f} cm, "
-          f"success {info['is_success']}; {len(frames)} frames written to {args.out}")
+    print(
+        f"basket {tuple(args.basket)} m: error {100 * info['error_m']:.2f} cm, "
+        f"success {info['is_success']}; {len(frames)} frames written to {args.out}"
+    )
     return 0
 
 

@@ -23,51 +23,78 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 def main(argv: list[str] | None = None) -> int:
     from baselines.sb3 import ALGOS, N_EVAL_BASKETS, train, write_curve
 
-    p = argparse.ArgumentParser(description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     p.add_argument("--algo", choices=ALGOS, default="ppo")
-    p.add_argument("--timesteps", type=int, default=None,
-                   help="env throws in all (default: the YAML's n_timesteps)")
+    p.add_argument(
+        "--timesteps",
+        type=int,
+        default=None,
+        help="env throws in all (default: the YAML's n_timesteps)",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", type=Path, default=Path("results/train_rl"))
     p.add_argument("--n-envs", type=int, default=None, help="default: the YAML's n_envs")
     box = p.add_mutually_exclusive_group()
-    box.add_argument("--narrow", dest="narrow", action="store_true", default=None,
-                     help="narrow the action box to the library's region (LibraryBox)")
-    box.add_argument("--no-narrow", dest="narrow", action="store_false",
-                     help="act on the raw action box of BasketThrow-v0")
-    p.add_argument("--hyperparams", type=Path, default=None,
-                   help="another RL-Zoo-format YAML file")
+    box.add_argument(
+        "--narrow",
+        dest="narrow",
+        action="store_true",
+        default=None,
+        help="narrow the action box to the library's region (LibraryBox)",
+    )
+    box.add_argument(
+        "--no-narrow",
+        dest="narrow",
+        action="store_false",
+        help="act on the raw action box of BasketThrow-v0",
+    )
+    p.add_argument("--hyperparams", type=Path, default=None, help="another RL-Zoo-format YAML file")
     p.add_argument("--eval-freq", type=int, default=10_000, help="throws between evaluations")
     p.add_argument("--n-eval-baskets", type=int, default=N_EVAL_BASKETS)
-    p.add_argument("--checkpoint-freq", type=int, default=20_000,
-                   help="throws between checkpoints")
-    p.add_argument("--resume", action="store_true",
-                   help="continue from the last checkpoint under --out")
+    p.add_argument("--checkpoint-freq", type=int, default=20_000, help="throws between checkpoints")
+    p.add_argument(
+        "--resume", action="store_true", help="continue from the last checkpoint under --out"
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--dummy", action="store_true",
-                   help="DummyVecEnv instead of SubprocVecEnv")
+    p.add_argument("--dummy", action="store_true", help="DummyVecEnv instead of SubprocVecEnv")
     p.add_argument("--verbose", type=int, default=0)
     args = p.parse_args(argv)
 
-    command = "python scripts/train_rl.py " + " ".join(shlex.quote(a) for a in
-                                                        (argv if argv is not None
-                                                         else sys.argv[1:]))
-    result = train(args.algo, args.timesteps, args.seed, args.out, n_envs=args.n_envs,
-                   narrow=args.narrow, hyperparams=args.hyperparams,
-                   eval_freq=args.eval_freq, n_eval_baskets=args.n_eval_baskets,
-                   checkpoint_freq=args.checkpoint_freq, resume=args.resume,
-                   progress_bar=not args.no_progress, subproc=False if args.dummy else None,
-                   verbose=args.verbose, command=command)
+    command = "python scripts/train_rl.py " + " ".join(
+        shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:])
+    )
+    result = train(
+        args.algo,
+        args.timesteps,
+        args.seed,
+        args.out,
+        n_envs=args.n_envs,
+        narrow=args.narrow,
+        hyperparams=args.hyperparams,
+        eval_freq=args.eval_freq,
+        n_eval_baskets=args.n_eval_baskets,
+        checkpoint_freq=args.checkpoint_freq,
+        resume=args.resume,
+        progress_bar=not args.no_progress,
+        subproc=False if args.dummy else None,
+        verbose=args.verbose,
+        command=command,
+    )
     curve = write_curve(result.evaluations_path, args.out / "curve.csv")
     last = curve[-1] if curve else None
-    print(f"trained {args.algo} for {result.total_timesteps} throws in "
-          f"{result.wall_time_s:.0f} s; wrote {args.out}")
+    print(
+        f"trained {args.algo} for {result.total_timesteps} throws in "
+        f"{result.wall_time_s:.0f} s; wrote {args.out}"
+    )
     if last:
         best = min(curve, key=lambda r: r["mean_error_cm"])
-        print(f"last evaluation: {last['mean_error_cm']:.2f} cm mean error, success "
-              f"{last['success_rate']:.2%}; best: {best['mean_error_cm']:.2f} cm at "
-              f"{best['timesteps']} throws (best_model.zip)")
+        print(
+            f"last evaluation: {last['mean_error_cm']:.2f} cm mean error, success "
+            f"{last['success_rate']:.2%}; best: {best['mean_error_cm']:.2f} cm at "
+            f"{best['timesteps']} throws (best_model.zip)"
+        )
     return 0
 
 

@@ -18,13 +18,21 @@ from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 from scipy.spatial.distance import cdist
 
-from synthesis.banded import dense_to_lower_band, solve_banded_spd, solveh_banded_batch
+from synthesis.banded import (
+    compiled_kernels,
+    dense_to_lower_band,
+    not_positive_definite,
+    run_in_slices,
+    solve_banded_spd,
+    solveh_banded_batch,
+)
 from synthesis.bspline import DEGREE, SplineMovement, basis_count, design_matrix, validate_knots
 from synthesis.goals import GoalDomain, check_goals
 from synthesis.gram import StackedDesign
@@ -33,6 +41,7 @@ from synthesis.library import MovementLibrary
 from synthesis.timing import TimingModel
 
 LOCAL_MODELS = ("constant", "linear")
+EMPTY_SUPPORT = "no example carries weight at some goal (kernel support is empty)"
 
 
 def tricube(d: np.ndarray) -> np.ndarray:
@@ -154,7 +163,7 @@ class LWRSynthesizer:
         self.domain = GoalDomain(library.goals)
         self.example_goals = self.domain.to_local(library.goals)  # (K, r)
         self.radii = kernel_radii(library.goals, self.kernel_scale)
-        self.goals = library.goals
+        self.goals = np.ascontiguousarray(library.goals, dtype=float)
         counts = [len(p) for p in library.trajectories]
         owner = np.repeat(np.arange(library.n_examples), counts)
         phases = np.concatenate([library.phases(i) for i in range(library.n_examples)])
@@ -173,7 +182,9 @@ class LWRSynthesizer:
             gram += self.velocity_weight * gram_v
             rhs += self.velocity_weight * rhs_v
         self._grams = dense_to_lower_band(gram, DEGREE).reshape(library.n_examples, -1)
-        self._rhs = rhs.reshape(library.n_examples, -1)
+        self._rhs = np.ascontiguousarray(rhs.reshape(library.n_examples, -1))
+        self._by_first = np.argsort(self.goals[:, 0], kind="stable")
+        self._first_sorted = np.ascontiguousarray(self.goals[self._by_first, 0])
         self.timing.fit(library.goals, library.durations, library.release_phases, self.domain)
         return self
 
@@ -207,27 +218,24 @@ class LWRSynthesizer:
             self.knots, self._extract(coef), float(duration[0]), float(phase[0])
         )
 
-    def synthesize_batch(self, goals: np.ndarray, chunk: int = 2048) -> SynthesisBatch:
+    def synthesize_batch(
+        self, goals: np.ndarray, chunk: int = 2048, engine: str = "auto"
+    ) -> SynthesisBatch:
         """Movements for goals (Q, m) at once; see :meth:`synthesize`.
 
-        Chunks of ``chunk`` goals are solved on two threads (numpy releases the GIL).
+        Args:
+            goals: (Q, m) goals (m).
+            chunk: goals whose normal equations are assembled together (numpy code).
+            engine: "auto" (the compiled kernels if numba is installed), "numba" or
+                "numpy"; they give the same movements to rounding.
         """
         q, _ = check_goals(goals, self.goal_dim)
         local = self._checked_local(q)
-        n_basis, width = basis_count(self.knots), self._width
-        coef = np.empty((len(q), n_basis * width, self.n_dof))
-
-        def solve(start: int) -> None:
-            part = slice(start, start + chunk)
-            band, rhs = self._normal_equations(q[part], local[part])
-            coef[part] = solveh_banded_batch(band, rhs, chunk=chunk)
-
-        starts = range(0, len(q), chunk)
-        if len(starts) > 1:
-            with ThreadPoolExecutor(max_workers=2) as pool:
-                list(pool.map(solve, starts))
+        kernels = compiled_kernels(engine)
+        if kernels is not None and self.local == "constant":
+            coef = self._constant_compiled(kernels, q)
         else:
-            solve(0)
+            coef = self._solve_in_chunks(q, local, chunk, engine, threaded=kernels is None)
         durations, phases = self.timing.predict_local(local)
         return SynthesisBatch(self.knots, self._extract(coef), durations, phases)
 
@@ -248,11 +256,64 @@ class LWRSynthesizer:
         self.domain.require_inside(q, local)
         return local
 
+    def _solve_in_chunks(
+        self, q: np.ndarray, local: np.ndarray, chunk: int, engine: str, threaded: bool
+    ) -> np.ndarray:
+        """Solutions (Q, N', D) of the normal equations, assembled ``chunk`` goals at a time.
+
+        ``threaded``: two chunks at once (numpy releases the GIL in its loops).
+        """
+        coef = np.empty((len(q), basis_count(self.knots) * self._width, self.n_dof))
+
+        def solve(start: int) -> None:
+            part = slice(start, start + chunk)
+            band, rhs = self._normal_equations(q[part], local[part])
+            coef[part] = solveh_banded_batch(band, rhs, chunk=chunk, engine=engine)
+
+        starts = range(0, len(q), chunk)
+        if threaded and len(starts) > 1:
+            with ThreadPoolExecutor(max_workers=2) as pool:
+                list(pool.map(solve, starts))
+        else:
+            for start in starts:
+                solve(start)
+        return coef
+
+    def _constant_compiled(self, kernels: ModuleType, q: np.ndarray) -> np.ndarray:
+        """Eq. 6 at goals q (Q, m) by the fused compiled kernel; (Q, N, D)."""
+        n_basis = basis_count(self.knots)
+        out = np.empty((len(q), n_basis * self.n_dof))
+        status = np.zeros(len(q), np.int8)
+        goals = np.ascontiguousarray(q, dtype=float)
+
+        def work(start: int, stop: int) -> None:
+            kernels.constant_lwr(
+                goals[start:stop],
+                self.goals,
+                self._by_first,
+                self._first_sorted,
+                self.radii,
+                self._grams,
+                self._rhs,
+                n_basis,
+                DEGREE + 1,
+                out[start:stop],
+                status[start:stop],
+            )
+
+        run_in_slices(work, len(q))
+        if np.any(status == kernels.EMPTY_SUPPORT):
+            raise ValueError(EMPTY_SUPPORT)
+        bad = int(np.count_nonzero(status == kernels.NOT_POSITIVE_DEFINITE))
+        if bad:
+            raise not_positive_definite(bad, len(q))
+        return out.reshape(len(q), n_basis, self.n_dof)
+
     def _normal_equations(self, q: np.ndarray, local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Banded matrices (Q, U+1, N') and right-hand sides (Q, N', D) of Eq. 6 at goals q."""
         w = self._weights(q)  # (Q, K)
         if not np.all(w.max(axis=1) > 0):
-            raise ValueError("no example carries weight at some goal (kernel support is empty)")
+            raise ValueError(EMPTY_SUPPORT)
         n_basis = basis_count(self.knots)
         if self.local == "constant":
             band = (w @ self._grams).reshape(len(q), DEGREE + 1, n_basis)

@@ -70,8 +70,12 @@ class TimingModel:
             inner = np.linspace(lo, hi, n_int + 1)
             knots.append(np.r_[[lo] * SPLINE_DEGREE, inner, [hi] * SPLINE_DEGREE])
         knots = tuple(knots)
-        design = NdBSpline.design_matrix(local, knots, SPLINE_DEGREE)
         shape = tuple(len(t) - SPLINE_DEGREE - 1 for t in knots)
+        design = NdBSpline.design_matrix(local, knots, SPLINE_DEGREE)
+        # scipy sizes the matrix by the last basis function the goals touch; give its width.
+        design = sp.csr_array(
+            (design.data, design.indices, design.indptr), shape=(len(local), int(np.prod(shape)))
+        )
         penalty = _second_difference_penalty(knots)
         targets = np.column_stack([durations, release_phases])
         gram = (design.T @ design).toarray()

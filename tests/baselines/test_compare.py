@@ -17,7 +17,8 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def _script():
     spec = importlib.util.spec_from_file_location(
-        "compare_policies", ROOT / "scripts" / "compare_policies.py")
+        "compare_policies", ROOT / "scripts" / "compare_policies.py"
+    )
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
@@ -29,9 +30,19 @@ def agent_zip(tmp_path_factory):
     if sb3.shipped_agent_path().exists():
         return None
     out = tmp_path_factory.mktemp("tiny_agent")
-    sb3.train("ppo", 128, seed=0, out=out, n_envs=1, subproc=False, eval_freq=64,
-              n_eval_baskets=2, checkpoint_freq=128, progress_bar=False,
-              overrides={"n_steps": 64, "batch_size": 64, "n_epochs": 1})
+    sb3.train(
+        "ppo",
+        128,
+        seed=0,
+        out=out,
+        n_envs=1,
+        subproc=False,
+        eval_freq=64,
+        n_eval_baskets=2,
+        checkpoint_freq=128,
+        progress_bar=False,
+        overrides={"n_steps": 64, "batch_size": 64, "n_epochs": 1},
+    )
     return out / "best_model.zip"
 
 
@@ -69,12 +80,12 @@ def test_goals_are_seeded_and_the_grid_is_the_papers():
 
 def test_answer_line_says_whether_and_when_the_agent_matches():
     def result(name, err, n_examples=None, throws=None):
-        return compare.PolicyResult(name, np.full(4, err), np.zeros(4, bool), "", n_examples,
-                                    throws, 1.0, 1e-3)
+        return compare.PolicyResult(
+            name, np.full(4, err), np.zeros(4, bool), "", n_examples, throws, 1.0, 1e-3
+        )
 
     results = [result("LWR", 0.02, n_examples=45), result("agent", 0.10, throws=1000)]
-    curve = [{"timesteps": 500, "mean_error_cm": 30.0}, {"timesteps": 1000,
-                                                        "mean_error_cm": 9.0}]
+    curve = [{"timesteps": 500, "mean_error_cm": 30.0}, {"timesteps": 1000, "mean_error_cm": 9.0}]
     line = compare.answer_line(results, curve, "agent")
     assert line.startswith("No") and "1,000 env throws" in line and "5.0x" in line
     results[1] = result("agent", 0.015, throws=1000)

@@ -71,8 +71,9 @@ def test_env_step_equals_batch_physics_of_the_decoded_actions(env, library):
         *_, info = env.step(a)
         step_errors.append(info["error_m"])
     coef, durations, phases = decode_actions(env, actions)
-    result = evaluate_movements(obs.astype(np.float64), coef, durations, phases, u.knots,
-                                n_workers=1)
+    result = evaluate_movements(
+        obs.astype(np.float64), coef, durations, phases, u.knots, n_workers=1
+    )
     np.testing.assert_allclose(result.error_m, step_errors, rtol=0, atol=1e-12)
     assert max(step_errors) < 0.3
 

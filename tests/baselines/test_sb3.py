@@ -73,9 +73,19 @@ def test_hyperparameter_files_are_rl_zoo_format(algo):
 @pytest.mark.parametrize("algo,overrides", [("ppo", TINY_PPO), ("sac", TINY_SAC)])
 def test_short_run_trains_saves_loads_and_resumes(tmp_path, algo, overrides):
     out = tmp_path / algo
-    r1 = sb3.train(algo, 256, seed=1, out=out, n_envs=2, subproc=False, eval_freq=128,
-                   n_eval_baskets=4, checkpoint_freq=128, progress_bar=False,
-                   overrides=overrides)
+    r1 = sb3.train(
+        algo,
+        256,
+        seed=1,
+        out=out,
+        n_envs=2,
+        subproc=False,
+        eval_freq=128,
+        n_eval_baskets=4,
+        checkpoint_freq=128,
+        progress_bar=False,
+        overrides=overrides,
+    )
     assert r1.total_timesteps == 256
     for name in ("final_model.zip", "best_model.zip", "evaluations.npz", "train_meta.json"):
         assert (out / name).exists(), name
@@ -95,9 +105,20 @@ def test_short_run_trains_saves_loads_and_resumes(tmp_path, algo, overrides):
     low, _high = agent.box
     assert np.all(actions >= low.astype(np.float32) - 1e-6)
 
-    r2 = sb3.train(algo, 384, seed=1, out=out, n_envs=2, subproc=False, eval_freq=128,
-                   n_eval_baskets=4, checkpoint_freq=128, progress_bar=False,
-                   overrides=overrides, resume=True)
+    r2 = sb3.train(
+        algo,
+        384,
+        seed=1,
+        out=out,
+        n_envs=2,
+        subproc=False,
+        eval_freq=128,
+        n_eval_baskets=4,
+        checkpoint_freq=128,
+        progress_bar=False,
+        overrides=overrides,
+        resume=True,
+    )
     assert r2.resumed_from == ckpt and r2.total_timesteps == 384
     assert [c["timesteps"] for c in sb3.read_curve(out / "evaluations.npz")] == [128, 256, 384]
 
@@ -112,13 +133,31 @@ def test_killed_training_resumes_from_its_last_checkpoint(tmp_path):
     conf = tmp_path / "ppo_tiny.yml"
     conf.write_text(yaml.safe_dump({"BasketThrow-v0": {k: v for k, v in hp.items()}}))
     out = tmp_path / "run"
-    cmd = [sys.executable, str(ROOT / "scripts" / "train_rl.py"), "--algo", "ppo",
-           "--timesteps", "1280", "--seed", "2", "--out", str(out), "--hyperparams",
-           str(conf), "--checkpoint-freq", "128", "--eval-freq", "256",
-           "--n-eval-baskets", "4", "--no-progress"]
+    cmd = [
+        sys.executable,
+        str(ROOT / "scripts" / "train_rl.py"),
+        "--algo",
+        "ppo",
+        "--timesteps",
+        "1280",
+        "--seed",
+        "2",
+        "--out",
+        str(out),
+        "--hyperparams",
+        str(conf),
+        "--checkpoint-freq",
+        "128",
+        "--eval-freq",
+        "256",
+        "--n-eval-baskets",
+        "4",
+        "--no-progress",
+    ]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)
+    proc = subprocess.Popen(
+        cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
     try:
         deadline = time.time() + 120
         while time.time() < deadline and proc.poll() is None:
@@ -143,8 +182,9 @@ def test_killed_training_resumes_from_its_last_checkpoint(tmp_path):
     digest = hashlib.sha256(ckpt.read_bytes()).hexdigest()
     kept = PPO.load(ckpt, device="cpu")
     assert kept.num_timesteps == steps
-    result = subprocess.run([*cmd, "--resume"], env=env, capture_output=True, text=True,
-                            timeout=300)
+    result = subprocess.run(
+        [*cmd, "--resume"], env=env, capture_output=True, text=True, timeout=300
+    )
     assert result.returncode == 0, result.stderr[-2000:]
     assert f"resuming from {ckpt} at {steps} throws" in result.stdout
     final = PPO.load(out / "final_model.zip", device="cpu")
@@ -193,8 +233,7 @@ def test_shipped_agent_performs_on_unseen_baskets_as_its_metadata_says():
         *_, info = env.step(a)
         step_errors.append(info["error_m"])
     coef, durations, phases = decode_actions(env, actions)
-    batch = evaluate_movements(goals[:3], coef, durations, phases, env.unwrapped.knots,
-                               n_workers=1)
+    batch = evaluate_movements(goals[:3], coef, durations, phases, env.unwrapped.knots, n_workers=1)
     np.testing.assert_allclose(batch.error_m, step_errors, rtol=0, atol=1e-10)
     # a batch of another size changes the actions by float32 rounding only
     np.testing.assert_allclose(errors[:3], step_errors, rtol=0, atol=1e-4)

@@ -1,7 +1,10 @@
+import sys
+
 import numpy as np
 import pytest
 
-from synthesis.banded import dense_to_lower_band, solveh_banded_batch
+import synthesis
+from synthesis.banded import compiled_kernels, dense_to_lower_band, solveh_banded_batch
 from synthesis.lwr import LWRSynthesizer, brute_force_lwr, kernel_radii, tricube
 
 from .conftest import grid_goals, make_library, minimum_jerk
@@ -39,12 +42,22 @@ def test_eq6_equals_brute_force_least_squares(curved_library):
         assert rel < 1e-9
 
 
+ENGINES = [
+    "numpy",
+    pytest.param(
+        "numba",
+        marks=pytest.mark.skipif(compiled_kernels() is None, reason="numba not installed"),
+    ),
+]
+
+
+@pytest.mark.parametrize("engine", ENGINES)
 @pytest.mark.parametrize("local", ["constant", "linear"])
 @pytest.mark.parametrize("velocities", [False, True])
-def test_batch_equals_single(curved_library, local, velocities):
+def test_batch_equals_single(curved_library, local, velocities, engine):
     lwr = LWRSynthesizer(local=local, velocities=velocities).fit(curved_library)
     goals = np.random.default_rng(0).uniform([1.2, 0.1], [5.2, 2.1], size=(80, 2))
-    batch = lwr.synthesize_batch(goals)
+    batch = lwr.synthesize_batch(goals, engine=engine)
     for i in (0, 41, 79):
         single = lwr.synthesize(goals[i])
         np.testing.assert_allclose(batch.coefficients[i], single.coefficients, rtol=0, atol=1e-10)
@@ -106,14 +119,66 @@ def test_unfitted_and_wrong_arguments():
         LWRSynthesizer().weights(np.array([1.0, 1.0]))
 
 
-def test_batched_banded_solver_matches_dense():
+@pytest.mark.parametrize("engine", ENGINES)
+@pytest.mark.parametrize(("n", "u"), [(30, 5), (33, 17)])  # constant and locally linear bands
+def test_batched_banded_solver_matches_dense(engine, n, u):
     rng = np.random.default_rng(1)
-    n, u, q = 30, 5, 300
+    q = 301  # not a multiple of the compiled kernel's 32 lanes
     x = rng.normal(size=(q, n + 5, n))
     mask = np.abs(np.subtract.outer(np.arange(n), np.arange(n))) <= u
     a = np.einsum("qki,qkj->qij", x, x) * mask + n * np.eye(n)
     b = rng.normal(size=(q, n, 3))
-    solution = solveh_banded_batch(dense_to_lower_band(a, u), b, chunk=128)
+    solution = solveh_banded_batch(dense_to_lower_band(a, u), b, chunk=128, engine=engine)
     np.testing.assert_allclose(solution, np.linalg.solve(a, b), rtol=0, atol=1e-12)
-    with pytest.raises(ValueError, match="positive definite"):
-        solveh_banded_batch(dense_to_lower_band(-a[:3], u), b[:3])
+    indefinite = a[:40].copy()
+    indefinite[[3, 17]] *= -1.0
+    with pytest.raises(ValueError, match=r"2 of 40 .* not positive definite"):
+        solveh_banded_batch(dense_to_lower_band(indefinite, u), b[:40], engine=engine)
+
+
+@pytest.mark.skipif(compiled_kernels() is None, reason="numba not installed")
+@pytest.mark.parametrize("local", ["constant", "linear"])
+def test_engines_agree_and_goals_are_independent(curved_library, local):
+    lwr = LWRSynthesizer(local=local).fit(curved_library)
+    goals = np.random.default_rng(2).uniform([1.2, 0.1], [5.2, 2.1], size=(1500, 2))
+    fast = lwr.synthesize_batch(goals, engine="numba")
+    slow = lwr.synthesize_batch(goals, engine="numpy")
+    scale = np.abs(slow.coefficients).max()
+    np.testing.assert_allclose(fast.coefficients, slow.coefficients, rtol=0, atol=1e-12 * scale)
+    # The same batch gives the same movements, bit for bit. The fused kernel of the paper's
+    # method solves each goal alone, so a goal's movement does not even depend on the other
+    # goals of the batch or on how they are split over threads (the locally linear model
+    # assembles its equations with BLAS, whose rounding depends on the matrix sizes).
+    rerun = lwr.synthesize_batch(goals, engine="numba")
+    assert np.array_equal(rerun.coefficients, fast.coefficients)
+    if local == "constant":
+        again = lwr.synthesize_batch(goals[7:60], engine="numba")
+        assert np.array_equal(again.coefficients, fast.coefficients[7:60])
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_goal_without_weight_is_a_clear_error(engine):
+    # Two tight pairs far apart: the kernel radii (Eq. 8) are 0.2 m, so the middle of the
+    # hull is out of every example's reach.
+    goals = np.array([[1.2, 0.1], [1.3, 0.1], [5.2, 2.1], [5.1, 2.1], [1.2, 2.1], [1.3, 2.1]])
+    library = make_library(
+        goals, lambda s, g: np.outer(minimum_jerk(s), [g[0], 0.0, g[1]]), lambda g: 1.0
+    )
+    lwr = LWRSynthesizer().fit(library)
+    with pytest.raises(ValueError, match="no example carries weight"):
+        lwr.synthesize_batch(np.array([[1.25, 0.1], [3.0, 1.5]]), engine=engine)
+
+
+def test_engine_choice_is_checked(curved_library, monkeypatch):
+    lwr = LWRSynthesizer().fit(curved_library)
+    with pytest.raises(ValueError, match="engine"):
+        lwr.synthesize_batch(np.array([[2.0, 1.0]]), engine="fortran")
+    monkeypatch.setitem(sys.modules, "numba", None)  # as if numba were not installed
+    monkeypatch.delitem(sys.modules, "synthesis.compiled", raising=False)
+    monkeypatch.delattr(synthesis, "compiled", raising=False)
+    with pytest.raises(ImportError, match=r"basket-throw\[fast\]"):
+        lwr.synthesize_batch(np.array([[2.0, 1.0]]), engine="numba")
+    auto = lwr.synthesize_batch(np.array([[2.0, 1.0]]))  # falls back to numpy
+    np.testing.assert_allclose(
+        auto.coefficients[0], lwr.synthesize([2.0, 1.0]).coefficients, atol=1e-10
+    )

@@ -45,3 +45,14 @@ def test_collinear_goals_use_a_one_dimensional_spline():
     model = TimingModel().fit(goals, durations, np.full(5, 0.5))
     T, _ = model.predict(np.array([[1.5, 0.9]]))
     assert T[0] == pytest.approx(1.15, abs=1e-10)
+
+
+def test_basis_functions_without_examples_are_kept():
+    # Tight pairs of examples at three corners: the basis functions at the fourth corner see
+    # no example (scipy's design matrix would drop them), and the penalty carries them.
+    goals = np.array([[1.2, 0.1], [1.3, 0.1], [5.2, 2.1], [5.1, 2.1], [1.2, 2.1], [1.3, 2.1]])
+    durations = 0.8 + 0.05 * goals[:, 0] + 0.1 * goals[:, 1]
+    model = TimingModel().fit(goals, durations, np.full(6, 0.6))
+    predicted, phases = model.predict(goals)
+    np.testing.assert_allclose(predicted, durations, atol=1e-9)  # linear: reproduced exactly
+    np.testing.assert_allclose(phases, 0.6, atol=1e-9)

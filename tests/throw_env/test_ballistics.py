@@ -11,12 +11,12 @@ BETA = np.deg2rad(60.0)
 
 def _random_throws(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Release points near the shoulder and targets across the paper's area (and off-plane)."""
-    release = np.column_stack([
-        rng.uniform(-1.1, 0.1, n), rng.uniform(-0.3, 0.3, n), rng.uniform(1.0, 2.2, n)
-    ])
-    target = np.column_stack([
-        rng.uniform(1.2, 5.2, n), rng.uniform(-1.0, 1.0, n), rng.uniform(0.1, 2.1, n)
-    ])
+    release = np.column_stack(
+        [rng.uniform(-1.1, 0.1, n), rng.uniform(-0.3, 0.3, n), rng.uniform(1.0, 2.2, n)]
+    )
+    target = np.column_stack(
+        [rng.uniform(1.2, 5.2, n), rng.uniform(-1.0, 1.0, n), rng.uniform(0.1, 2.1, n)]
+    )
     return release, target
 
 

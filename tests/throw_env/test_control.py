@@ -20,8 +20,10 @@ def controller() -> control.ThrowController:
 def example_movements(joint_library_05) -> list[SplineMovement]:
     lib = joint_library_05
     fits = fit_examples(lib, DEFAULT_KNOTS)
-    return [SplineMovement(DEFAULT_KNOTS, fits.coefficients[i], lib.durations[i],
-                           lib.release_phases[i]) for i in (0, 22, 44)]
+    return [
+        SplineMovement(DEFAULT_KNOTS, fits.coefficients[i], lib.durations[i], lib.release_phases[i])
+        for i in (0, 22, 44)
+    ]
 
 
 def test_closed_form_flight_matches_fine_integration() -> None:
@@ -35,18 +37,20 @@ def test_closed_form_flight_matches_fine_integration() -> None:
     ball = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "ball")
     qadr = model.jnt_qposadr[model.body_jntadr[ball]]
     vadr = model.jnt_dofadr[model.body_jntadr[ball]]
-    for pos0, vel0, height in [((0.0, 0.0, 1.3), (3.4, 0.0, 4.8), 0.64),
-                               ((0.1, 0.0, 1.4), (5.0, 0.3, 6.0), 2.0),
-                               ((-0.1, 0.0, 1.2), (2.0, -0.2, 1.0), 0.15)]:
+    for pos0, vel0, height in [
+        ((0.0, 0.0, 1.3), (3.4, 0.0, 4.8), 0.64),
+        ((0.1, 0.0, 1.4), (5.0, 0.3, 6.0), 2.0),
+        ((-0.1, 0.0, 1.2), (2.0, -0.2, 1.0), 0.15),
+    ]:
         mujoco.mj_resetData(model, data)
-        data.qpos[qadr:qadr + 3] = pos0
-        data.qvel[vadr:vadr + 3] = vel0
+        data.qpos[qadr : qadr + 3] = pos0
+        data.qvel[vadr : vadr + 3] = vel0
         expected = ballistics.rim_crossing(np.array(pos0), np.array(vel0), height)
-        prev = data.qpos[qadr:qadr + 3].copy()
+        prev = data.qpos[qadr : qadr + 3].copy()
         while data.time < expected.time + 0.1:
-            prev = data.qpos[qadr:qadr + 3].copy()
+            prev = data.qpos[qadr : qadr + 3].copy()
             mujoco.mj_step(model, data)
-            now = data.qpos[qadr:qadr + 3]
+            now = data.qpos[qadr : qadr + 3]
             if data.qvel[vadr + 2] < 0 and prev[2] >= height > now[2]:
                 frac = (prev[2] - height) / (prev[2] - now[2])
                 crossing = prev + frac * (now - prev)
@@ -81,16 +85,16 @@ def test_tracking_and_release_state(controller, example_movements) -> None:
         assert data.time == pytest.approx(mv.release_time, abs=1e-12)  # the partial step
         q_r, qd_r = mv.release_state()
         np.testing.assert_allclose(res.release_position, arm.ball_position(q_r), atol=1e-4)
-        np.testing.assert_allclose(res.release_velocity, arm.ball_jacobian(q_r) @ qd_r,
-                                   atol=2e-3)
+        np.testing.assert_allclose(res.release_velocity, arm.ball_jacobian(q_r) @ qd_r, atol=2e-3)
 
 
 def test_follow_through_and_observer(controller, example_movements) -> None:
     data = mujoco.MjData(controller.model)
     times = []
     mv = example_movements[0]
-    res_end = controller.execute(data, mv, until="end", hold=0.1,
-                                 observer=lambda d, t, r: times.append((t, r)))
+    res_end = controller.execute(
+        data, mv, until="end", hold=0.1, observer=lambda d, t, r: times.append((t, r))
+    )
     res = controller.execute(mujoco.MjData(controller.model), mv)
     np.testing.assert_array_equal(res.release_position, res_end.release_position)
     assert data.time == pytest.approx(mv.duration + 0.1, abs=3e-3)

@@ -21,8 +21,16 @@ def designs() -> list[demos.ThrowDesign]:
 
 def test_does_not_import_mujoco() -> None:
     """demos and ballistics import only the standard library, numpy, scipy and synthesis."""
-    allowed = {"numpy", "scipy", "synthesis", "throw_env", "__future__", "math", "dataclasses",
-               "typing"}
+    allowed = {
+        "numpy",
+        "scipy",
+        "synthesis",
+        "throw_env",
+        "__future__",
+        "math",
+        "dataclasses",
+        "typing",
+    }
     for module in (demos, ballistics):
         tree = ast.parse(Path(module.__file__).read_text())
         for node in ast.walk(tree):
@@ -36,8 +44,9 @@ def test_does_not_import_mujoco() -> None:
                 assert name.split(".")[0] in allowed, f"{module.__name__} imports {name}"
 
 
-@pytest.mark.parametrize(("spacing", "count", "shape"),
-                         [(1.0, 15, (5, 3)), (0.5, 45, (9, 5)), (0.25, 153, (17, 9))])
+@pytest.mark.parametrize(
+    ("spacing", "count", "shape"), [(1.0, 15, (5, 3)), (0.5, 45, (9, 5)), (0.25, 153, (17, 9))]
+)
 def test_grid_counts(spacing: float, count: int, shape: tuple[int, int]) -> None:
     goals = AREA.grid(spacing)
     assert goals.shape == (count, 2)

@@ -34,8 +34,16 @@ def test_spaces_and_contract(env) -> None:
     assert type(terminated) is bool and type(truncated) is bool
     assert terminated and not truncated and isinstance(reward, float)
     assert obs2 is not obs and reward == -info["error_m"]
-    for key in ("error_m", "is_success", "release_position", "release_velocity",
-                "release_time", "crossing_point", "tracking_rmse", "torque_saturated"):
+    for key in (
+        "error_m",
+        "is_success",
+        "release_position",
+        "release_velocity",
+        "release_time",
+        "crossing_point",
+        "tracking_rmse",
+        "torque_saturated",
+    ):
         assert key in info
     assert type(info["is_success"]) is bool and type(info["torque_saturated"]) is bool
 
@@ -60,8 +68,9 @@ def test_determinism_and_pickle(env) -> None:
     for other in results[1:]:
         np.testing.assert_array_equal(other[0], results[0][0])
         assert other[1] == results[0][1]
-        np.testing.assert_array_equal(other[4]["release_velocity"],
-                                      results[0][4]["release_velocity"])
+        np.testing.assert_array_equal(
+            other[4]["release_velocity"], results[0][4]["release_velocity"]
+        )
     a, b = pickle.loads(pickle.dumps(env)), env
     np.testing.assert_array_equal(a.reset()[0], b.reset()[0])  # the generator travels
 
@@ -102,8 +111,9 @@ def test_lwr_as_written_and_error_agrees_with_ballistics(joint_library_05, lwr_0
         obs, _ = env.reset(seed=int(rng.integers(1 << 30)))
         movement = lwr_05.synthesize(obs)
         *_, info = env.step(env.unwrapped.encode(movement))
-        err, _ = ballistics.miss_distance(info["release_position"], info["release_velocity"],
-                                          info["basket"])
+        err, _ = ballistics.miss_distance(
+            info["release_position"], info["release_velocity"], info["basket"]
+        )
         assert abs(err - info["error_m"]) < 1e-3
         errors.append(info["error_m"])
     assert np.mean(errors) < 0.03 and np.max(errors) < 0.085
@@ -134,8 +144,12 @@ def test_encode_decode_roundtrip_and_errors(lwr_05) -> None:
 def test_vector_envs() -> None:
     from gymnasium.vector import AutoresetMode
 
-    vec = gym.make_vec("BasketThrow-v0", num_envs=2, vectorization_mode="sync",
-                       vector_kwargs={"autoreset_mode": AutoresetMode.SAME_STEP})
+    vec = gym.make_vec(
+        "BasketThrow-v0",
+        num_envs=2,
+        vectorization_mode="sync",
+        vector_kwargs={"autoreset_mode": AutoresetMode.SAME_STEP},
+    )
     vec.reset(seed=0)
     for _ in range(2):
         _, rewards, terminated, truncated, _ = vec.step(vec.action_space.sample())

@@ -18,8 +18,15 @@ def test_floor_examples_aim_sideways_and_land_in_their_baskets(floor_library):
     assert floor_library.goals.shape == (15, 2)
     interp = CoefficientInterpolator().fit(floor_library)  # each example's own fit
     batch = interp.synthesize_batch(floor_library.goals)
-    result = evaluate_movements(floor_library.goals, batch.coefficients, batch.durations,
-                                batch.release_phases, batch.knots, layout="floor", n_workers=1)
+    result = evaluate_movements(
+        floor_library.goals,
+        batch.coefficients,
+        batch.durations,
+        batch.release_phases,
+        batch.knots,
+        layout="floor",
+        n_workers=1,
+    )
     assert result.is_success.all()
     assert result.error_m.max() < 0.01
     # the release velocity points at the basket: sideways for baskets off the axis

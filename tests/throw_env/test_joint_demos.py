@@ -1,6 +1,5 @@
 """Joint-space example throws: IK of the Cartesian designs (issue 3, part 2)."""
 
-
 import numpy as np
 import pytest
 
@@ -51,10 +50,12 @@ def test_smooth_and_one_style(joint_library_05) -> None:
     trajectory is smooth in time (bounded second differences)."""
     lib = joint_library_05
     shape = demos.PAPER_AREA.grid_shape(0.5)
-    release = np.array([
-        lib.trajectories[i][round(lib.release_phases[i] * (len(lib.times[i]) - 1))]
-        for i in range(lib.n_examples)
-    ]).reshape(*shape, 7)
+    release = np.array(
+        [
+            lib.trajectories[i][round(lib.release_phases[i] * (len(lib.times[i]) - 1))]
+            for i in range(lib.n_examples)
+        ]
+    ).reshape(*shape, 7)
     for axis in (0, 1):
         assert np.abs(np.diff(release, axis=axis)).max() < 0.6  # rad per 0.5 m of goal
         assert np.abs(np.diff(release, n=2, axis=axis)).max() < 0.2  # no kinks or flips
@@ -88,11 +89,14 @@ def test_every_example_lands_in_its_own_basket(joint_library_05) -> None:
     """The 45 examples (fitted on the env's knots) executed in physics hit their baskets."""
     lib = joint_library_05
     fits = fit_examples(lib, DEFAULT_KNOTS)
-    res = evaluate_movements(lib.goals, fits.coefficients, lib.durations, lib.release_phases,
-                             DEFAULT_KNOTS, n_workers=1)
-    print(f"\n45 examples in physics: mean {100 * res.error_m.mean():.3f} cm, "
-          f"max {100 * res.error_m.max():.3f} cm; commanded (ideal) mean "
-          f"{100 * res.ideal_error_m.mean():.3f} cm")
+    res = evaluate_movements(
+        lib.goals, fits.coefficients, lib.durations, lib.release_phases, DEFAULT_KNOTS, n_workers=1
+    )
+    print(
+        f"\n45 examples in physics: mean {100 * res.error_m.mean():.3f} cm, "
+        f"max {100 * res.error_m.max():.3f} cm; commanded (ideal) mean "
+        f"{100 * res.ideal_error_m.mean():.3f} cm"
+    )
     assert np.all(res.is_success) and not np.any(res.unstable)
     assert res.error_m.max() < 0.01
     assert np.abs(res.error_m - res.ideal_error_m).max() < 0.002
@@ -104,8 +108,11 @@ def test_fine_grid_examples_land(arm) -> None:
     lib = demos.make_library(grid=0.25, space="joint")
     knots = select_common_knots(lib)
     fits = fit_examples(lib, knots)
-    res = evaluate_movements(lib.goals, fits.coefficients, lib.durations, lib.release_phases,
-                             knots, n_workers=2)
-    print(f"\n153 examples: mean {100 * res.error_m.mean():.3f} cm, "
-          f"max {100 * res.error_m.max():.3f} cm")
+    res = evaluate_movements(
+        lib.goals, fits.coefficients, lib.durations, lib.release_phases, knots, n_workers=2
+    )
+    print(
+        f"\n153 examples: mean {100 * res.error_m.mean():.3f} cm, "
+        f"max {100 * res.error_m.max():.3f} cm"
+    )
     assert np.all(res.is_success)
