@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 import scipy
 
-from synthesis.banded import compiled_kernels
+from synthesis.engine import compiled_kernels
 from synthesis.lwr import LWRSynthesizer, brute_force_lwr
 from throw_env.demos import PAPER_AREA, make_library
 

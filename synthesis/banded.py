@@ -4,19 +4,12 @@ LWR solves one N x N banded system per goal (the weighted sum of the examples'
 Gram matrices is banded because B-splines have local support). LAPACK's ``pbsv``
 (through scipy) solves one system per call; synthesizing thousands of goals at
 once needs the same factorization vectorized over the goals, which
-:func:`solveh_banded_batch` does: with the compiled kernels of
-:mod:`synthesis.compiled` when numba is installed (engine ``"numba"``), else a banded
-Cholesky in numpy (engine ``"numpy"``: loops over the N rows and the band, numpy over
-the batch), which gives the same solutions to rounding, 2-5x slower.
+:func:`solveh_banded_batch` does (a banded Cholesky, loops over the N rows and
+the band, numpy over the batch). When numba is installed, :mod:`synthesis.compiled`
+does the same work faster (see :mod:`synthesis.engine`).
 """
 
 from __future__ import annotations
-
-import itertools
-import os
-from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
-from types import ModuleType
 
 import numpy as np
 from numpy.lib.stride_tricks import as_strided
@@ -30,43 +23,6 @@ def dense_to_lower_band(matrices: np.ndarray, bandwidth: int) -> np.ndarray:
     for d in range(bandwidth + 1):
         band[..., d, : n - d] = np.diagonal(matrices, offset=-d, axis1=-2, axis2=-1)
     return band
-
-
-ENGINES = ("auto", "numba", "numpy")
-
-
-def compiled_kernels(engine: str = "auto") -> ModuleType | None:
-    """The compiled kernels for ``engine`` ("auto": numba if installed), or None for numpy.
-
-    Raises:
-        ValueError: for an unknown engine.
-        ImportError: for engine "numba" when numba is not installed.
-    """
-    if engine not in ENGINES:
-        raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
-    if engine == "numpy":
-        return None
-    try:
-        from synthesis import compiled
-    except ImportError as error:
-        if engine == "numba":
-            raise ImportError(
-                "engine='numba' needs numba: pip install 'basket-throw[fast]'"
-            ) from error
-        return None
-    return compiled
-
-
-def run_in_slices(work: Callable[[int, int], None], total: int, min_slice: int = 512) -> None:
-    """Call ``work(start, stop)`` over [0, total) in slices, on one thread per core."""
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    workers = max(1, min(cores or 1, total // min_slice))
-    bounds = np.linspace(0, total, workers + 1).astype(int)
-    if workers == 1:
-        work(0, total)
-        return
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        list(pool.map(lambda ends: work(*ends), itertools.pairwise(bounds)))
 
 
 def not_positive_definite(bad: int, total: int) -> ValueError:
@@ -92,16 +48,13 @@ def solve_banded_spd(band: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     return solution
 
 
-def solveh_banded_batch(
-    band: np.ndarray, rhs: np.ndarray, chunk: int = 2048, engine: str = "auto"
-) -> np.ndarray:
+def solveh_banded_batch(band: np.ndarray, rhs: np.ndarray, chunk: int = 2048) -> np.ndarray:
     """Solve Q SPD banded systems at once.
 
     Args:
         band: (Q, u+1, N) lower banded storage, ``band[q, d, j] = A_q[j + d, j]``.
         rhs: (Q, N, D) right-hand sides.
-        chunk: systems solved together by the numpy engine (sized for the CPU cache).
-        engine: "auto", "numba" or "numpy", see :func:`compiled_kernels`.
+        chunk: systems solved together (sized for the CPU cache).
 
     Returns:
         (Q, N, D) solutions.
@@ -113,38 +66,11 @@ def solveh_banded_batch(
         raise ValueError(
             f"expected band (Q, u+1, N) and rhs (Q, N, D), got {band.shape}, {rhs.shape}"
         )
-    kernels = compiled_kernels(engine)
-    if kernels is not None:
-        return _solve_compiled(kernels, band, rhs)
     out = np.empty(rhs.shape)
     for start in range(0, band.shape[0], chunk):
         stop = start + chunk
         out[start:stop] = _solve_chunk(band[start:stop], rhs[start:stop])
     return out
-
-
-def _solve_compiled(kernels: ModuleType, band: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    n_sys, width, n = band.shape
-    flat_band = np.ascontiguousarray(band).reshape(n_sys, -1)
-    flat_rhs = np.ascontiguousarray(rhs).reshape(n_sys, -1)
-    out = np.empty(flat_rhs.shape)
-    status = np.zeros(n_sys, np.int8)
-
-    def work(start: int, stop: int) -> None:
-        kernels.solve_banded_systems(
-            flat_band[start:stop],
-            flat_rhs[start:stop],
-            n,
-            width,
-            out[start:stop],
-            status[start:stop],
-        )
-
-    run_in_slices(work, n_sys)
-    bad = int(np.count_nonzero(status))
-    if bad:
-        raise not_positive_definite(bad, n_sys)
-    return out.reshape(rhs.shape)
 
 
 def _solve_chunk(band: np.ndarray, rhs: np.ndarray) -> np.ndarray:

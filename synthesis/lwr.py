@@ -26,14 +26,13 @@ from scipy.sparse.linalg import splu
 from scipy.spatial.distance import cdist
 
 from synthesis.banded import (
-    compiled_kernels,
     dense_to_lower_band,
     not_positive_definite,
-    run_in_slices,
     solve_banded_spd,
     solveh_banded_batch,
 )
 from synthesis.bspline import DEGREE, SplineMovement, basis_count, design_matrix, validate_knots
+from synthesis.engine import compiled_kernels, run_in_slices
 from synthesis.goals import GoalDomain, check_goals
 from synthesis.gram import StackedDesign
 from synthesis.knots import library_knots
@@ -161,7 +160,7 @@ class LWRSynthesizer:
         self.goal_dim = library.goal_dim
         self.n_dof = library.n_dof
         self.domain = GoalDomain(library.goals)
-        self.example_goals = self.domain.to_local(library.goals)  # (K, r)
+        self.example_local = self.domain.to_local(library.goals)  # (K, r)
         self.radii = kernel_radii(library.goals, self.kernel_scale)
         self.goals = np.ascontiguousarray(library.goals, dtype=float)
         counts = [len(p) for p in library.trajectories]
@@ -181,7 +180,11 @@ class LWRSynthesizer:
             gram_v, rhs_v = derivative.normal_equations(phase_velocities)
             gram += self.velocity_weight * gram_v
             rhs += self.velocity_weight * rhs_v
-        self._grams = dense_to_lower_band(gram, DEGREE).reshape(library.n_examples, -1)
+        band = dense_to_lower_band(gram, DEGREE)  # (K, W, N)
+        self._grams = band.reshape(library.n_examples, -1)
+        self._gram_columns = np.ascontiguousarray(band.transpose(0, 2, 1)).reshape(
+            library.n_examples, -1
+        )  # (K, N*W), the compiled kernels' storage
         self._rhs = np.ascontiguousarray(rhs.reshape(library.n_examples, -1))
         self._by_first = np.argsort(self.goals[:, 0], kind="stable")
         self._first_sorted = np.ascontiguousarray(self.goals[self._by_first, 0])
@@ -232,10 +235,10 @@ class LWRSynthesizer:
         q, _ = check_goals(goals, self.goal_dim)
         local = self._checked_local(q)
         kernels = compiled_kernels(engine)
-        if kernels is not None and self.local == "constant":
-            coef = self._constant_compiled(kernels, q)
+        if kernels is None:
+            coef = self._solve_in_chunks(q, local, chunk)
         else:
-            coef = self._solve_in_chunks(q, local, chunk, engine, threaded=kernels is None)
+            coef = self._solve_compiled(kernels, q, local)
         durations, phases = self.timing.predict_local(local)
         return SynthesisBatch(self.knots, self._extract(coef), durations, phases)
 
@@ -256,22 +259,18 @@ class LWRSynthesizer:
         self.domain.require_inside(q, local)
         return local
 
-    def _solve_in_chunks(
-        self, q: np.ndarray, local: np.ndarray, chunk: int, engine: str, threaded: bool
-    ) -> np.ndarray:
-        """Solutions (Q, N', D) of the normal equations, assembled ``chunk`` goals at a time.
-
-        ``threaded``: two chunks at once (numpy releases the GIL in its loops).
-        """
+    def _solve_in_chunks(self, q: np.ndarray, local: np.ndarray, chunk: int) -> np.ndarray:
+        """Solutions (Q, N', D) of the normal equations by numpy, ``chunk`` goals at a time,
+        two chunks at once (numpy releases the GIL in its loops)."""
         coef = np.empty((len(q), basis_count(self.knots) * self._width, self.n_dof))
 
         def solve(start: int) -> None:
             part = slice(start, start + chunk)
             band, rhs = self._normal_equations(q[part], local[part])
-            coef[part] = solveh_banded_batch(band, rhs, chunk=chunk, engine=engine)
+            coef[part] = solveh_banded_batch(band, rhs, chunk=chunk)
 
         starts = range(0, len(q), chunk)
-        if threaded and len(starts) > 1:
+        if len(starts) > 1:
             with ThreadPoolExecutor(max_workers=2) as pool:
                 list(pool.map(solve, starts))
         else:
@@ -279,24 +278,27 @@ class LWRSynthesizer:
                 solve(start)
         return coef
 
-    def _constant_compiled(self, kernels: ModuleType, q: np.ndarray) -> np.ndarray:
-        """Eq. 6 at goals q (Q, m) by the fused compiled kernel; (Q, N, D)."""
-        n_basis = basis_count(self.knots)
-        out = np.empty((len(q), n_basis * self.n_dof))
+    def _solve_compiled(self, kernels: ModuleType, q: np.ndarray, local: np.ndarray) -> np.ndarray:
+        """Solutions (Q, N', D) of the normal equations at goals q by the fused compiled kernel."""
+        big_n = basis_count(self.knots) * self._width
+        out = np.empty((len(q), big_n * self.n_dof))
         status = np.zeros(len(q), np.int8)
         goals = np.ascontiguousarray(q, dtype=float)
+        local = np.ascontiguousarray(local, dtype=float)
 
         def work(start: int, stop: int) -> None:
-            kernels.constant_lwr(
+            kernels.lwr_batch(
                 goals[start:stop],
+                local[start:stop],
                 self.goals,
+                self.example_local,
                 self._by_first,
                 self._first_sorted,
                 self.radii,
-                self._grams,
+                self._gram_columns,
                 self._rhs,
-                n_basis,
-                DEGREE + 1,
+                basis_count(self.knots),
+                self.local == "linear",
                 out[start:stop],
                 status[start:stop],
             )
@@ -307,7 +309,7 @@ class LWRSynthesizer:
         bad = int(np.count_nonzero(status == kernels.NOT_POSITIVE_DEFINITE))
         if bad:
             raise not_positive_definite(bad, len(q))
-        return out.reshape(len(q), n_basis, self.n_dof)
+        return out.reshape(len(q), big_n, self.n_dof)
 
     def _normal_equations(self, q: np.ndarray, local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Banded matrices (Q, U+1, N') and right-hand sides (Q, N', D) of Eq. 6 at goals q."""
@@ -326,7 +328,7 @@ class LWRSynthesizer:
     ) -> tuple[np.ndarray, np.ndarray]:
         # Regressors z_i = [1, q_i - q] in the span's coordinates; unknowns interleaved as
         # x[k * (r+1) + l] so that sum_i w_i (G_i kron z_i z_i^T) stays banded.
-        offsets = self.example_goals[None, :, :] - local[:, None, :]
+        offsets = self.example_local[None, :, :] - local[:, None, :]
         z = np.concatenate([np.ones((*offsets.shape[:2], 1)), offsets], axis=2)  # (Q, K, r+1)
         width = z.shape[2]
         n_q = len(local)

@@ -9,7 +9,6 @@ from gymnasium.envs.registration import register, registry
 
 for _env_id, _layout in (("BasketThrow-v0", "paper"), ("BasketThrowFloor-v0", "floor")):
     if _env_id not in registry:
-        register(id=_env_id, entry_point="throw_env.env:BasketThrowEnv",
-                 kwargs={"layout": _layout})
+        register(id=_env_id, entry_point="throw_env.env:BasketThrowEnv", kwargs={"layout": _layout})
 
 __all__: list[str] = []

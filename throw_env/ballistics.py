@@ -53,7 +53,6 @@ def finite_vectors(name: str, value: object, width: int = 3) -> np.ndarray:
     return array
 
 
-
 def _scalars(name: str, value: object) -> np.ndarray:
     """``value`` as a finite float array (any shape)."""
     try:
@@ -116,8 +115,12 @@ def release_velocity(
     release_pos = finite_vectors("release_pos", release_pos)
     target = finite_vectors("target", target)
     beta = _scalars("entry_angle", entry_angle)
-    _broadcast(("release_pos", "target", "entry_angle"),
-               release_pos.shape[:-1], target.shape[:-1], beta.shape)
+    _broadcast(
+        ("release_pos", "target", "entry_angle"),
+        release_pos.shape[:-1],
+        target.shape[:-1],
+        beta.shape,
+    )
     if np.any((beta <= 0.0) | (beta >= 0.5 * np.pi)):
         raise ValueError("entry_angle must lie strictly inside (0, pi/2) rad")
     delta = target - release_pos

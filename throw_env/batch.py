@@ -69,8 +69,12 @@ def _run_chunk(args: tuple) -> dict[str, np.ndarray]:
     ctl, data, arm = _WORKER["controller"], _WORKER["data"], _WORKER["arm"]
     n = len(goals)
     out = {k: np.zeros(n) for k in ("error_m", "ideal_error_m", "tracking_rmse", "n_steps")}
-    out.update({k: np.zeros(n, dtype=bool)
-                for k in ("is_success", "reached", "torque_saturated", "unstable")})
+    out.update(
+        {
+            k: np.zeros(n, dtype=bool)
+            for k in ("is_success", "reached", "torque_saturated", "unstable")
+        }
+    )
     out["release_position"] = np.zeros((n, 3))
     out["release_velocity"] = np.zeros((n, 3))
     for i in range(n):
@@ -143,21 +147,34 @@ def evaluate_movements(
     release_phases = np.asarray(release_phases, dtype=float).ravel()
     q = len(goals)
     if coefficients.shape != (q, len(knots) - 6, 7):
-        raise ValueError(f"coefficients must have shape ({q}, {len(knots) - 6}, 7), "
-                         f"got {coefficients.shape}")
+        raise ValueError(
+            f"coefficients must have shape ({q}, {len(knots) - 6}, 7), got {coefficients.shape}"
+        )
     if durations.shape != (q,) or release_phases.shape != (q,):
         raise ValueError(f"durations and release_phases must have shape ({q},)")
     if int(n_workers) < 1 or int(chunk_size) < 1:
         raise ValueError("n_workers and chunk_size must be positive integers")
-    tasks = [(world[s:s + chunk_size], coefficients[s:s + chunk_size],
-              durations[s:s + chunk_size], release_phases[s:s + chunk_size], knots, max_error)
-             for s in range(0, q, chunk_size)]
+    tasks = [
+        (
+            world[s : s + chunk_size],
+            coefficients[s : s + chunk_size],
+            durations[s : s + chunk_size],
+            release_phases[s : s + chunk_size],
+            knots,
+            max_error,
+        )
+        for s in range(0, q, chunk_size)
+    ]
     if n_workers == 1 or len(tasks) == 1:
         _init_worker(wn)
         parts = [_run_chunk(t) for t in tasks]
     else:
-        with ProcessPoolExecutor(int(n_workers), mp_context=mp.get_context("spawn"),
-                                 initializer=_init_worker, initargs=(wn,)) as pool:
+        with ProcessPoolExecutor(
+            int(n_workers),
+            mp_context=mp.get_context("spawn"),
+            initializer=_init_worker,
+            initargs=(wn,),
+        ) as pool:
             parts = list(pool.map(_run_chunk, tasks))
     merged = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     merged["n_steps"] = merged["n_steps"].astype(np.int64)

@@ -130,8 +130,10 @@ class ThrowController:
             raise ValueError("the model lacks some of the arm's joints")
         self.qadr = model.jnt_qposadr[jids]
         self.vadr = model.jnt_dofadr[jids]
-        if not (np.array_equal(self.qadr, np.arange(N_ARM))
-                and np.array_equal(self.vadr, np.arange(N_ARM))):
+        if not (
+            np.array_equal(self.qadr, np.arange(N_ARM))
+            and np.array_equal(self.vadr, np.arange(N_ARM))
+        ):
             raise ValueError("the arm's joints must come first in qpos and qvel")
         aids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in JOINT_NAMES]
         if not np.array_equal(aids, np.arange(N_ARM)):
@@ -140,10 +142,12 @@ class ThrowController:
         self.site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "ball_site")
         self.hand = int(model.site_bodyid[self.site])
         self.ball_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "ball")
-        self.ball_qadr = (int(model.jnt_qposadr[model.body_jntadr[self.ball_body]])
-                          if self.ball_body >= 0 else -1)
-        self.ball_vadr = (int(model.jnt_dofadr[model.body_jntadr[self.ball_body]])
-                          if self.ball_body >= 0 else -1)
+        self.ball_qadr = (
+            int(model.jnt_qposadr[model.body_jntadr[self.ball_body]]) if self.ball_body >= 0 else -1
+        )
+        self.ball_vadr = (
+            int(model.jnt_dofadr[model.body_jntadr[self.ball_body]]) if self.ball_body >= 0 else -1
+        )
         self._free_inertial = self._inertial()
         self._held_inertial = self._lumped_inertial()
         self._scratch = mujoco.MjData(model)
@@ -152,8 +156,12 @@ class ThrowController:
     # ------------------------------------------------------------- hand inertia
     def _inertial(self) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
         m, b = self.model, self.hand
-        return (float(m.body_mass[b]), m.body_ipos[b].copy(), m.body_iquat[b].copy(),
-                m.body_inertia[b].copy())
+        return (
+            float(m.body_mass[b]),
+            m.body_ipos[b].copy(),
+            m.body_iquat[b].copy(),
+            m.body_inertia[b].copy(),
+        )
 
     def _lumped_inertial(self) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
         """Hand + ball as one rigid body (mass kg, COM m, principal quat, inertia kg m^2)."""
@@ -249,8 +257,9 @@ class ThrowController:
         try:
             ref_q = movement.position(np.append(t_start, n_full * h))
             ref_qd = movement.velocity(np.append(t_start, n_full * h))
-            ff = self._inverse_dynamics(movement.position(t_mid), movement.velocity(t_mid),
-                                        movement.acceleration(t_mid))
+            ff = self._inverse_dynamics(
+                movement.position(t_mid), movement.velocity(t_mid), movement.acceleration(t_mid)
+            )
             kp, kd = self.gains(ref_q[0])
             drive = ff + kp * ref_q + kd * ref_qd  # tau_k = drive_k - kp q_k - kd qd_k
 
@@ -282,7 +291,8 @@ class ThrowController:
                     model.opt.timestep = h
             release_pos, release_vel = self._site_state(data)
             unstable = self._unstable(data) or not (
-                np.all(np.isfinite(release_pos)) and np.all(np.isfinite(release_vel)))
+                np.all(np.isfinite(release_pos)) and np.all(np.isfinite(release_vel))
+            )
             errors = ref_q[:n_total] - qs
             saturated = bool(np.any(np.abs(taus) > self.torque_limits))
             n_steps = n_total
@@ -293,8 +303,9 @@ class ThrowController:
         if until == "end" and not unstable:
             if callable(hold):
                 hold = float(hold(release_pos, release_vel))
-            n_steps += self._follow_through(data, movement, kp, kd, hold, observer,
-                                            observe_every, release_pos, release_vel)
+            n_steps += self._follow_through(
+                data, movement, kp, kd, hold, observer, observe_every, release_pos, release_vel
+            )
             unstable = self._unstable(data)
         if unstable:
             release_pos, release_vel = np.zeros(3), np.zeros(3)
@@ -329,20 +340,28 @@ class ThrowController:
         if any(data.warning[w].number > 0 for w in _FATAL_WARNINGS):
             return True
         state = np.concatenate([data.qpos[:N_ARM], data.qvel[:N_ARM]])
-        return bool(not np.all(np.isfinite(state))
-                    or np.abs(data.qvel[:N_ARM]).max() > MAX_JOINT_SPEED)
+        return bool(
+            not np.all(np.isfinite(state)) or np.abs(data.qvel[:N_ARM]).max() > MAX_JOINT_SPEED
+        )
 
     def _place_ball(self, data: mujoco.MjData, pos: np.ndarray, vel: np.ndarray) -> None:
         if self.ball_qadr < 0:
             return
-        data.qpos[self.ball_qadr:self.ball_qadr + 3] = pos
-        data.qpos[self.ball_qadr + 3:self.ball_qadr + 7] = (1.0, 0.0, 0.0, 0.0)
-        data.qvel[self.ball_vadr:self.ball_vadr + 3] = vel
-        data.qvel[self.ball_vadr + 3:self.ball_vadr + 6] = 0.0
+        data.qpos[self.ball_qadr : self.ball_qadr + 3] = pos
+        data.qpos[self.ball_qadr + 3 : self.ball_qadr + 7] = (1.0, 0.0, 0.0, 0.0)
+        data.qvel[self.ball_vadr : self.ball_vadr + 3] = vel
+        data.qvel[self.ball_vadr + 3 : self.ball_vadr + 6] = 0.0
 
-    def _observe(self, data: mujoco.MjData, observer: Observer, t: float, released: bool,
-                 pos0: np.ndarray | None = None, vel0: np.ndarray | None = None,
-                 t_r: float = 0.0) -> None:
+    def _observe(
+        self,
+        data: mujoco.MjData,
+        observer: Observer,
+        t: float,
+        released: bool,
+        pos0: np.ndarray | None = None,
+        vel0: np.ndarray | None = None,
+        t_r: float = 0.0,
+    ) -> None:
         """Put the ball where it is (in the hand, or on its exact parabola) and observe."""
         mujoco.mj_kinematics(self.model, data)
         if not released:
@@ -356,9 +375,18 @@ class ThrowController:
         mujoco.mj_camlight(self.model, data)
         observer(data, t, released)
 
-    def _follow_through(self, data: mujoco.MjData, movement: SplineMovement, kp: np.ndarray,
-                        kd: np.ndarray, hold: float, observer: Observer | None,
-                        observe_every: int, pos0: np.ndarray, vel0: np.ndarray) -> int:
+    def _follow_through(
+        self,
+        data: mujoco.MjData,
+        movement: SplineMovement,
+        kp: np.ndarray,
+        kd: np.ndarray,
+        hold: float,
+        observer: Observer | None,
+        observe_every: int,
+        pos0: np.ndarray,
+        vel0: np.ndarray,
+    ) -> int:
         """Steps from t_r to T (then ``hold`` s at the last posture), ball mass removed."""
         model, h, T = self.model, self.timestep, movement.duration
         t_r = movement.release_time
@@ -374,12 +402,14 @@ class ThrowController:
         for k, t in enumerate(start):
             if observer is not None and k % observe_every == 0 and k > 0:
                 self._observe(data, observer, float(t), True, pos0, vel0, t_r)
-            data.ctrl[:] = ff[k] + kp * (rq[k] - data.qpos[:N_ARM]) + kd * (
-                rqd[k] - data.qvel[:N_ARM])
+            data.ctrl[:] = (
+                ff[k] + kp * (rq[k] - data.qpos[:N_ARM]) + kd * (rqd[k] - data.qvel[:N_ARM])
+            )
             mujoco.mj_step(model, data)
         if observer is not None:
-            self._observe(data, observer, float(times[-1]) if len(times) else t_r, True,
-                          pos0, vel0, t_r)
+            self._observe(
+                data, observer, float(times[-1]) if len(times) else t_r, True, pos0, vel0, t_r
+            )
         return len(times)
 
 

@@ -129,8 +129,9 @@ class Area:
         margin = float(margin)
         if not (math.isfinite(margin) and margin >= 0.0):
             raise ValueError(f"margin must be a non-negative length (m), got {margin}")
-        return Area(self.x_min + margin, self.x_max - margin,
-                    self.z_min + margin, self.z_max - margin)
+        return Area(
+            self.x_min + margin, self.x_max - margin, self.z_min + margin, self.z_max - margin
+        )
 
     def grid(self, spacing: float) -> np.ndarray:
         """(n, 2) goals (x, z) (m) on a square grid of ``spacing`` (m), edges included.
@@ -366,8 +367,13 @@ class ThrowDesign:
 
     def arc_length(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Path length sigma (m), speed (m/s) and tangential acceleration (m/s^2) at t (s)."""
-        return _profile(np.asarray(t, dtype=float), self.release_speed, self.accel_time,
-                        self.decel_time, self.release_arc_length)
+        return _profile(
+            np.asarray(t, dtype=float),
+            self.release_speed,
+            self.accel_time,
+            self.decel_time,
+            self.release_arc_length,
+        )
 
     def state(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position (m), velocity (m/s), acceleration (m/s^2) at times t (s) in [0, T].
@@ -451,14 +457,17 @@ def design_timing(goals: np.ndarray) -> DesignTiming:
     g = _goals_array(goals)
     phi_r = release_angles(g)
     if np.any(phi_r <= ARC_START) or np.any(phi_r + FOLLOW_THROUGH >= np.pi):
-        raise ValueError(f"some goals need a release angle outside the arc "
-                         f"({ARC_START:.3f}, {np.pi - FOLLOW_THROUGH:.3f}) rad")
+        raise ValueError(
+            f"some goals need a release angle outside the arc "
+            f"({ARC_START:.3f}, {np.pi - FOLLOW_THROUGH:.3f}) rad"
+        )
     release_pos = _to_xyz(_arc_point(phi_r))
     speed = np.linalg.norm(release_velocity(release_pos, _to_xyz(g), ENTRY_ANGLE), axis=-1)
     sigma_r = _PRE_ARC + ARC_RADIUS * (phi_r - ARC_START)
     sigma_f = ARC_RADIUS * FOLLOW_THROUGH
-    return DesignTiming(phi_r, speed, 2.0 * (sigma_r + sigma_f) / speed,
-                        sigma_r / (sigma_r + sigma_f))
+    return DesignTiming(
+        phi_r, speed, 2.0 * (sigma_r + sigma_f) / speed, sigma_r / (sigma_r + sigma_f)
+    )
 
 
 def design_throw(goal_xz: np.ndarray, rate: float = 500.0) -> ThrowDesign:
@@ -560,8 +569,12 @@ def make_library(
     meta = {
         "grid_m": float(grid),
         "grid_order": "x-major (x slowest, z fastest)",
-        "area_m": {"x_min": area.x_min, "x_max": area.x_max,
-                   "z_min": area.z_min, "z_max": area.z_max},
+        "area_m": {
+            "x_min": area.x_min,
+            "x_max": area.x_max,
+            "z_min": area.z_min,
+            "z_max": area.z_max,
+        },
     }
     return library_for_goals(area.grid(grid), space, rate, meta)
 
@@ -625,7 +638,8 @@ def floor_library(grid: float = 0.5, space: str = "joint", rate: float = 500.0) 
     distances = np.hypot(offsets[:, 0], offsets[:, 1])
     planar = library_for_goals(
         np.column_stack([SHOULDER[0] + distances, np.full(len(goals), FLOOR_RIM_HEIGHT)]),
-        "cartesian", rate,
+        "cartesian",
+        rate,
     )
     trajectories, velocities = [], []
     for i, (dx, dy) in enumerate(offsets):
@@ -633,13 +647,23 @@ def floor_library(grid: float = 0.5, space: str = "joint", rate: float = 500.0) 
         turn = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         trajectories.append((planar.trajectories[i] - SHOULDER) @ turn.T + SHOULDER)
         velocities.append(planar.velocities[i] @ turn.T)
-    meta = {**planar.meta, "layout": "floor", "grid_m": float(grid),
-            "goal": "basket rim centre (x, y) on the floor (m)",
-            "rim_height_m": FLOOR_RIM_HEIGHT}
+    meta = {
+        **planar.meta,
+        "layout": "floor",
+        "grid_m": float(grid),
+        "goal": "basket rim centre (x, y) on the floor (m)",
+        "rim_height_m": FLOOR_RIM_HEIGHT,
+    }
     library = MovementLibrary(
-        goals=goals, trajectories=trajectories, durations=planar.durations,
-        release_phases=planar.release_phases, space="cartesian", dof_names=("x", "y", "z"),
-        meta=meta, times=planar.times, velocities=velocities,
+        goals=goals,
+        trajectories=trajectories,
+        durations=planar.durations,
+        release_phases=planar.release_phases,
+        space="cartesian",
+        dof_names=("x", "y", "z"),
+        meta=meta,
+        times=planar.times,
+        velocities=velocities,
     )
     return joint_library(library) if space == "joint" else library
 
@@ -713,13 +737,16 @@ def joint_library(
                 guess = q[k - 1]
             else:
                 guess = 3.0 * q[k - 1] - 3.0 * q[k - 2] + q[k - 3]
-            sol = arm.inverse_kinematics(target, q0=guess, tol=JOINT_IK_TOL,
-                                         step_tol=JOINT_IK_STEP_TOL)
+            sol = arm.inverse_kinematics(
+                target, q0=guess, tol=JOINT_IK_TOL, step_tol=JOINT_IK_STEP_TOL
+            )
             q[k] = sol.q[0]
             res[k] = sol.residual[0]
         if res.max() >= 1e-4:
-            raise ValueError(f"example {i} (goal {cartesian.goals[i].tolist()}): IK residual "
-                             f"{res.max():.3g} m exceeds 0.1 mm")
+            raise ValueError(
+                f"example {i} (goal {cartesian.goals[i].tolist()}): IK residual "
+                f"{res.max():.3g} m exceeds 0.1 mm"
+            )
         margin = float(np.min(np.minimum(q - arm.lower, arm.upper - q)))
         if margin < 0.0:
             raise ValueError(f"example {i}: a joint leaves its limits")
@@ -735,13 +762,18 @@ def joint_library(
         margins.append(margin)
         vel_errors.append(vel_err)
     meta = dict(cartesian.meta)
-    meta.update({
-        "trajectory": "joint angles (rad) by IK of the ball-centre path",
-        "ik": {"tol_m": JOINT_IK_TOL, "step_tol_rad": JOINT_IK_STEP_TOL,
-               "max_residual_m": float(max(residuals)),
-               "min_limit_margin_rad": float(min(margins)),
-               "velocities": "4th-order finite differences, task part made exact by J^+"},
-    })
+    meta.update(
+        {
+            "trajectory": "joint angles (rad) by IK of the ball-centre path",
+            "ik": {
+                "tol_m": JOINT_IK_TOL,
+                "step_tol_rad": JOINT_IK_STEP_TOL,
+                "max_residual_m": float(max(residuals)),
+                "min_limit_margin_rad": float(min(margins)),
+                "velocities": "4th-order finite differences, task part made exact by J^+",
+            },
+        }
+    )
     library = MovementLibrary(
         goals=cartesian.goals,
         trajectories=trajectories,
@@ -754,6 +786,7 @@ def joint_library(
         velocities=velocities,
     )
     if return_diagnostics:
-        return library, JointConversion(np.array(residuals), np.array(margins),
-                                        np.array(vel_errors))
+        return library, JointConversion(
+            np.array(residuals), np.array(margins), np.array(vel_errors)
+        )
     return library

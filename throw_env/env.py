@@ -160,7 +160,10 @@ class BasketThrowEnv(gym.Env):
     * v0: initial version (issue 3 of basket-throw).
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "rgb_array_list"], "render_fps": 50}
+    metadata: ClassVar[dict[str, Any]] = {
+        "render_modes": ["rgb_array", "rgb_array_list"],
+        "render_fps": 50,
+    }
 
     def __init__(
         self,
@@ -177,22 +180,31 @@ class BasketThrowEnv(gym.Env):
         if layout not in LAYOUTS:
             raise ValueError(f"layout must be one of {LAYOUTS}, got {layout!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be None or one of "
-                             f"{self.metadata['render_modes']}, got {render_mode!r}")
+            raise ValueError(
+                f"render_mode must be None or one of "
+                f"{self.metadata['render_modes']}, got {render_mode!r}"
+            )
         t_lo, t_hi = (float(v) for v in duration_range)
         s_lo, s_hi = (float(v) for v in release_phase_range)
         if not (0.0 < t_lo < t_hi and math.isfinite(t_hi)):
             raise ValueError(f"duration_range must be 0 < lo < hi (s), got {duration_range}")
         if not (0.0 < s_lo < s_hi < 1.0):
-            raise ValueError(f"release_phase_range must be 0 < lo < hi < 1, got "
-                             f"{release_phase_range}")
+            raise ValueError(
+                f"release_phase_range must be 0 < lo < hi < 1, got {release_phase_range}"
+            )
         if not (math.isfinite(max_error) and max_error > 0):
             raise ValueError(f"max_error must be a positive length (m), got {max_error}")
-        self._kwargs = dict(layout=layout, knots=None if knots is None else np.array(knots),
-                            duration_range=duration_range,
-                            release_phase_range=release_phase_range, wn=wn,
-                            max_error=max_error, render_mode=render_mode, width=width,
-                            height=height)
+        self._kwargs = dict(
+            layout=layout,
+            knots=None if knots is None else np.array(knots),
+            duration_range=duration_range,
+            release_phase_range=release_phase_range,
+            wn=wn,
+            max_error=max_error,
+            render_mode=render_mode,
+            width=width,
+            height=height,
+        )
         self.layout = layout
         self.knots = validate_knots(DEFAULT_KNOTS if knots is None else knots).copy()
         self.knots.flags.writeable = False
@@ -209,8 +221,11 @@ class BasketThrowEnv(gym.Env):
         jids = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES]
         self.joint_lower = self.model.jnt_range[jids, 0].copy()
         self.joint_upper = self.model.jnt_range[jids, 1].copy()
-        self._basket_mocap = int(self.model.body_mocapid[
-            mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "basket")])
+        self._basket_mocap = int(
+            self.model.body_mocapid[
+                mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "basket")
+            ]
+        )
         self._home = self.model.key_qpos[0, : len(JOINT_NAMES)].copy()
         n_dof = len(JOINT_NAMES)
         self._lo = np.concatenate([np.repeat(self.joint_lower, self.n_basis), [t_lo, s_lo]])
@@ -222,8 +237,9 @@ class BasketThrowEnv(gym.Env):
         else:
             low = (FLOOR_AREA.x_min, FLOOR_AREA.z_min)
             high = (FLOOR_AREA.x_max, FLOOR_AREA.z_max)
-        self.observation_space = spaces.Box(np.array(low, np.float32),
-                                            np.array(high, np.float32), (2,), np.float32)
+        self.observation_space = spaces.Box(
+            np.array(low, np.float32), np.array(high, np.float32), (2,), np.float32
+        )
         self._basket = np.array(low, dtype=np.float64)
         self._renderer: mujoco.Renderer | None = None
         self._frames: list[np.ndarray] = []
@@ -255,30 +271,38 @@ class BasketThrowEnv(gym.Env):
         if not isinstance(movement, SplineMovement):
             raise TypeError(f"encode expects a SplineMovement, got {type(movement).__name__}")
         if movement.knots.shape != self.knots.shape or not np.allclose(
-                movement.knots, self.knots, rtol=0.0, atol=1e-12):
+            movement.knots, self.knots, rtol=0.0, atol=1e-12
+        ):
             raise ValueError(
                 f"the movement's knot vector ({len(movement.knots)} knots) differs from the "
                 f"env's ({len(self.knots)} knots): fit the synthesizer on the env's knots, "
                 f"LWRSynthesizer(knots=env.unwrapped.knots), or make the env with "
-                f"gym.make(..., knots=synthesizer.knots)")
+                f"gym.make(..., knots=synthesizer.knots)"
+            )
         if movement.n_dof != 7:
-            raise ValueError(f"the movement must be in joint space (7 DoF), got "
-                             f"{movement.n_dof} dimensions")
-        x = np.concatenate([movement.coefficients.T.ravel(),
-                            [movement.duration, movement.release_phase]])
+            raise ValueError(
+                f"the movement must be in joint space (7 DoF), got {movement.n_dof} dimensions"
+            )
+        x = np.concatenate(
+            [movement.coefficients.T.ravel(), [movement.duration, movement.release_phase]]
+        )
         a = 2.0 * (x - self._lo) / (self._hi - self._lo) - 1.0
         bad = np.flatnonzero(np.abs(a) > 1.0 + 1e-9)
         if bad.size:
             i = int(bad[0])
             n = self.n_basis
             if i < 7 * n:
-                what = (f"coefficient {i % n} of joint {JOINT_NAMES[i // n]!r} = {x[i]:.4f} rad "
-                        f"outside its limits [{self._lo[i]:.3f}, {self._hi[i]:.3f}]")
+                what = (
+                    f"coefficient {i % n} of joint {JOINT_NAMES[i // n]!r} = {x[i]:.4f} rad "
+                    f"outside its limits [{self._lo[i]:.3f}, {self._hi[i]:.3f}]"
+                )
             elif i == 7 * n:
                 what = f"duration T = {x[i]:.4f} s outside duration_range {self.duration_range}"
             else:
-                what = (f"release phase s_r = {x[i]:.4f} outside release_phase_range "
-                        f"{self.release_phase_range}")
+                what = (
+                    f"release phase s_r = {x[i]:.4f} outside release_phase_range "
+                    f"{self.release_phase_range}"
+                )
             raise ValueError(f"the movement does not fit the action box: {what}")
         return np.clip(a, -1.0, 1.0).astype(np.float32)
 
@@ -286,8 +310,9 @@ class BasketThrowEnv(gym.Env):
         try:
             a = np.asarray(action, dtype=np.float64)
         except (TypeError, ValueError):
-            raise ValueError(f"action must be a numeric array of shape "
-                             f"{self.action_space.shape}") from None
+            raise ValueError(
+                f"action must be a numeric array of shape {self.action_space.shape}"
+            ) from None
         if a.shape != self.action_space.shape:
             raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
         if not np.all(np.isfinite(a)):
@@ -310,12 +335,15 @@ class BasketThrowEnv(gym.Env):
         if options is not None and options.get("basket") is not None:
             basket = np.asarray(options["basket"], dtype=np.float64)
             if basket.shape != (2,) or not np.all(np.isfinite(basket)):
-                raise ValueError(f"options['basket'] must be 2 finite numbers (m), got "
-                                 f"{options['basket']!r}")
+                raise ValueError(
+                    f"options['basket'] must be 2 finite numbers (m), got {options['basket']!r}"
+                )
             low, high = self.observation_space.low, self.observation_space.high
             if np.any(basket < low - 1e-6) or np.any(basket > high + 1e-6):
-                raise ValueError(f"options['basket'] {basket.tolist()} lies outside the area "
-                                 f"{low.tolist()} .. {high.tolist()} (m)")
+                raise ValueError(
+                    f"options['basket'] {basket.tolist()} lies outside the area "
+                    f"{low.tolist()} .. {high.tolist()} (m)"
+                )
         else:
             low = self.observation_space.low.astype(np.float64)
             high = self.observation_space.high.astype(np.float64)
@@ -334,9 +362,13 @@ class BasketThrowEnv(gym.Env):
         rendering = self.render_mode is not None
         observer = self._capture if self.render_mode == "rgb_array_list" else None
         result = self.controller.execute(
-            self.data, movement, until="end" if rendering else "release",
+            self.data,
+            movement,
+            until="end" if rendering else "release",
             hold=self._flight_hold(movement, goal) if rendering else 0.0,
-            observer=observer, observe_every=RENDER_EVERY)
+            observer=observer,
+            observe_every=RENDER_EVERY,
+        )
         if rendering:
             self.data.mocap_pos[self._basket_mocap] = goal
             if self.render_mode == "rgb_array":
@@ -352,7 +384,11 @@ class BasketThrowEnv(gym.Env):
             raw, crossing = miss_and_crossing(
                 result.release_position, result.release_velocity, goal
             )
-            error, point, reached = min(float(raw), self.max_error), crossing.point, crossing.reached
+            error, point, reached = (
+                min(float(raw), self.max_error),
+                crossing.point,
+                crossing.reached,
+            )
         threshold = BASKET_RADIUS - BALL_RADIUS
         return {
             "error_m": float(error),
@@ -378,8 +414,9 @@ class BasketThrowEnv(gym.Env):
         self.data.qpos[: len(JOINT_NAMES)] = self._home
         self.data.mocap_pos[self._basket_mocap] = self.basket_position
         mujoco.mj_kinematics(self.model, self.data)
-        self.controller._place_ball(self.data, self.data.site_xpos[self.controller.site].copy(),
-                                    np.zeros(3))
+        self.controller._place_ball(
+            self.data, self.data.site_xpos[self.controller.site].copy(), np.zeros(3)
+        )
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_comPos(self.model, self.data)
         mujoco.mj_camlight(self.model, self.data)
@@ -409,7 +446,7 @@ class BasketThrowEnv(gym.Env):
         bottom (the parabola would carry it through the wall: the env has no contacts)."""
         adr = self.controller.ball_qadr
         goal = self.basket_position
-        ball = data.qpos[adr:adr + 3]
+        ball = data.qpos[adr : adr + 3]
         if self._entry is not None and ball[2] < goal[2]:
             ball[:2] = self._entry[:2]
             ball[2] = max(ball[2], goal[2] - 0.11)
@@ -445,8 +482,11 @@ class BasketThrowEnv(gym.Env):
     # --------------------------------------------------------------- pickling
     def __getstate__(self) -> dict[str, Any]:
         rng = self._np_random
-        return {"kwargs": self._kwargs, "basket": self._basket,
-                "np_random": None if rng is None else rng.bit_generator.state}
+        return {
+            "kwargs": self._kwargs,
+            "basket": self._basket,
+            "np_random": None if rng is None else rng.bit_generator.state,
+        }
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__init__(**state["kwargs"])
