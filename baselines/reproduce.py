@@ -20,6 +20,7 @@ import numpy as np
 from baselines.evaluate import ThrowErrors, ballistic_errors, ideal_errors
 from baselines.interpolation import CoefficientInterpolator, NearestExample
 from synthesis.knots import fit_examples, select_common_knots
+from synthesis.library import MovementLibrary
 from synthesis.lwr import LWRSynthesizer, SynthesisBatch, release_states
 from synthesis.timing import TimingModel
 from throw_env.demos import (
@@ -30,12 +31,14 @@ from throw_env.demos import (
     floor_library,
     library_for_goals,
     make_library,
+    release_at_samples,
 )
 
 GRIDS = (1.0, 0.5, 0.25)
 TUNED_KERNEL_SCALE = 1.3
 """Kernel scale of the tuned locally linear LWR (Eq. 8's factor; the paper's is 2)."""
 TUNED_NAME = f"LWR locally linear, kernel {TUNED_KERNEL_SCALE}"
+SAMPLED_RELEASE_NAME = "LWR (paper), examples' release at the nearest 500 Hz sample"
 
 # Paper's tables, average / max error (cm): (table, space, grid) -> full avg, full max,
 # reduced avg, reduced max.
@@ -65,16 +68,28 @@ class Method:
         make: builds the synthesizer from (velocities, knots).
         paper: True for the paper's own method (its numbers are printed beside).
         uses_velocities: False when the velocity flag makes no difference.
+        prepare: applied to the library before fitting (e.g. :func:`release_at_samples`).
     """
 
     name: str
     make: Callable[[bool, np.ndarray], object]
     paper: bool = False
     uses_velocities: bool = True
+    prepare: Callable[[MovementLibrary], MovementLibrary] | None = None
+
+    def fitted(self, velocities: bool, knots: np.ndarray, library: MovementLibrary):
+        """The synthesizer made with (velocities, knots), fitted on the (prepared) library."""
+        return self.make(velocities, knots).fit(self.prepare(library) if self.prepare else library)
 
 
 METHODS = (
     Method("LWR (paper, Eq. 6)", lambda v, k: LWRSynthesizer("constant", v, knots=k), paper=True),
+    Method(
+        SAMPLED_RELEASE_NAME,
+        lambda v, k: LWRSynthesizer("constant", v, knots=k),
+        paper=True,
+        prepare=release_at_samples,
+    ),
     Method(
         "LWR (paper) with a fixed 1 m timing basis",
         lambda v, k: LWRSynthesizer("constant", v, knots=k, timing=TimingModel(knot_spacing=1.0)),
@@ -166,7 +181,7 @@ def table_rows(
                 if progress:
                     progress(f"{space} grid {grid} table {table}: {method.name}")
                 start = time.perf_counter()
-                synthesizer = method.make(velocities, knots).fit(library)
+                synthesizer = method.fitted(velocities, knots, library)
                 fit_s = time.perf_counter() - start
                 batch = synthesizer.synthesize_batch(goals)
                 ideal = ideal_errors(batch, goals, space, arm)
@@ -249,7 +264,7 @@ def error_budget_rows(
             library.goals,
         ).summary()
         for method in (METHODS[0], next(m for m in METHODS if m.name == TUNED_NAME)):
-            batch = method.make(True, knots).fit(library).synthesize_batch(goals)
+            batch = method.fitted(True, knots, library).synthesize_batch(goals)
             total = ideal_errors(batch, goals, "cartesian").summary()
             shape_only = SynthesisBatch(
                 knots, batch.coefficients, exact.duration, exact.release_phase
@@ -338,7 +353,7 @@ def robot_line_rows(
             "paper_mean_cm": PAPER_ROBOT_LINE_CM if method.paper else None,
         }
         try:
-            batch = method.make(True, knots).fit(library).synthesize_batch(goals)
+            batch = method.fitted(True, knots, library).synthesize_batch(goals)
         except ValueError as exc:
             rows.append({**row, "note": f"cannot synthesize: {exc}"})
             continue
@@ -401,7 +416,7 @@ def floor_rows(
     )
     rows = []
     for method in methods:
-        batch = method.make(True, knots).fit(library).synthesize_batch(goals)
+        batch = method.fitted(True, knots, library).synthesize_batch(goals)
         errors, success = physics_errors(batch, goals, layout="floor")
         summary = errors.summary()
         rows.append(

@@ -48,6 +48,7 @@ above z = 0.3 m, so inverse kinematics of the human-sized arm (reach ~0.68 m) ha
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -619,6 +620,26 @@ def library_for_goals(
     if space == "joint":
         return joint_library(library)
     return library
+
+
+def release_at_samples(library: MovementLibrary) -> MovementLibrary:
+    """The library as a recording at its sample rate gives it: each example's release phase
+    moved to the example's sample nearest the designed release instant.
+
+    The paper's examples were recorded at 500 Hz, so their release times (the timing model's
+    targets, Eqs. 10-11) are known only to a sample period; the hand path itself is unchanged.
+    """
+    phases = []
+    for times, duration, phase in zip(
+        library.times, library.durations, library.release_phases, strict=True
+    ):
+        nearest = times[np.argmin(np.abs(times - phase * duration))]
+        phases.append(nearest / duration)
+    return dataclasses.replace(
+        library,
+        release_phases=np.array(phases),
+        meta={**library.meta, "release": "at the sample nearest the designed release"},
+    )
 
 
 def floor_library(grid: float = 0.5, space: str = "joint", rate: float = 500.0) -> MovementLibrary:

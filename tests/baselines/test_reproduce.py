@@ -33,7 +33,8 @@ def test_table_rows_cover_every_method_and_table():
     for row in rows:
         assert np.isfinite(row["full_mean_cm"]) and row["full_max_cm"] >= row["full_mean_cm"]
     paper_rows = [r for r in rows if r["paper_full_mean_cm"] is not None]
-    assert [r["paper_full_mean_cm"] for r in paper_rows] == [9.85, 10.23]
+    # the paper's method on exact and on sample-recorded releases, in Tables I and II
+    assert [r["paper_full_mean_cm"] for r in paper_rows] == [9.85, 9.85, 10.23, 10.23]
     text = markdown_tables(rows)
     assert "9.85 / 37.71" in text and "Table II" in text
 
@@ -44,14 +45,15 @@ def test_robot_line_runs_in_physics_and_flags_unusable_methods():
     chosen = [m for m in METHODS if m.paper or m.name == TUNED_NAME]
     rows, goals, errors = robot_line_rows(chosen, step=0.1)
     assert len(goals) == 8  # 1.4, 1.5, ..., 2.1 m
-    paper, tuned = rows
+    paper, sampled, tuned = rows
     assert paper["paper_mean_cm"] == PAPER_ROBOT_LINE_CM
     assert paper["physics_success_pct"] == 100.0
     # physics executes the commanded movement: it agrees with the ideal judge to a millimetre
     assert abs(paper["physics_mean_cm"] - paper["ideal_mean_cm"]) < 0.1
     # a narrow locally linear kernel has goals with a single weighted example on this line
     assert "cannot synthesize" in tuned["note"]
-    assert set(errors) == {paper["method"]}
+    assert sampled["paper_mean_cm"] == PAPER_ROBOT_LINE_CM
+    assert set(errors) == {paper["method"], sampled["method"]}
 
 
 def test_error_budget_separates_fit_floor_timing_and_shape():

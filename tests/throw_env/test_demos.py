@@ -249,3 +249,18 @@ def test_design_timing_matches_the_designed_throws():
         design = demos.design_throw(goal)
         assert duration == pytest.approx(design.duration, rel=1e-14)
         assert phase == pytest.approx(design.release_phase, rel=1e-14)
+
+
+def test_release_at_samples_moves_each_release_to_its_nearest_sample():
+    library = demos.make_library(grid=1.0)
+    sampled = demos.release_at_samples(library)
+    for i in range(library.n_examples):
+        times, duration = library.times[i], library.durations[i]
+        designed = library.release_phases[i] * duration
+        recorded = sampled.release_phases[i] * duration
+        assert np.min(np.abs(times - recorded)) < 1e-12  # a sample instant
+        period = times[1] - times[0]
+        assert abs(recorded - designed) <= period / 2 + 1e-12
+        assert np.array_equal(sampled.trajectories[i], library.trajectories[i])
+    shift = (sampled.release_phases - library.release_phases) * library.durations
+    assert np.abs(shift).max() > 0.2e-3  # the 2 ms sampling does move the releases
