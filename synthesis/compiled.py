@@ -188,6 +188,8 @@ def lwr_batch(  # pragma: no cover - compiled
                 )
                 if count == 0:
                     status[q] = EMPTY_SUPPORT
+                elif count < p:  # fewer weighted examples than regressors: singular
+                    status[q] = NOT_POSITIVE_DEFINITE
                 for a in range(count):
                     i, w = neighbours[a], weights[a]
                     if linear:

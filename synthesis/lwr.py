@@ -331,6 +331,9 @@ class LWRSynthesizer:
         offsets = self.example_local[None, :, :] - local[:, None, :]
         z = np.concatenate([np.ones((*offsets.shape[:2], 1)), offsets], axis=2)  # (Q, K, r+1)
         width = z.shape[2]
+        too_few = np.count_nonzero(w > 0, axis=1) < width  # fewer examples than regressors
+        if np.any(too_few):
+            raise not_positive_definite(int(np.count_nonzero(too_few)), len(local))
         n_q = len(local)
         big_n = n_basis * width
         band = np.zeros((n_q, (DEGREE + 1) * width, big_n))

@@ -178,3 +178,19 @@ def test_engine_choice_is_checked(curved_library, monkeypatch):
     np.testing.assert_allclose(
         auto.coefficients[0], lwr.synthesize([2.0, 1.0]).coefficients, atol=1e-10
     )
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_locally_linear_needs_more_weighted_examples_than_regressors(engine):
+    # Goals on a line: a narrow kernel leaves a goal right at an example with that example
+    # alone, and a local line through one point is undetermined (a singular system).
+    goals = np.column_stack([[1.4, 1.7, 2.2, 2.4, 3.0], np.full(5, 0.1)])
+    library = make_library(
+        goals, lambda s, g: np.outer(minimum_jerk(s), [g[0], 0.0, 1.0]), lambda g: 1.0
+    )
+    lwr = LWRSynthesizer("linear", kernel_scale=1.0).fit(library)
+    with pytest.raises(ValueError, match=r"1 of 2 .* not positive definite"):
+        lwr.synthesize_batch(np.array([[1.4, 0.1], [2.3, 0.1]]), engine=engine)
+    with pytest.raises(ValueError, match="not positive definite"):
+        lwr.synthesize(np.array([1.4, 0.1]))
+    assert lwr.synthesize(np.array([2.3, 0.1])).coefficients.shape[1] == 3
