@@ -577,7 +577,9 @@ def train(
     if remaining > 0:
         model.learn(
             remaining,
-            callback=CallbackList([ckpt_cb, eval_cb]),
+            # Evaluate before checkpointing: a run killed in between resumes from the
+            # previous checkpoint and redoes that evaluation, so no evaluation is lost.
+            callback=CallbackList([eval_cb, ckpt_cb]),
             log_interval=log_interval,
             tb_log_name=algo.upper(),
             reset_num_timesteps=resumed_from is None,

@@ -73,9 +73,7 @@ def test_hyperparameter_files_are_rl_zoo_format(algo):
 @pytest.mark.parametrize("algo,overrides", [("ppo", TINY_PPO), ("sac", TINY_SAC)])
 def test_short_run_trains_saves_loads_and_resumes(tmp_path, algo, overrides):
     out = tmp_path / algo
-    r1 = sb3.train(
-        algo,
-        256,
+    settings = dict(
         seed=1,
         out=out,
         n_envs=2,
@@ -86,6 +84,7 @@ def test_short_run_trains_saves_loads_and_resumes(tmp_path, algo, overrides):
         progress_bar=False,
         overrides=overrides,
     )
+    r1 = sb3.train(algo, 256, **settings)
     assert r1.total_timesteps == 256
     for name in ("final_model.zip", "best_model.zip", "evaluations.npz", "train_meta.json"):
         assert (out / name).exists(), name
@@ -105,20 +104,7 @@ def test_short_run_trains_saves_loads_and_resumes(tmp_path, algo, overrides):
     low, _high = agent.box
     assert np.all(actions >= low.astype(np.float32) - 1e-6)
 
-    r2 = sb3.train(
-        algo,
-        384,
-        seed=1,
-        out=out,
-        n_envs=2,
-        subproc=False,
-        eval_freq=128,
-        n_eval_baskets=4,
-        checkpoint_freq=128,
-        progress_bar=False,
-        overrides=overrides,
-        resume=True,
-    )
+    r2 = sb3.train(algo, 384, **settings, resume=True)
     assert r2.resumed_from == ckpt and r2.total_timesteps == 384
     assert [c["timesteps"] for c in sb3.read_curve(out / "evaluations.npz")] == [128, 256, 384]
 
