@@ -203,14 +203,19 @@ def run_comparison(
     for name, agent in agents:
         say(f"evaluating {name}")
         meta = agent.metadata
-        errors, success = evaluate_policy_physics(agent, env, goals, n_workers)
-        wall = meta.get("wall_time_s_total", meta.get("wall_time_s_this_run", float("nan")))
-        throws = int(meta.get("total_timesteps", 0)) or None
+        agent_env = env if agent.knots is None else gym.make("BasketThrow-v0", knots=agent.knots)
+        errors, success = evaluate_policy_physics(agent, agent_env, goals, n_workers)
         prior = (
             "action box narrowed to the 45 examples' coefficient range (LibraryBox)"
             if meta.get("narrow")
             else "none (raw action box)"
         )
+        if agent.knots is not None:
+            n_actions = agent_env.action_space.shape[0]
+            prior += f"; {len(agent.knots) - 12} interior knots ({n_actions} action dims)"
+            agent_env.close()
+        wall = meta.get("wall_time_s_total", meta.get("wall_time_s_this_run", float("nan")))
+        throws = int(meta.get("total_timesteps", 0)) or None
         best_at = meta.get("best_model_timesteps")
         notes = (
             f"{meta.get('algo', '?').upper()}, seed {meta.get('seed', '?')}, "

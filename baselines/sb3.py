@@ -50,6 +50,7 @@ __all__ = [
     "FixedBaskets",
     "LibraryBox",
     "ThrowAgent",
+    "coarse_knots",
     "eval_baskets",
     "export_agent",
     "library_box",
@@ -204,6 +205,18 @@ def eval_baskets(n: int = N_EVAL_BASKETS, seed: int = EVAL_SEED) -> np.ndarray:
 
     rng = np.random.default_rng(seed)
     return rng.uniform([A.x_min, A.z_min], [A.x_max, A.z_max], size=(int(n), 2))
+
+
+def coarse_knots(n_interior: int, grid: float = 0.5) -> np.ndarray:
+    """A knot vector with at most ``n_interior`` interior knots for a smaller action space:
+    the common knots of the ``grid`` joint-space examples, selected with that cap
+    (Section III-A); the action then has 7 (n_interior + 6) + 2 dimensions."""
+    from synthesis.knots import select_common_knots
+    from throw_env.demos import make_library
+
+    if int(n_interior) < 0:
+        raise ValueError(f"n_interior must be a non-negative integer, got {n_interior}")
+    return select_common_knots(make_library(grid, space="joint"), max_knots=int(n_interior))
 
 
 def _wrapper_for(narrow: bool, box: tuple[np.ndarray, np.ndarray] | None):
@@ -406,6 +419,7 @@ def train(
     overrides: dict[str, Any] | None = None,
     verbose: int = 0,
     command: str | None = None,
+    knots: np.ndarray | None = None,
 ) -> TrainResult:
     """Train a SB3 agent on ``BasketThrow-v0`` and save it under ``out``.
 
@@ -436,6 +450,9 @@ def train(
         overrides: algorithm keyword arguments replacing the YAML file's.
         verbose: SB3 verbosity.
         command: the command line to record in the metadata.
+        knots: the env's knot vector, i.e. the agent's action space (default: the env's
+            pinned :data:`throw_env.knots.DEFAULT_KNOTS`, 338 action dimensions); see
+            :func:`coarse_knots`.
     """
     import stable_baselines3 as sb3
     import torch
@@ -464,8 +481,10 @@ def train(
         raise ValueError(f"total_timesteps must be positive, got {total}")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    knots = None if knots is None else np.asarray(knots, dtype=float)
+    env_kwargs = None if knots is None else {"knots": knots}
     box = (
-        library_box(None, box_kwargs["grid"], box_kwargs["margin"], box_kwargs["min_half_width"])
+        library_box(knots, box_kwargs["grid"], box_kwargs["margin"], box_kwargs["min_half_width"])
         if narrow
         else None
     )
@@ -484,9 +503,12 @@ def train(
         subproc=subproc,
         box=box,
         monitor_dir=str(out / "monitor" / f"from_{start}"),
+        env_kwargs=env_kwargs,
     )
     baskets = eval_baskets(n_eval_baskets)
-    eval_env = make_env(1, EVAL_SEED, narrow=narrow, subproc=False, baskets=baskets, box=box)
+    eval_env = make_env(
+        1, EVAL_SEED, narrow=narrow, subproc=False, baskets=baskets, box=box, env_kwargs=env_kwargs
+    )
     cls = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
     kw = _algo_kwargs(hp, int(np.prod(env.action_space.shape)), seed)
     kw.update(overrides or {})
@@ -525,6 +547,7 @@ def train(
         "seed": int(seed),
         "narrow": narrow,
         "box": box_kwargs if narrow else None,
+        "knots": None if knots is None else knots.tolist(),
     }
     torch.set_num_threads(1)
 
@@ -599,6 +622,7 @@ def train(
         "n_envs": n_envs,
         "narrow": narrow,
         "box": box_kwargs if narrow else None,
+        "knots": None if knots is None else knots.tolist(),
         "hyperparams": {
             k: (v if isinstance(v, (int, float, str, bool, list, dict)) or v is None else str(v))
             for k, v in hp.items()
@@ -646,6 +670,8 @@ class ThrowAgent:
         model: the SB3 algorithm (PPO / SAC / TD3).
         metadata: how it was made (``agent.json`` beside the zip).
         box: (low, high) of its :class:`LibraryBox`, or None.
+        knots: the knot vector of the env it acts on (``gym.make(ENV_ID, knots=knots)``),
+            or None for the env's default.
     """
 
     def __init__(
@@ -657,6 +683,8 @@ class ThrowAgent:
         self.model = model
         self.metadata = dict(metadata or {})
         self.box = box
+        knots = self.metadata.get("knots")
+        self.knots = None if knots is None else np.asarray(knots, dtype=float)
 
     def predict(
         self,
@@ -735,7 +763,7 @@ def load(path: str | Path | None = None, algo: str | None = None) -> ThrowAgent:
     if meta.get("narrow"):
         b = meta.get("box") or {}
         box = library_box(
-            None,
+            meta.get("knots"),
             b.get("grid", 0.5),
             b.get("margin", DEFAULT_MARGIN),
             b.get("min_half_width", DEFAULT_MIN_HALF_WIDTH),

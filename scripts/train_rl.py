@@ -21,7 +21,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
 def main(argv: list[str] | None = None) -> int:
-    from baselines.sb3 import ALGOS, N_EVAL_BASKETS, train, write_curve
+    from baselines.sb3 import ALGOS, N_EVAL_BASKETS, coarse_knots, train, write_curve
 
     p = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -60,6 +60,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--dummy", action="store_true", help="DummyVecEnv instead of SubprocVecEnv")
     p.add_argument("--verbose", type=int, default=0)
+    p.add_argument(
+        "--interior-knots",
+        type=int,
+        default=None,
+        help="a coarser action space: at most this many interior knots, selected from the "
+        "examples (default: the env's 42, 338 action dims)",
+    )
     args = p.parse_args(argv)
 
     command = "python scripts/train_rl.py " + " ".join(
@@ -81,6 +88,7 @@ def main(argv: list[str] | None = None) -> int:
         subproc=False if args.dummy else None,
         verbose=args.verbose,
         command=command,
+        knots=None if args.interior_knots is None else coarse_knots(args.interior_knots),
     )
     curve = write_curve(result.evaluations_path, args.out / "curve.csv")
     last = curve[-1] if curve else None

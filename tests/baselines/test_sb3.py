@@ -225,3 +225,37 @@ def test_shipped_agent_performs_on_unseen_baskets_as_its_metadata_says():
     np.testing.assert_allclose(errors[:3], step_errors, rtol=0, atol=1e-4)
     best = min(c["mean_error_cm"] for c in agent.metadata["curve"])
     assert errors.mean() * 100 < 1.5 * best + 2.0
+
+
+def test_agent_on_a_coarser_action_space_trains_loads_and_is_compared(tmp_path):
+    from baselines import compare
+
+    knots = sb3.coarse_knots(8)
+    assert len(knots) - 12 <= 8
+    n_actions = 7 * (len(knots) - 6) + 2
+    sb3.train(
+        "ppo",
+        128,
+        seed=0,
+        out=tmp_path,
+        n_envs=1,
+        subproc=False,
+        eval_freq=64,
+        n_eval_baskets=2,
+        checkpoint_freq=128,
+        progress_bar=False,
+        overrides={"n_steps": 64, "batch_size": 64, "n_epochs": 1},
+        knots=knots,
+    )
+    agent = sb3.load(tmp_path / "best_model.zip")
+    np.testing.assert_array_equal(agent.knots, knots)
+    assert agent.box[0].shape == (n_actions,)
+    actions, _ = agent.predict(sb3.eval_baskets(3).astype(np.float32))
+    assert actions.shape == (3, n_actions)
+    goals = np.array([[2.0, 1.0], [4.5, 0.5]])
+    results = compare.run_comparison(goals, [("coarse agent", agent)], n_workers=1)
+    assert [r.policy for r in results][-1] == "coarse agent"
+    assert "8 interior knots" in results[-1].prior_knowledge
+    assert results[-1].errors_m.shape == (2,) and np.all(np.isfinite(results[-1].errors_m))
+    with pytest.raises(ValueError, match="n_interior"):
+        sb3.coarse_knots(-1)
