@@ -203,7 +203,7 @@ def run_comparison(
     for name, agent in agents:
         say(f"evaluating {name}")
         meta = agent.metadata
-        agent_env = env if agent.knots is None else gym.make("BasketThrow-v0", knots=agent.knots)
+        agent_env = env if agent.knots is None else agent.make_env()
         errors, success = evaluate_policy_physics(agent, agent_env, goals, n_workers)
         prior = (
             "action box narrowed to the 45 examples' coefficient range (LibraryBox)"
@@ -212,7 +212,10 @@ def run_comparison(
         )
         if agent.knots is not None:
             n_actions = agent_env.action_space.shape[0]
-            prior += f"; {len(agent.knots) - 12} interior knots ({n_actions} action dims)"
+            prior += (
+                f"; its {len(agent.knots) - 12} interior knots ({n_actions} action dims) "
+                "selected from the examples"
+            )
             agent_env.close()
         wall = meta.get("wall_time_s_total", meta.get("wall_time_s_this_run", float("nan")))
         throws = int(meta.get("total_timesteps", 0)) or None

@@ -59,6 +59,7 @@ __all__ = [
     "make_env",
     "read_curve",
     "shipped_agent_path",
+    "shipped_extra_agent_paths",
     "train",
     "write_curve",
 ]
@@ -686,6 +687,12 @@ class ThrowAgent:
         knots = self.metadata.get("knots")
         self.knots = None if knots is None else np.asarray(knots, dtype=float)
 
+    def make_env(self, **kwargs: Any) -> gym.Env:
+        """``gym.make("BasketThrow-v0", **kwargs)`` with the knots (action space) it acts on."""
+        if self.knots is not None:
+            kwargs = {"knots": self.knots, **kwargs}
+        return gym.make(ENV_ID, **kwargs)
+
     def predict(
         self,
         observation: np.ndarray,
@@ -705,6 +712,12 @@ class ThrowAgent:
 def shipped_agent_path() -> Path:
     """Path of the agent zip shipped in the package (``baselines/agents/``)."""
     return Path(str(resources.files("baselines") / "agents" / "ppo_basket_throw.zip"))
+
+
+def shipped_extra_agent_paths() -> list[Path]:
+    """The package's other agent zips (``baselines/agents/*.zip`` but the main one), sorted."""
+    main = shipped_agent_path()
+    return sorted(p for p in main.parent.glob("*.zip") if p.name != main.name)
 
 
 def load(path: str | Path | None = None, algo: str | None = None) -> ThrowAgent:
@@ -855,6 +868,7 @@ def export_agent(
         "seed": meta["seed"],
         "narrow": meta["narrow"],
         "box": meta.get("box"),
+        "knots": meta.get("knots"),
         "total_timesteps": meta["total_timesteps"],
         "best_model_timesteps": int(loaded.num_timesteps),
         "command": meta.get("command"),

@@ -21,6 +21,14 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
+def agent_name(agent, label: str) -> str:
+    """Row label of an agent: algorithm, action size and where it comes from."""
+    env = agent.make_env()
+    n_actions = env.action_space.shape[0]
+    env.close()
+    return f"{agent.metadata.get('algo', 'rl').upper()} agent, {n_actions} action dims ({label})"
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -52,7 +60,8 @@ def main(argv: list[str] | None = None) -> int:
         type=Path,
         action="append",
         default=[],
-        help="further agent zips to compare (repeatable), e.g. a raw-box agent",
+        help="further agent zips to compare (repeatable), e.g. a raw-box agent; by default "
+        "the package's other shipped agents",
     )
     p.add_argument("--no-agent", action="store_true", help="compare the synthesizers only")
     p.add_argument("--train", action="store_true", help="train a fresh agent first")
@@ -100,15 +109,18 @@ def main(argv: list[str] | None = None) -> int:
             curves[name] = sb3.read_curve(curves_src)
         else:
             agent = sb3.load(args.agent)
-            name = f"{agent.metadata.get('algo', 'rl').upper()} agent"
-            if args.agent is None:
-                name += " (shipped)"
+            name = agent_name(agent, "shipped" if args.agent is None else args.agent.stem)
             curves[name] = agent.metadata.get("curve") or []
         agents.append((name, agent))
-        for extra in args.extra_agent:
+        extras = args.extra_agent
+        if not extras and args.agent is None and not args.train:
+            extras = sb3.shipped_extra_agent_paths()
+        for extra in extras:
             a = sb3.load(extra)
             label = extra.parent.name if extra.stem in ("best_model", "final_model") else extra.stem
-            n = f"{a.metadata.get('algo', 'rl').upper()} agent ({label})"
+            if not args.extra_agent:
+                label = "shipped"
+            n = agent_name(a, label)
             curves[n] = a.metadata.get("curve") or []
             agents.append((n, a))
 

@@ -2,6 +2,7 @@
 
     python scripts/train_rl.py --algo ppo --timesteps 400000 --seed 0 --out results/train_rl
     python scripts/train_rl.py ... --resume          # continue from the last checkpoint
+    python scripts/train_rl.py ... --interior-knots 16   # 156 action dims instead of 338
     tensorboard --logdir results/train_rl/tb
 
 Hyperparameters come from ``baselines/hyperparams/<algo>.yml`` (RL Zoo format). One

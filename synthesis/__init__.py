@@ -1,6 +1,7 @@
 """The paper's method: common knots, locally weighted regression and re-timing.
 
-Pure numpy/scipy; never imports MuJoCo.
+Needs only numpy and scipy (numba, if installed, speeds up ``synthesize_batch``: see
+:mod:`synthesis.engine`); never imports MuJoCo.
 """
 
 from synthesis.bspline import SplineMovement

@@ -5,7 +5,9 @@ all examples. Its normal equations are ``(sum_i w_i G_i) b = sum_i w_i h_i`` wit
 per-example Gram matrices ``G_i = A_i^T A_i`` and right-hand sides ``h_i = A_i^T P_i``
 precomputed at ``fit`` -- this is Eq. 6 exactly, not an approximation. The Gram
 matrices are banded (B-splines have local support), so each goal costs one
-banded Cholesky solve.
+banded Cholesky solve. ``synthesize_batch`` solves many goals at once, with the
+compiled kernels of :mod:`synthesis.compiled` when numba is installed, else with numpy
+(:mod:`synthesis.engine`).
 
 ``local="constant"`` is the paper's method. ``local="linear"`` is classic locally
 weighted (linear) regression in the goal (Atkeson, Moore and Schaal 1997, the

@@ -56,7 +56,8 @@ def test_compare_policies_runs_end_to_end(tmp_path, agent_zip):
         rows = list(csv.DictReader(f))
     names = [r["policy"] for r in rows]
     assert names[:4] == [n for n, _ in compare.synthesizers(np.zeros(12))]
-    assert len(rows) == 5 and "agent" in names[4]
+    extras = [] if agent_zip is not None else sb3.shipped_extra_agent_paths()
+    assert len(rows) == 5 + len(extras) and all("agent" in n for n in names[4:])
     for r in rows:
         assert set(compare.CSV_FIELDS) <= set(r)
         assert float(r["max_error_cm"]) >= float(r["median_error_cm"]) >= 0

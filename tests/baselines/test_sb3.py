@@ -183,12 +183,16 @@ def test_killed_training_resumes_from_its_last_checkpoint(tmp_path):
     assert ts == list(range(256, 1281, 256))
 
 
-def test_shipped_agent_loads_and_acts_on_the_env_action_space():
-    if not sb3.shipped_agent_path().exists():
+SHIPPED = [sb3.shipped_agent_path(), *sb3.shipped_extra_agent_paths()]
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=[p.stem for p in SHIPPED])
+def test_shipped_agent_loads_and_acts_on_the_env_action_space(path):
+    if not path.exists():
         pytest.skip("no shipped agent")
-    agent = sb3.load()
+    agent = sb3.load(path)
     assert agent.metadata["algo"] in sb3.ALGOS and agent.metadata["total_timesteps"] > 0
-    env = gym.make("BasketThrow-v0")
+    env = agent.make_env()
     obs, _ = env.reset(seed=0)
     action, _ = agent.predict(obs)
     assert env.action_space.contains(action)
@@ -197,16 +201,17 @@ def test_shipped_agent_loads_and_acts_on_the_env_action_space():
 
 
 @pytest.mark.slow
-def test_shipped_agent_performs_on_unseen_baskets_as_its_metadata_says():
+@pytest.mark.parametrize("path", SHIPPED, ids=[p.stem for p in SHIPPED])
+def test_shipped_agent_performs_on_unseen_baskets_as_its_metadata_says(path):
     """Fresh baskets (a seed used nowhere else); env.step equals the batch judge."""
-    if not sb3.shipped_agent_path().exists():
+    if not path.exists():
         pytest.skip("no shipped agent")
     from baselines.compare import evaluate_policy_physics
     from baselines.policies import decode_actions
     from throw_env.batch import evaluate_movements
 
-    agent = sb3.load()
-    env = gym.make("BasketThrow-v0")
+    agent = sb3.load(path)
+    env = agent.make_env()
     rng = np.random.default_rng(987654)
     goals = rng.uniform([1.2, 0.1], [5.2, 2.1], size=(60, 2))
     errors, _ = evaluate_policy_physics(agent, env, goals, n_workers=1)
@@ -255,7 +260,7 @@ def test_agent_on_a_coarser_action_space_trains_loads_and_is_compared(tmp_path):
     goals = np.array([[2.0, 1.0], [4.5, 0.5]])
     results = compare.run_comparison(goals, [("coarse agent", agent)], n_workers=1)
     assert [r.policy for r in results][-1] == "coarse agent"
-    assert "8 interior knots" in results[-1].prior_knowledge
+    assert "its 8 interior knots" in results[-1].prior_knowledge
     assert results[-1].errors_m.shape == (2,) and np.all(np.isfinite(results[-1].errors_m))
     with pytest.raises(ValueError, match="n_interior"):
         sb3.coarse_knots(-1)
