@@ -12,6 +12,8 @@ pytest.importorskip("matplotlib")
 
 from baselines import compare, sb3
 
+from .conftest import train_tiny_ppo
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -30,19 +32,7 @@ def agent_zip(tmp_path_factory):
     if sb3.shipped_agent_path().exists():
         return None
     out = tmp_path_factory.mktemp("tiny_agent")
-    sb3.train(
-        "ppo",
-        128,
-        seed=0,
-        out=out,
-        n_envs=1,
-        subproc=False,
-        eval_freq=64,
-        n_eval_baskets=2,
-        checkpoint_freq=128,
-        progress_bar=False,
-        overrides={"n_steps": 64, "batch_size": 64, "n_epochs": 1},
-    )
+    train_tiny_ppo(out)
     return out / "best_model.zip"
 
 

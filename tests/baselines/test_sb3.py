@@ -16,6 +16,8 @@ pytest.importorskip("stable_baselines3")
 import throw_env  # noqa: F401
 from baselines import sb3
 
+from .conftest import train_tiny_ppo
+
 ROOT = Path(__file__).resolve().parents[2]
 TINY_PPO = {"n_steps": 64, "batch_size": 64, "n_epochs": 2}
 TINY_SAC = {"learning_starts": 64, "batch_size": 32, "buffer_size": 2000}
@@ -238,20 +240,7 @@ def test_agent_on_a_coarser_action_space_trains_loads_and_is_compared(tmp_path):
     knots = sb3.coarse_knots(8)
     assert len(knots) - 12 <= 8
     n_actions = 7 * (len(knots) - 6) + 2
-    sb3.train(
-        "ppo",
-        128,
-        seed=0,
-        out=tmp_path,
-        n_envs=1,
-        subproc=False,
-        eval_freq=64,
-        n_eval_baskets=2,
-        checkpoint_freq=128,
-        progress_bar=False,
-        overrides={"n_steps": 64, "batch_size": 64, "n_epochs": 1},
-        knots=knots,
-    )
+    train_tiny_ppo(tmp_path, knots=knots)
     agent = sb3.load(tmp_path / "best_model.zip")
     np.testing.assert_array_equal(agent.knots, knots)
     assert agent.box[0].shape == (n_actions,)

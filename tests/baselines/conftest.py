@@ -1,0 +1,25 @@
+"""Helpers shared by the baselines tests."""
+
+from pathlib import Path
+
+TINY_PPO = {"n_steps": 64, "batch_size": 64, "n_epochs": 1}
+
+
+def train_tiny_ppo(out: Path, **kwargs):
+    """A 128-throw PPO run in one process (seconds): enough to save, load and act."""
+    from baselines import sb3
+
+    return sb3.train(
+        "ppo",
+        128,
+        seed=0,
+        out=out,
+        n_envs=1,
+        subproc=False,
+        eval_freq=64,
+        n_eval_baskets=2,
+        checkpoint_freq=128,
+        progress_bar=False,
+        overrides=TINY_PPO,
+        **kwargs,
+    )
