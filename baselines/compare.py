@@ -400,39 +400,29 @@ def plot_error_maps(
 
 
 def plot_learning_curve(
-    curve: list[dict[str, float]], results: list[PolicyResult], agent_name: str, path: Path
+    curves: dict[str, list[dict[str, float]]], results: list[PolicyResult], path: Path
 ) -> Path:
-    """The agent's mean error (cm) on its fixed evaluation baskets vs env throws, with the
-    synthesizers' mean errors on the comparison goals as horizontal lines."""
+    """Each agent's mean error (cm) on its fixed evaluation baskets vs env throws (``curves``:
+    agent name -> :func:`baselines.sb3.read_curve` rows), a star at its evaluated model's
+    error on the comparison goals, and the synthesizers' mean errors there as lines."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7.0, 4.2))
-    if curve:
-        ts = np.array([c["timesteps"] for c in curve])
-        ax.plot(
-            ts,
-            [c["mean_error_cm"] for c in curve],
-            "k.-",
-            ms=3,
-            lw=1,
-            label=f"{agent_name}: mean error, training evaluation",
-        )
-        ax.plot(
-            ts,
-            [c["median_error_cm"] for c in curve],
-            color="0.6",
-            lw=1,
-            label="median error, training evaluation",
-        )
-    agent = next((r for r in results if r.policy == agent_name), None)
-    if agent is not None and agent.n_env_throws:
-        at = agent.extra.get("best_model_timesteps") or agent.n_env_throws
-        ax.plot(
-            [at],
-            [agent.errors_m.mean() * 100],
-            "r*",
-            ms=12,
-            label="the evaluated (best) model on the comparison goals",
-        )
+    for (name, curve), color in zip(curves.items(), ["k", "C6", "C7", "C8"], strict=False):
+        if curve:
+            ax.plot(
+                [c["timesteps"] for c in curve],
+                [c["mean_error_cm"] for c in curve],
+                ".-",
+                color=color,
+                ms=3,
+                lw=1,
+                label=f"{name}: training evaluation",
+            )
+        agent = next((r for r in results if r.policy == name), None)
+        if agent is not None and agent.n_env_throws:
+            at = agent.extra.get("best_model_timesteps") or agent.n_env_throws
+            ax.plot([at], [agent.errors_m.mean() * 100], "*", color=color, mec="r", ms=12)
+    ax.plot([], [], "k*", mec="r", ms=10, label="evaluated (best) model, comparison goals")
     colors = ["C0", "C1", "C2", "C3", "C4"]
     for c, r in zip(colors, [r for r in results if r.n_examples], strict=False):
         ax.axhline(

@@ -148,9 +148,7 @@ def main(argv: list[str] | None = None) -> int:
     example_goals = PAPER_AREA.grid(0.5)  # the 45 examples' baskets
     compare.plot_error_maps(results, goals, example_goals, args.out / "error_maps.png", args.grid)
     if main_agent is not None:
-        compare.plot_learning_curve(
-            curves.get(main_agent) or [], results, main_agent, args.out / "learning_curve.png"
-        )
+        compare.plot_learning_curve(curves, results, args.out / "learning_curve.png")
     wall = time.perf_counter() - t0
     (args.out / "compare.md").write_text(compare.markdown_table(results, answer, goals_desc, wall))
     print(compare.markdown_table(results, answer, goals_desc, wall))
