@@ -83,10 +83,10 @@ def solve_lanes(band, rhs, n, width, ok):  # pragma: no cover - compiled
 
 @njit(cache=True, nogil=True)
 def _kernel_weights(  # pragma: no cover - compiled
-    goal, example_goals, by_first, first_sorted, radii, neighbours, weights
+    goal, example_goals, by_first, first_sorted, radii, reach, neighbours, weights
 ):
-    """Eqs. 7-9 at one goal: the examples of non-zero tricube weight; returns their count."""
-    reach = radii.max()
+    """Eqs. 7-9 at one goal: the examples of non-zero tricube weight (``reach``: the largest
+    kernel radius, m); returns their count."""
     lo = np.searchsorted(first_sorted, goal[0] - reach)
     hi = np.searchsorted(first_sorted, goal[0] + reach, side="right")
     count = 0
@@ -167,6 +167,7 @@ def lwr_batch(  # pragma: no cover - compiled
     p = example_local.shape[1] + 1 if linear else 1
     big_n, big_width = n * p, (grams.shape[1] // n) * p
     n_rhs = rhs.shape[1] // n
+    reach = radii.max()
     neighbours = np.empty(example_goals.shape[0], np.int64)
     weights = np.empty(example_goals.shape[0])
     z = np.ones(p)  # the regressors [1, q_i - q] of locally linear LWR
@@ -184,7 +185,14 @@ def lwr_batch(  # pragma: no cover - compiled
             count = 0
             if q < stop:
                 count = _kernel_weights(
-                    goals[q], example_goals, by_first, first_sorted, radii, neighbours, weights
+                    goals[q],
+                    example_goals,
+                    by_first,
+                    first_sorted,
+                    radii,
+                    reach,
+                    neighbours,
+                    weights,
                 )
                 if count == 0:
                     status[q] = EMPTY_SUPPORT
