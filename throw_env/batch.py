@@ -1,7 +1,7 @@
 """Execute many (goal, movement) pairs in physics, fast, in worker processes.
 
-``evaluate_movements`` runs exactly what ``BasketThrowEnv.step`` runs (same controller,
-same closed-form flight, same error clip) without the env's codec, and also returns the
+``evaluate_movements`` runs exactly what ``BasketThrowEnv.step`` runs (the same controller
+and the same judge, :func:`throw_env.task.judge`) without the env's codec, and also returns the
 ideal-ballistic error of the commanded movements (the flight from the reference's own
 release state, by forward kinematics), so physics and commanded errors can be compared.
 Deterministic: the number of workers does not change the results.
@@ -18,6 +18,8 @@ import numpy as np
 
 from synthesis.bspline import SplineMovement, validate_knots
 from throw_env.ballistics import miss_distance
+from throw_env.control import DEFAULT_WN, ThrowController
+from throw_env.task import MAX_ERROR, get_layout, judge
 
 __all__ = ["BatchResult", "evaluate_movements"]
 
@@ -54,27 +56,20 @@ _WORKER: dict = {}
 
 def _init_worker(wn: float) -> None:
     from throw_env.arm import Arm
-    from throw_env.control import ThrowController, load_model
 
-    model = load_model()
-    _WORKER["controller"] = ThrowController(model, wn)
-    _WORKER["data"] = mujoco.MjData(model)
+    controller = ThrowController(wn=wn)
+    _WORKER["controller"] = controller
+    _WORKER["data"] = mujoco.MjData(controller.model)
     _WORKER["arm"] = Arm()
 
 
 def _run_chunk(args: tuple) -> dict[str, np.ndarray]:
     goals, coefficients, durations, phases, knots, max_error = args
-    from throw_env.env import BALL_RADIUS, BASKET_RADIUS
-
     ctl, data, arm = _WORKER["controller"], _WORKER["data"], _WORKER["arm"]
     n = len(goals)
-    out = {k: np.zeros(n) for k in ("error_m", "ideal_error_m", "tracking_rmse", "n_steps")}
-    out.update(
-        {
-            k: np.zeros(n, dtype=bool)
-            for k in ("is_success", "reached", "torque_saturated", "unstable")
-        }
-    )
+    out = {k: np.zeros(n) for k in ("ideal_error_m", "tracking_rmse", "n_steps")}
+    out["torque_saturated"] = np.zeros(n, dtype=bool)
+    out["unstable"] = np.zeros(n, dtype=bool)
     out["release_position"] = np.zeros((n, 3))
     out["release_velocity"] = np.zeros((n, 3))
     for i in range(n):
@@ -84,20 +79,18 @@ def _run_chunk(args: tuple) -> dict[str, np.ndarray]:
         p_ideal = arm.ball_position(q_r)
         v_ideal = arm.ball_jacobian(q_r) @ qd_r
         out["ideal_error_m"][i] = miss_distance(p_ideal, v_ideal, goals[i])[0]
-        if res.unstable:
-            err, reached = max_error, False
-        else:
-            e, reached = miss_distance(res.release_position, res.release_velocity, goals[i])
-            err = min(float(e), max_error)
-        out["error_m"][i] = err
-        out["reached"][i] = bool(reached)
-        out["is_success"][i] = err < BASKET_RADIUS - BALL_RADIUS and not res.unstable
         out["release_position"][i] = res.release_position
         out["release_velocity"][i] = res.release_velocity
         out["tracking_rmse"][i] = res.tracking_rmse
         out["torque_saturated"][i] = res.torque_saturated
         out["unstable"][i] = res.unstable
         out["n_steps"][i] = res.n_steps
+    outcome = judge(
+        out["release_position"], out["release_velocity"], goals, out["unstable"], max_error
+    )
+    out["error_m"] = outcome.error_m
+    out["is_success"] = outcome.is_success
+    out["reached"] = outcome.reached
     return out
 
 
@@ -127,21 +120,18 @@ def evaluate_movements(
         n_workers: processes (spawned); 1 runs in this process.
         chunk_size: throws per task.
         wn: PD natural frequency (rad/s); default :data:`throw_env.control.DEFAULT_WN`.
-        max_error: error clip (m); default :data:`throw_env.env.MAX_ERROR`.
+        max_error: error clip (m); default :data:`throw_env.task.MAX_ERROR`.
 
     Returns:
         A :class:`BatchResult`.
     """
-    from throw_env.control import DEFAULT_WN
-    from throw_env.env import MAX_ERROR, goal_xyz
-
     wn = DEFAULT_WN if wn is None else float(wn)
     max_error = MAX_ERROR if max_error is None else float(max_error)
     knots = validate_knots(knots)
     goals = np.asarray(goals, dtype=float)
     if goals.ndim != 2 or goals.shape[1] not in (2, 3):
         raise ValueError(f"goals must have shape (Q, 2) or (Q, 3), got {goals.shape}")
-    world = goal_xyz(goals, layout) if goals.shape[1] == 2 else goals
+    world = get_layout(layout).goal_xyz(goals) if goals.shape[1] == 2 else goals
     coefficients = np.asarray(coefficients, dtype=float)
     durations = np.asarray(durations, dtype=float).ravel()
     release_phases = np.asarray(release_phases, dtype=float).ravel()

@@ -30,9 +30,12 @@ for rendering.
 
 from __future__ import annotations
 
+import copy
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from types import SimpleNamespace
 
 import mujoco
 import numpy as np
@@ -113,16 +116,24 @@ Observer = Callable[[mujoco.MjData, float, bool], None]
 class ThrowController:
     """Computed-torque + PD execution of joint-space movements on one simulation model.
 
+    The controller owns its models: it copies the one it is given (or loads the scene)
+    into a model with the ball's mass lumped into the hand (up to the release) and one
+    without (the follow-through), and never writes to a model someone else holds. Its
+    scratch state is per thread, so one controller may execute movements in several
+    threads at once; the ``data`` passed to :meth:`execute` must be the caller's own.
+
     Args:
-        model: a model from :func:`load_model` (RK4; its timestep is the servo period).
-            It is shared, not copied; :meth:`execute` leaves it as it found it.
+        model: a model from :func:`load_model` (RK4; its timestep is the servo period),
+            copied; default: :func:`load_model`'s.
         wn: PD natural frequency (rad/s).
     """
 
-    def __init__(self, model: mujoco.MjModel, wn: float = DEFAULT_WN) -> None:
+    def __init__(self, model: mujoco.MjModel | None = None, wn: float = DEFAULT_WN) -> None:
         if not (np.isfinite(wn) and wn > 0):
             raise ValueError(f"wn must be a positive frequency (rad/s), got {wn}")
+        model = load_model() if model is None else copy.copy(model)
         self.model = model
+        """The model without the ball in the hand (the follow-through's); read-only."""
         self.wn = float(wn)
         self.timestep = float(model.opt.timestep)
         jids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES]
@@ -148,29 +159,25 @@ class ThrowController:
         self.ball_vadr = (
             int(model.jnt_dofadr[model.body_jntadr[self.ball_body]]) if self.ball_body >= 0 else -1
         )
-        self._free_inertial = self._inertial()
-        self._held_inertial = self._lumped_inertial()
-        self._scratch = mujoco.MjData(model)
-        self._jac = np.zeros((3, model.nv))
+        self._held = copy.copy(model)
+        self._set_hand(self._held, self._lumped_inertial())
+        self._local = threading.local()
 
     # ------------------------------------------------------------- hand inertia
-    def _inertial(self) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    def _lumped_inertial(self) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """Hand + ball as one rigid body (mass kg, COM m, principal quat, inertia kg m^2)."""
         m, b = self.model, self.hand
-        return (
+        mh, ch, qh, ih = (
             float(m.body_mass[b]),
             m.body_ipos[b].copy(),
             m.body_iquat[b].copy(),
             m.body_inertia[b].copy(),
         )
-
-    def _lumped_inertial(self) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
-        """Hand + ball as one rigid body (mass kg, COM m, principal quat, inertia kg m^2)."""
-        mh, ch, qh, ih = self._free_inertial
         if self.ball_body < 0:
-            return self._free_inertial
-        mb = float(self.model.body_mass[self.ball_body])
-        ib = self.model.body_inertia[self.ball_body]
-        cb = self.model.site_pos[self.site].copy()
+            return mh, ch, qh, ih
+        mb = float(m.body_mass[self.ball_body])
+        ib = m.body_inertia[self.ball_body]
+        cb = m.site_pos[self.site].copy()
         mass = mh + mb
         com = (mh * ch + mb * cb) / mass
         rot = np.zeros(9)
@@ -187,14 +194,33 @@ class ThrowController:
         mujoco.mju_mat2Quat(quat, vectors.ravel())
         return mass, com, quat, values
 
-    def _set_hand(self, params: tuple[float, np.ndarray, np.ndarray, np.ndarray]) -> None:
-        m, b = self.model, self.hand
-        m.body_mass[b], m.body_ipos[b], m.body_iquat[b], m.body_inertia[b] = params
+    def _set_hand(
+        self, model: mujoco.MjModel, params: tuple[float, np.ndarray, np.ndarray, np.ndarray]
+    ) -> None:
+        b = self.hand
+        model.body_mass[b], model.body_ipos[b], model.body_iquat[b], model.body_inertia[b] = params
+
+    def _workspace(self) -> SimpleNamespace:
+        """This thread's scratch state: MjData for inverse dynamics and the gains, a copy of
+        the held model for the partial release step (its timestep varies), a Jacobian."""
+        ws = getattr(self._local, "ws", None)
+        if ws is None:
+            ws = SimpleNamespace(
+                held=mujoco.MjData(self._held),
+                free=mujoco.MjData(self.model),
+                partial=copy.copy(self._held),
+                jac=np.zeros((3, self.model.nv)),
+            )
+            self._local.ws = ws
+        return ws
 
     # --------------------------------------------------------------- reference
-    def _inverse_dynamics(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
-        """Joint torques (n, 7) (N m) realizing (q, qd, qdd) (n, 7) with the ball held."""
-        inv, model = self._scratch, self.model
+    def _inverse_dynamics(
+        self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, held: bool = True
+    ) -> np.ndarray:
+        """Joint torques (n, 7) (N m) realizing (q, qd, qdd) (n, 7), the ball held or not."""
+        ws = self._workspace()
+        inv, model = (ws.held, self._held) if held else (ws.free, self.model)
         out = np.empty_like(q)
         qpos, qvel, qacc = inv.qpos, inv.qvel, inv.qacc
         for k in range(len(q)):
@@ -206,8 +232,9 @@ class ThrowController:
         return out
 
     def gains(self, q0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """PD gains Kp (N m/rad) and Kd (N m s/rad), each (7,), at posture q0 (rad)."""
-        inv, model = self._scratch, self.model
+        """PD gains Kp (N m/rad) and Kd (N m s/rad), each (7,), at posture q0 (rad), with
+        the ball held."""
+        inv, model = self._workspace().held, self._held
         inv.qpos[:N_ARM] = q0
         mujoco.mj_fwdPosition(model, inv)
         full = np.zeros((model.nv, model.nv))
@@ -245,7 +272,7 @@ class ThrowController:
             raise ValueError(f"movement must have {N_ARM} joint dimensions, got {movement.n_dof}")
         if until not in ("release", "end"):
             raise ValueError(f"until must be 'release' or 'end', got {until!r}")
-        model, h = self.model, self.timestep
+        model, h = self._held, self.timestep
         t_r = movement.release_time
         n_full = int(np.floor(t_r / h))
         partial = t_r - n_full * h
@@ -253,53 +280,47 @@ class ThrowController:
             partial = 0.0
         t_start = np.arange(n_full) * h
         t_mid = np.append(t_start + 0.5 * h, n_full * h + 0.5 * partial)
-        self._set_hand(self._held_inertial)
-        try:
-            ref_q = movement.position(np.append(t_start, n_full * h))
-            ref_qd = movement.velocity(np.append(t_start, n_full * h))
-            ff = self._inverse_dynamics(
-                movement.position(t_mid), movement.velocity(t_mid), movement.acceleration(t_mid)
-            )
-            kp, kd = self.gains(ref_q[0])
-            drive = ff + kp * ref_q + kd * ref_qd  # tau_k = drive_k - kp q_k - kd qd_k
+        ref_q = movement.position(np.append(t_start, n_full * h))
+        ref_qd = movement.velocity(np.append(t_start, n_full * h))
+        ff = self._inverse_dynamics(
+            movement.position(t_mid), movement.velocity(t_mid), movement.acceleration(t_mid)
+        )
+        kp, kd = self.gains(ref_q[0])
+        drive = ff + kp * ref_q + kd * ref_qd  # tau_k = drive_k - kp q_k - kd qd_k
 
-            mujoco.mj_resetData(model, data)
-            data.qpos[:N_ARM] = ref_q[0]
-            mujoco.mj_kinematics(model, data)
-            self._place_ball(data, data.site_xpos[self.site], np.zeros(3))
-            n_total = n_full + (1 if partial > 0 else 0)
-            qs = np.empty((n_total, N_ARM))
-            taus = np.empty((n_total, N_ARM))
-            qpos, qvel, ctrl = data.qpos[:N_ARM], data.qvel[:N_ARM], data.ctrl
-            for k in range(n_full):
-                if observer is not None and k % observe_every == 0:
-                    self._observe(data, observer, k * h, False)
-                q = qs[k]
-                q[:] = qpos
-                tau = taus[k]
-                np.subtract(drive[k], kp * q + kd * qvel, out=tau)
-                ctrl[:] = tau
-                mujoco.mj_step(model, data)
-            if partial > 0:
-                qs[-1] = qpos
-                np.subtract(drive[-1], kp * qs[-1] + kd * qvel, out=taus[-1])
-                ctrl[:] = taus[-1]
-                model.opt.timestep = partial
-                try:
-                    mujoco.mj_step(model, data)
-                finally:
-                    model.opt.timestep = h
-            release_pos, release_vel = self._site_state(data)
-            unstable = self._unstable(data) or not (
-                np.all(np.isfinite(release_pos)) and np.all(np.isfinite(release_vel))
-            )
-            errors = ref_q[:n_total] - qs
-            saturated = bool(np.any(np.abs(taus) > self.torque_limits))
-            n_steps = n_total
-        finally:
-            self._set_hand(self._free_inertial)
+        mujoco.mj_resetData(model, data)
+        data.qpos[:N_ARM] = ref_q[0]
+        mujoco.mj_kinematics(model, data)
+        self.pose_ball(data, data.site_xpos[self.site], np.zeros(3))
+        n_total = n_full + (1 if partial > 0 else 0)
+        qs = np.empty((n_total, N_ARM))
+        taus = np.empty((n_total, N_ARM))
+        qpos, qvel, ctrl = data.qpos[:N_ARM], data.qvel[:N_ARM], data.ctrl
+        for k in range(n_full):
+            if observer is not None and k % observe_every == 0:
+                self._observe(model, data, observer, k * h, False)
+            q = qs[k]
+            q[:] = qpos
+            tau = taus[k]
+            np.subtract(drive[k], kp * q + kd * qvel, out=tau)
+            ctrl[:] = tau
+            mujoco.mj_step(model, data)
+        if partial > 0:
+            qs[-1] = qpos
+            np.subtract(drive[-1], kp * qs[-1] + kd * qvel, out=taus[-1])
+            ctrl[:] = taus[-1]
+            step_model = self._workspace().partial
+            step_model.opt.timestep = partial
+            mujoco.mj_step(step_model, data)
+        release_pos, release_vel = self._site_state(model, data)
+        unstable = self._unstable(data) or not (
+            np.all(np.isfinite(release_pos)) and np.all(np.isfinite(release_vel))
+        )
+        errors = ref_q[:n_total] - qs
+        saturated = bool(np.any(np.abs(taus) > self.torque_limits))
+        n_steps = n_total
         if observer is not None:
-            self._observe(data, observer, t_r, True, release_pos, release_vel, t_r)
+            self._observe(self.model, data, observer, t_r, True, release_pos, release_vel, t_r)
         if until == "end" and not unstable:
             if callable(hold):
                 hold = float(hold(release_pos, release_vel))
@@ -326,14 +347,16 @@ class ThrowController:
         )
 
     # --------------------------------------------------------------- helpers
-    def _site_state(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+    def _site_state(
+        self, model: mujoco.MjModel, data: mujoco.MjData
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Ball-site position (m) and velocity (m/s) of the current state."""
-        model = self.model
+        jac = self._workspace().jac
         mujoco.mj_kinematics(model, data)
         mujoco.mj_comPos(model, data)
-        mujoco.mj_jacSite(model, data, self._jac, None, self.site)
+        mujoco.mj_jacSite(model, data, jac, None, self.site)
         pos = data.site_xpos[self.site].copy()
-        vel = self._jac[:, :N_ARM] @ data.qvel[:N_ARM]
+        vel = jac[:, :N_ARM] @ data.qvel[:N_ARM]
         return pos, vel
 
     def _unstable(self, data: mujoco.MjData) -> bool:
@@ -344,7 +367,9 @@ class ThrowController:
             not np.all(np.isfinite(state)) or np.abs(data.qvel[:N_ARM]).max() > MAX_JOINT_SPEED
         )
 
-    def _place_ball(self, data: mujoco.MjData, pos: np.ndarray, vel: np.ndarray) -> None:
+    def pose_ball(self, data: mujoco.MjData, pos: np.ndarray, vel: np.ndarray) -> None:
+        """Put the (drawn) ball's centre at ``pos`` (3,) (m) moving at ``vel`` (3,) (m/s),
+        unrotated; a model without a ball is left alone. Kinematics are not recomputed."""
         if self.ball_qadr < 0:
             return
         data.qpos[self.ball_qadr : self.ball_qadr + 3] = pos
@@ -352,8 +377,19 @@ class ThrowController:
         data.qvel[self.ball_vadr : self.ball_vadr + 3] = vel
         data.qvel[self.ball_vadr + 3 : self.ball_vadr + 6] = 0.0
 
+    def pose(self, data: mujoco.MjData, q: np.ndarray) -> None:
+        """Reset ``data`` to the arm at rest at posture ``q`` (7,) (rad) holding the ball,
+        with kinematics up to date (e.g. to render the start of a throw)."""
+        mujoco.mj_resetData(self.model, data)
+        data.qpos[:N_ARM] = q
+        mujoco.mj_kinematics(self.model, data)
+        self.pose_ball(data, data.site_xpos[self.site].copy(), np.zeros(3))
+        mujoco.mj_kinematics(self.model, data)
+        mujoco.mj_comPos(self.model, data)
+
     def _observe(
         self,
+        model: mujoco.MjModel,
         data: mujoco.MjData,
         observer: Observer,
         t: float,
@@ -363,16 +399,16 @@ class ThrowController:
         t_r: float = 0.0,
     ) -> None:
         """Put the ball where it is (in the hand, or on its exact parabola) and observe."""
-        mujoco.mj_kinematics(self.model, data)
+        mujoco.mj_kinematics(model, data)
         if not released:
-            self._place_ball(data, data.site_xpos[self.site].copy(), np.zeros(3))
+            self.pose_ball(data, data.site_xpos[self.site].copy(), np.zeros(3))
         else:
             dt = t - t_r
             g = np.array([0.0, 0.0, -9.81])
-            self._place_ball(data, pos0 + vel0 * dt + 0.5 * g * dt**2, vel0 + g * dt)
-        mujoco.mj_kinematics(self.model, data)
-        mujoco.mj_comPos(self.model, data)
-        mujoco.mj_camlight(self.model, data)
+            self.pose_ball(data, pos0 + vel0 * dt + 0.5 * g * dt**2, vel0 + g * dt)
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        mujoco.mj_camlight(model, data)
         observer(data, t, released)
 
     def _follow_through(
@@ -398,17 +434,24 @@ class ThrowController:
         mq = movement.position(mid)
         mqd = np.where((start + 0.5 * h < T)[:, None], movement.velocity(mid), 0.0)
         mqdd = np.where((start + 0.5 * h < T)[:, None], movement.acceleration(mid), 0.0)
-        ff = self._inverse_dynamics(mq, mqd, mqdd)
+        ff = self._inverse_dynamics(mq, mqd, mqdd, held=False)
         for k, t in enumerate(start):
             if observer is not None and k % observe_every == 0 and k > 0:
-                self._observe(data, observer, float(t), True, pos0, vel0, t_r)
+                self._observe(model, data, observer, float(t), True, pos0, vel0, t_r)
             data.ctrl[:] = (
                 ff[k] + kp * (rq[k] - data.qpos[:N_ARM]) + kd * (rqd[k] - data.qvel[:N_ARM])
             )
             mujoco.mj_step(model, data)
         if observer is not None:
             self._observe(
-                data, observer, float(times[-1]) if len(times) else t_r, True, pos0, vel0, t_r
+                model,
+                data,
+                observer,
+                float(times[-1]) if len(times) else t_r,
+                True,
+                pos0,
+                vel0,
+                t_r,
             )
         return len(times)
 

@@ -12,56 +12,14 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from synthesis.bspline import SplineMovement, basis_count, validate_knots
 from throw_env.arm import JOINT_NAMES
-from throw_env.ballistics import miss_and_crossing, rim_crossing
-from throw_env.control import DEFAULT_WN, ThrowController, load_model
-from throw_env.demos import FLOOR_AREA, FLOOR_RIM_HEIGHT, PAPER_AREA
+from throw_env.codec import DURATION_RANGE, RELEASE_PHASE_RANGE, SplineActionCodec
+from throw_env.control import DEFAULT_WN, ExecutionResult, ThrowController, load_model
 from throw_env.knots import DEFAULT_KNOTS
+from throw_env.render import RENDER_MODES, ThrowRenderer
+from throw_env.task import MAX_ERROR, Outcome, get_layout, judge
 
-__all__ = [
-    "BALL_RADIUS",
-    "BASKET_RADIUS",
-    "DURATION_RANGE",
-    "FLOOR_AREA",
-    "FLOOR_RIM_HEIGHT",
-    "LAYOUTS",
-    "MAX_ERROR",
-    "RELEASE_PHASE_RANGE",
-    "BasketThrowEnv",
-    "goal_xyz",
-]
-
-LAYOUTS = ("paper", "floor")
-DURATION_RANGE = (0.3, 1.6)
-"""Default bounds (s) of the movement duration T encoded by the action."""
-RELEASE_PHASE_RANGE = (0.3, 0.8)
-"""Default bounds of the release phase s_r encoded by the action."""
-MAX_ERROR = 10.0
-"""Errors are clipped to this (m); an unstable simulation scores exactly this."""
-BASKET_RADIUS = 0.12
-"""Inner radius of the basket's rim (m), as in ``assets/scene.xml``."""
-BALL_RADIUS = 0.035
-"""Radius of the ball (m), as in ``assets/scene.xml``."""
-RENDER_EVERY = 10
-"""Physics steps between video frames (500 Hz / 10 = 50 frames per second)."""
-
-
-def goal_xyz(goals: np.ndarray, layout: str = "paper") -> np.ndarray:
-    """World position (..., 3) (m) of the basket's rim centre for observations (..., 2).
-
-    ``"paper"``: (x, z) in the throwing plane y = 0. ``"floor"``: (x, y) on the floor,
-    rim at :data:`FLOOR_RIM_HEIGHT`.
-    """
-    g = np.asarray(goals, dtype=float)
-    out = np.zeros((*g.shape[:-1], 3))
-    if layout == "paper":
-        out[..., 0], out[..., 2] = g[..., 0], g[..., 1]
-    elif layout == "floor":
-        out[..., 0], out[..., 1], out[..., 2] = g[..., 0], g[..., 1], FLOOR_RIM_HEIGHT
-    else:
-        raise ValueError(f"layout must be one of {LAYOUTS}, got {layout!r}")
-    return out
+__all__ = ["BasketThrowEnv"]
 
 
 class BasketThrowEnv(gym.Env):
@@ -88,7 +46,10 @@ class BasketThrowEnv(gym.Env):
     | 7 N + 1               | release phase s_r (release at t = s_r T)        | ``release_phase_range`` (0.3, 0.8) | - |
 
     B-splines lie in the convex hull of their coefficients, so every decoded trajectory
-    stays within the joint limits.
+    stays within the joint limits. The map is ``env.unwrapped.codec``
+    (:class:`throw_env.codec.SplineActionCodec`): ``codec.encode(movement)``,
+    ``codec.decode(action)`` and their batched forms. Actions may exceed [-1, 1] by
+    ``throw_env.codec.ACTION_TOLERANCE`` (1e-6, float rounding) and are then clipped.
 
     ## Observation Space
     ``Box(low, high, (2,), float32)``: the basket's rim centre (m).
@@ -97,6 +58,8 @@ class BasketThrowEnv(gym.Env):
     |-----------|----------------------|---------------------------|
     | ``paper`` | x in [1.2, 5.2] m    | z (height) in [0.1, 2.1] m; the basket is at (x, 0, z) |
     | ``floor`` | x in [1.2, 5.2] m    | y in [-1, 1] m; the basket stands on the floor, rim at z = 0.15 m |
+
+    The areas, radii and the judge are :mod:`throw_env.task`'s (``PAPER``, ``FLOOR``).
 
     ## Rewards
     ``reward = -error_m``: the horizontal distance (m) between the basket's rim centre and
@@ -152,12 +115,13 @@ class BasketThrowEnv(gym.Env):
     | render_mode           | None              | ``"rgb_array"`` (last frame of the throw) or ``"rgb_array_list"`` (all frames, 50 fps) |
     | width, height         | 640, 480          | rendered image size (pixels)                |
 
-    Movements synthesized on other knots: fit the synthesizer on the env's knots,
-    ``LWRSynthesizer(knots=env.unwrapped.knots)``, or make the env on the synthesizer's,
-    ``gym.make("BasketThrow-v0", knots=synth.knots)``; ``encode`` refuses a mismatch.
+    A movement on other knots is encoded exactly when the env's knots refine its own
+    (knot insertion); otherwise ``codec.encode`` raises and names the two fixes: fit the
+    synthesizer on the env's knots, ``LWRSynthesizer(knots=env.unwrapped.codec.knots)``,
+    or make the env on the synthesizer's, ``gym.make("BasketThrow-v0", knots=synth.knots)``.
 
     ## Version History
-    * v0: initial version (issue 3 of basket-throw).
+    * v0: initial version.
     """
 
     metadata: ClassVar[dict[str, Any]] = {
@@ -177,20 +141,10 @@ class BasketThrowEnv(gym.Env):
         width: int = 640,
         height: int = 480,
     ) -> None:
-        if layout not in LAYOUTS:
-            raise ValueError(f"layout must be one of {LAYOUTS}, got {layout!r}")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+        task_layout = get_layout(layout)
+        if render_mode is not None and render_mode not in RENDER_MODES:
             raise ValueError(
-                f"render_mode must be None or one of "
-                f"{self.metadata['render_modes']}, got {render_mode!r}"
-            )
-        t_lo, t_hi = (float(v) for v in duration_range)
-        s_lo, s_hi = (float(v) for v in release_phase_range)
-        if not (0.0 < t_lo < t_hi and math.isfinite(t_hi)):
-            raise ValueError(f"duration_range must be 0 < lo < hi (s), got {duration_range}")
-        if not (0.0 < s_lo < s_hi < 1.0):
-            raise ValueError(
-                f"release_phase_range must be 0 < lo < hi < 1, got {release_phase_range}"
+                f"render_mode must be None or one of {RENDER_MODES}, got {render_mode!r}"
             )
         if not (math.isfinite(max_error) and max_error > 0):
             raise ValueError(f"max_error must be a positive length (m), got {max_error}")
@@ -205,127 +159,56 @@ class BasketThrowEnv(gym.Env):
             width=width,
             height=height,
         )
-        self.layout = layout
-        self.knots = validate_knots(DEFAULT_KNOTS if knots is None else knots).copy()
-        self.knots.flags.writeable = False
-        self.n_basis = basis_count(self.knots)
-        self.duration_range = (t_lo, t_hi)
-        self.release_phase_range = (s_lo, s_hi)
+        self.layout = task_layout.name
+        self.task = task_layout
+        """The :class:`throw_env.task.Layout`: goal area and where it lies in the world."""
         self.max_error = float(max_error)
         self.render_mode = render_mode
-        self.width, self.height = int(width), int(height)
 
         self.model = load_model()
         self.data = mujoco.MjData(self.model)
         self.controller = ThrowController(self.model, wn)
         jids = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES]
-        self.joint_lower = self.model.jnt_range[jids, 0].copy()
-        self.joint_upper = self.model.jnt_range[jids, 1].copy()
-        self._basket_mocap = int(
+        self.codec = SplineActionCodec(
+            DEFAULT_KNOTS if knots is None else knots,
+            self.model.jnt_range[jids, 0],
+            self.model.jnt_range[jids, 1],
+            duration_range,
+            release_phase_range,
+        )
+        """The action codec (:class:`throw_env.codec.SplineActionCodec`)."""
+        self.action_space = self.codec.action_space
+        area = task_layout.area
+        self.observation_space = spaces.Box(
+            np.array(area.low, np.float32), np.array(area.high, np.float32), (2,), np.float32
+        )
+        basket_mocap = int(
             self.model.body_mocapid[
                 mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "basket")
             ]
         )
+        self._basket_mocap = basket_mocap
         self._home = self.model.key_qpos[0, : len(JOINT_NAMES)].copy()
-        n_dof = len(JOINT_NAMES)
-        self._lo = np.concatenate([np.repeat(self.joint_lower, self.n_basis), [t_lo, s_lo]])
-        self._hi = np.concatenate([np.repeat(self.joint_upper, self.n_basis), [t_hi, s_hi]])
-        self.action_space = spaces.Box(-1.0, 1.0, (n_dof * self.n_basis + 2,), np.float32)
-        if layout == "paper":
-            low = (PAPER_AREA.x_min, PAPER_AREA.z_min)
-            high = (PAPER_AREA.x_max, PAPER_AREA.z_max)
-        else:
-            low = (FLOOR_AREA.x_min, FLOOR_AREA.z_min)
-            high = (FLOOR_AREA.x_max, FLOOR_AREA.z_max)
-        self.observation_space = spaces.Box(
-            np.array(low, np.float32), np.array(high, np.float32), (2,), np.float32
+        self._basket = np.array(area.low, dtype=np.float64)
+        self._renderer = (
+            None
+            if render_mode is None
+            else ThrowRenderer(
+                self.model, self.controller, render_mode, width, height, basket_mocap
+            )
         )
-        self._basket = np.array(low, dtype=np.float64)
-        self._renderer: mujoco.Renderer | None = None
-        self._frames: list[np.ndarray] = []
-        self._entry: np.ndarray | None = None
         self._pose_start()
 
-    # ------------------------------------------------------------------ codec
-    def decode(self, action: np.ndarray) -> SplineMovement:
-        """The movement (joint space, rad) an action in [-1, 1]^(7N+2) stands for.
-
-        Raises:
-            ValueError: on a wrong shape, NaN/inf, or values outside [-1, 1].
-        """
-        a = self._check_action(action)
-        x = self._lo + 0.5 * (a + 1.0) * (self._hi - self._lo)
-        n = self.n_basis
-        coefficients = x[: 7 * n].reshape(7, n).T
-        return SplineMovement(self.knots, coefficients, float(x[7 * n]), float(x[7 * n + 1]))
-
-    def encode(self, movement: SplineMovement) -> np.ndarray:
-        """The action (float32, (7N+2,)) of a joint-space movement on this env's knots.
-
-        Raises:
-            ValueError: if the knots differ from the env's (fit the synthesizer with
-                ``knots=env.unwrapped.knots`` or make the env with ``knots=synth.knots``),
-                the movement is not 7-D, or a coefficient, T or s_r lies outside the codec's
-                ranges (joint limits, ``duration_range``, ``release_phase_range``).
-        """
-        if not isinstance(movement, SplineMovement):
-            raise TypeError(f"encode expects a SplineMovement, got {type(movement).__name__}")
-        if movement.knots.shape != self.knots.shape or not np.allclose(
-            movement.knots, self.knots, rtol=0.0, atol=1e-12
-        ):
-            raise ValueError(
-                f"the movement's knot vector ({len(movement.knots)} knots) differs from the "
-                f"env's ({len(self.knots)} knots): fit the synthesizer on the env's knots, "
-                f"LWRSynthesizer(knots=env.unwrapped.knots), or make the env with "
-                f"gym.make(..., knots=synthesizer.knots)"
-            )
-        if movement.n_dof != 7:
-            raise ValueError(
-                f"the movement must be in joint space (7 DoF), got {movement.n_dof} dimensions"
-            )
-        x = np.concatenate(
-            [movement.coefficients.T.ravel(), [movement.duration, movement.release_phase]]
-        )
-        a = 2.0 * (x - self._lo) / (self._hi - self._lo) - 1.0
-        bad = np.flatnonzero(np.abs(a) > 1.0 + 1e-9)
-        if bad.size:
-            i = int(bad[0])
-            n = self.n_basis
-            if i < 7 * n:
-                what = (
-                    f"coefficient {i % n} of joint {JOINT_NAMES[i // n]!r} = {x[i]:.4f} rad "
-                    f"outside its limits [{self._lo[i]:.3f}, {self._hi[i]:.3f}]"
-                )
-            elif i == 7 * n:
-                what = f"duration T = {x[i]:.4f} s outside duration_range {self.duration_range}"
-            else:
-                what = (
-                    f"release phase s_r = {x[i]:.4f} outside release_phase_range "
-                    f"{self.release_phase_range}"
-                )
-            raise ValueError(f"the movement does not fit the action box: {what}")
-        return np.clip(a, -1.0, 1.0).astype(np.float32)
-
-    def _check_action(self, action: Any) -> np.ndarray:
-        try:
-            a = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(
-                f"action must be a numeric array of shape {self.action_space.shape}"
-            ) from None
-        if a.shape != self.action_space.shape:
-            raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError("action holds NaN or infinite values")
-        if np.any(np.abs(a) > 1.0 + 1e-6):
-            raise ValueError("action values must lie in [-1, 1] (the action space's box)")
-        return np.clip(a, -1.0, 1.0)
+    @property
+    def knots(self) -> np.ndarray:
+        """The codec's knot vector (read-only), for ``LWRSynthesizer(knots=env.unwrapped.knots)``."""
+        return self.codec.knots
 
     # ------------------------------------------------------------------- gym API
     @property
     def basket_position(self) -> np.ndarray:
         """(3,) world position of the basket's rim centre (m)."""
-        return goal_xyz(self._basket, self.layout)
+        return self.task.goal_xyz(self._basket)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -338,66 +221,42 @@ class BasketThrowEnv(gym.Env):
                 raise ValueError(
                     f"options['basket'] must be 2 finite numbers (m), got {options['basket']!r}"
                 )
-            low, high = self.observation_space.low, self.observation_space.high
-            if np.any(basket < low - 1e-6) or np.any(basket > high + 1e-6):
+            area = self.task.area
+            if not self.task.area.contains(basket, tol=1e-6):
                 raise ValueError(
                     f"options['basket'] {basket.tolist()} lies outside the area "
-                    f"{low.tolist()} .. {high.tolist()} (m)"
+                    f"{list(area.low)} .. {list(area.high)} (m)"
                 )
         else:
-            low = self.observation_space.low.astype(np.float64)
-            high = self.observation_space.high.astype(np.float64)
-            basket = self.np_random.uniform(low, high)
+            basket = self.task.area.sample(self.np_random)
         self._basket = basket
         self._pose_start()
-        self._frames = []
         return self._obs(), {"basket": self.basket_position}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Execute the whole throw the action encodes; always terminated=True."""
-        movement = self.decode(action)
+        movement = self.codec.decode(action)
         goal = self.basket_position
-        self._frames = []
-        self._entry = None
-        rendering = self.render_mode is not None
-        observer = self._capture if self.render_mode == "rgb_array_list" else None
-        result = self.controller.execute(
-            self.data,
-            movement,
-            until="end" if rendering else "release",
-            hold=self._flight_hold(movement, goal) if rendering else 0.0,
-            observer=observer,
-            observe_every=RENDER_EVERY,
+        options = {} if self._renderer is None else self._renderer.execute_options(movement, goal)
+        result = self.controller.execute(self.data, movement, **options)
+        if self._renderer is not None:
+            self._renderer.finish(self.data)
+        outcome = judge(
+            result.release_position, result.release_velocity, goal, result.unstable, self.max_error
         )
-        if rendering:
-            self.data.mocap_pos[self._basket_mocap] = goal
-            if self.render_mode == "rgb_array":
-                self._frames = [self._render_frame()]
-        info = self._outcome(result, goal)
-        reward = -float(info["error_m"])
-        return self._obs(), reward, True, False, info
+        info = self._info(result, outcome, goal)
+        return self._obs(), -info["error_m"], True, False, info
 
-    def _outcome(self, result: Any, goal: np.ndarray) -> dict[str, Any]:
-        if result.unstable:
-            error, point, reached = self.max_error, np.zeros(3), False
-        else:
-            raw, crossing = miss_and_crossing(
-                result.release_position, result.release_velocity, goal
-            )
-            error, point, reached = (
-                min(float(raw), self.max_error),
-                crossing.point,
-                crossing.reached,
-            )
-        threshold = BASKET_RADIUS - BALL_RADIUS
+    @staticmethod
+    def _info(result: ExecutionResult, outcome: Outcome, goal: np.ndarray) -> dict[str, Any]:
         return {
-            "error_m": float(error),
-            "is_success": bool(error < threshold and not result.unstable),
+            "error_m": float(outcome.error_m),
+            "is_success": bool(outcome.is_success),
             "release_position": np.array(result.release_position, dtype=np.float64),
             "release_velocity": np.array(result.release_velocity, dtype=np.float64),
             "release_time": float(result.release_time),
-            "crossing_point": np.array(point, dtype=np.float64),
-            "crossing_reached": bool(reached),
+            "crossing_point": np.array(outcome.crossing_point, dtype=np.float64),
+            "crossing_reached": bool(outcome.reached),
             "tracking_rmse": float(result.tracking_rmse),
             "torque_saturated": bool(result.torque_saturated),
             "unstable": bool(result.unstable),
@@ -410,74 +269,28 @@ class BasketThrowEnv(gym.Env):
     # -------------------------------------------------------------- rendering
     def _pose_start(self) -> None:
         """Arm at its rest posture holding the ball, basket at its place (for rendering)."""
-        mujoco.mj_resetData(self.model, self.data)
-        self.data.qpos[: len(JOINT_NAMES)] = self._home
+        self.controller.pose(self.data, self._home)
         self.data.mocap_pos[self._basket_mocap] = self.basket_position
         mujoco.mj_kinematics(self.model, self.data)
-        self.controller._place_ball(
-            self.data, self.data.site_xpos[self.controller.site].copy(), np.zeros(3)
-        )
-        mujoco.mj_kinematics(self.model, self.data)
-        mujoco.mj_comPos(self.model, self.data)
         mujoco.mj_camlight(self.model, self.data)
-
-    def _flight_hold(self, movement: SplineMovement, goal: np.ndarray) -> Any:
-        """Seconds to keep simulating after T so the video shows the ball into the basket."""
-        depth = 0.11  # the ball's centre rests this far below the rim
-
-        def hold(pos: np.ndarray, vel: np.ndarray) -> float:
-            entry = rim_crossing(pos, vel, goal[2])
-            inside = np.hypot(*(entry.point[:2] - goal[:2])) < BASKET_RADIUS - BALL_RADIUS
-            self._entry = entry.point.copy() if bool(entry.reached) and inside else None
-            crossing = rim_crossing(pos, vel, goal[2] - depth)
-            flight = float(crossing.time) if bool(crossing.reached) else 1.0
-            flight = min(flight, 3.0)
-            return max(0.0, movement.release_time + flight - movement.duration) + 0.1
-
-        return hold
-
-    def _capture(self, data: mujoco.MjData, t: float, released: bool) -> None:
-        data.mocap_pos[self._basket_mocap] = self.basket_position
-        self._clamp_ball_in_basket(data)
-        self._frames.append(self._render_frame())
-
-    def _clamp_ball_in_basket(self, data: mujoco.MjData) -> None:
-        """Once the drawn ball has entered the basket, let it drop straight down to the
-        bottom (the parabola would carry it through the wall: the env has no contacts)."""
-        adr = self.controller.ball_qadr
-        goal = self.basket_position
-        ball = data.qpos[adr : adr + 3]
-        if self._entry is not None and ball[2] < goal[2]:
-            ball[:2] = self._entry[:2]
-            ball[2] = max(ball[2], goal[2] - 0.11)
-        mujoco.mj_kinematics(self.model, data)  # also moves the basket (mocap) into place
-        mujoco.mj_comPos(self.model, data)
-        mujoco.mj_camlight(self.model, data)
-
-    def _render_frame(self) -> np.ndarray:
-        if self._renderer is None:
-            self._renderer = mujoco.Renderer(self.model, self.height, self.width)
-        if self.render_mode == "rgb_array":
-            self._clamp_ball_in_basket(self.data)
-        self._renderer.update_scene(self.data, camera="side")
-        return self._renderer.render().copy()
+        if self._renderer is not None:
+            self._renderer.frames = []
 
     def render(self) -> np.ndarray | list[np.ndarray] | None:
         """``"rgb_array"``: (H, W, 3) uint8, the last frame of the last throw (or the
         start pose). ``"rgb_array_list"``: the frames of the whole last throw at 50 fps."""
-        if self.render_mode is None:
+        if self._renderer is None:
             gym.logger.warn("render() called without a render_mode; returning None")
             return None
+        frames = self._renderer.frames or [self._renderer.frame(self.data)]
         if self.render_mode == "rgb_array":
-            return self._frames[-1].copy() if self._frames else self._render_frame()
-        frames = self._frames or [self._render_frame()]
+            return frames[-1].copy()
         return [f.copy() for f in frames]
 
     def close(self) -> None:
         """Release the renderer's OpenGL context."""
         if self._renderer is not None:
             self._renderer.close()
-            self._renderer = None
 
     # --------------------------------------------------------------- pickling
     def __getstate__(self) -> dict[str, Any]:

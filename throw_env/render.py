@@ -1,0 +1,128 @@
+"""Pictures of a throw: the frames ``BasketThrowEnv.render`` returns.
+
+The simulation itself stops at the release; to draw a whole throw, the renderer asks the
+controller to run the follow-through and hold the last posture until the ball has come
+down into the basket, and observes every :data:`RENDER_EVERY` physics steps. The ball is
+drawn on its exact parabola after the release (the env has no contacts); once it has
+entered the basket it drops straight to the bottom instead of flying through the wall.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from synthesis.bspline import SplineMovement
+from throw_env.ballistics import rim_crossing
+from throw_env.control import ThrowController
+from throw_env.task import SUCCESS_RADIUS
+
+__all__ = ["BALL_REST_DEPTH", "RENDER_EVERY", "RENDER_MODES", "ThrowRenderer"]
+
+RENDER_MODES = ("rgb_array", "rgb_array_list")
+RENDER_EVERY = 10
+"""Physics steps between video frames (500 Hz / 10 = 50 frames per second)."""
+BALL_REST_DEPTH = 0.11
+"""Depth (m) of the ball's centre below the rim when it rests in the basket."""
+MAX_FLIGHT_SHOWN = 3.0
+"""Longest flight (s) a video follows after the release."""
+
+
+class ThrowRenderer:
+    """Renders ``BasketThrow-v0``'s throws with MuJoCo's offscreen renderer ("side" camera).
+
+    Args:
+        model: the env's model (used for drawing only).
+        controller: the env's controller (it executes the throw and poses the ball).
+        mode: ``"rgb_array"`` (the last frame) or ``"rgb_array_list"`` (all frames, 50 fps).
+        width, height: image size (pixels).
+        basket_mocap: the basket body's mocap index.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        controller: ThrowController,
+        mode: str,
+        width: int,
+        height: int,
+        basket_mocap: int,
+    ) -> None:
+        if mode not in RENDER_MODES:
+            raise ValueError(f"render_mode must be None or one of {RENDER_MODES}, got {mode!r}")
+        self.model, self.controller, self.mode = model, controller, mode
+        self.width, self.height = int(width), int(height)
+        self.basket_mocap = basket_mocap
+        self.frames: list[np.ndarray] = []
+        self._renderer: mujoco.Renderer | None = None
+        self._goal = np.zeros(3)
+        self._entry: np.ndarray | None = None
+
+    def execute_options(self, movement: SplineMovement, goal: np.ndarray) -> dict[str, Any]:
+        """Keyword arguments of :meth:`ThrowController.execute` that film the throw at the
+        basket ``goal`` (3,) (m); starts a new list of frames."""
+        self.frames, self._entry, self._goal = [], None, np.array(goal, dtype=float)
+        return {
+            "until": "end",
+            "hold": self._flight_hold(movement),
+            "observer": self._capture if self.mode == "rgb_array_list" else None,
+            "observe_every": RENDER_EVERY,
+        }
+
+    def finish(self, data: mujoco.MjData) -> None:
+        """After the throw: put the basket in place and, in ``"rgb_array"`` mode, keep the
+        last frame."""
+        data.mocap_pos[self.basket_mocap] = self._goal
+        if self.mode == "rgb_array":
+            self.frames = [self.frame(data)]
+
+    def frame(self, data: mujoco.MjData) -> np.ndarray:
+        """(H, W, 3) uint8 image of ``data``'s state."""
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+        if self.mode == "rgb_array":
+            self._settle_ball(data)
+        self._renderer.update_scene(data, camera="side")
+        return self._renderer.render().copy()
+
+    def close(self) -> None:
+        """Release the OpenGL context."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def _flight_hold(self, movement: SplineMovement) -> Callable[[np.ndarray, np.ndarray], float]:
+        """Seconds to keep simulating after T so that the video shows the ball land."""
+        goal = self._goal
+
+        def hold(pos: np.ndarray, vel: np.ndarray) -> float:
+            entry = rim_crossing(pos, vel, goal[2])
+            inside = np.hypot(*(entry.point[:2] - goal[:2])) < SUCCESS_RADIUS
+            self._entry = entry.point.copy() if bool(entry.reached) and inside else None
+            crossing = rim_crossing(pos, vel, goal[2] - BALL_REST_DEPTH)
+            flight = float(crossing.time) if bool(crossing.reached) else 1.0
+            flight = min(flight, MAX_FLIGHT_SHOWN)
+            return max(0.0, movement.release_time + flight - movement.duration) + 0.1
+
+        return hold
+
+    def _capture(self, data: mujoco.MjData, t: float, released: bool) -> None:
+        data.mocap_pos[self.basket_mocap] = self._goal
+        self._settle_ball(data)
+        self.frames.append(self.frame(data))
+
+    def _settle_ball(self, data: mujoco.MjData) -> None:
+        """Once the drawn ball has entered the basket, let it drop straight down to the
+        bottom (the parabola would carry it through the wall)."""
+        adr, goal = self.controller.ball_qadr, self._goal
+        if adr >= 0:
+            ball = data.qpos[adr : adr + 3]
+            if self._entry is not None and ball[2] < goal[2]:
+                ball[:2] = self._entry[:2]
+                ball[2] = max(ball[2], goal[2] - BALL_REST_DEPTH)
+        mujoco.mj_kinematics(self.model, data)  # also moves the basket (mocap) into place
+        mujoco.mj_comPos(self.model, data)
+        mujoco.mj_camlight(self.model, data)
