@@ -11,11 +11,13 @@ the synthesizers' interface: ``fit(library)``, ``synthesize(goal)``,
 
 from __future__ import annotations
 
+from typing import Self
+
 import numpy as np
 from scipy.interpolate import RBFInterpolator, RegularGridInterpolator
 from scipy.spatial import cKDTree
 
-from synthesis import MovementLibrary, SplineMovement
+from synthesis import MovementLibrary, NotFittedError, SplineMovement
 from synthesis.bspline import validate_knots
 from synthesis.goals import GoalDomain, check_goals
 from synthesis.knots import fit_examples, library_knots
@@ -29,9 +31,11 @@ class _ExampleFitSynthesizer:
         self._given_knots = None if knots is None else validate_knots(knots)
         self.knot_options = dict(knot_options or {})
         self.knots = self._given_knots
+        self._shape: tuple[int, int] | None = None
 
-    def fit(self, library: MovementLibrary):
+    def fit(self, library: MovementLibrary) -> Self:
         """Fit every example on the common knots and build the interpolant; return self."""
+        self._shape = None
         knots = self.knots = library_knots(library, self._given_knots, self.knot_options)
         self.goal_dim = library.goal_dim
         self.domain = GoalDomain(library.goals)
@@ -41,26 +45,39 @@ class _ExampleFitSynthesizer:
         values = np.column_stack(
             [fits.coefficients.reshape(n_examples, -1), library.durations, library.release_phases]
         )
-        self._shape = (n_basis, n_dof)
         self._build(library.goals, values)
+        self._shape = (n_basis, n_dof)
         return self
 
     def synthesize(self, goal: np.ndarray) -> SplineMovement:
-        """The movement for one goal (m,); raises ValueError outside the library's hull."""
+        """The movement for one goal (m,) (m).
+
+        Raises:
+            NotFittedError: (a RuntimeError) before :meth:`fit`.
+            ValueError: if the goal is not a finite (m,) array or lies outside the library's
+                hull.
+        """
+        self._require_fitted("synthesize")
         q, single = check_goals(goal, self.goal_dim)
         if not single:
             raise ValueError(f"synthesize takes one goal of shape ({self.goal_dim},)")
         return self.synthesize_batch(q).movement(0)
 
     def synthesize_batch(self, goals: np.ndarray) -> SynthesisBatch:
-        """Movements for goals (Q, m) at once."""
-        if not hasattr(self, "_shape"):
-            raise RuntimeError("call fit(library) before synthesizing")
+        """Movements for goals (Q, m) (m) at once; raises as :meth:`synthesize`."""
+        self._require_fitted("synthesize_batch")
         q, _ = check_goals(goals, self.goal_dim)
         self.domain.require_inside(q)
         values = self._evaluate(q)
         coef = values[:, :-2].reshape(len(q), *self._shape)
         return SynthesisBatch(self.knots, coef, values[:, -2], values[:, -1])
+
+    def _require_fitted(self, method: str) -> None:
+        if self._shape is None:
+            raise NotFittedError(
+                f"{type(self).__name__} is not fitted: fit the synthesizer on a "
+                f"MovementLibrary (fit(library)) before {method}"
+            )
 
     def _build(self, goals: np.ndarray, values: np.ndarray) -> None:
         raise NotImplementedError

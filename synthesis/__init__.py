@@ -1,9 +1,11 @@
 """The paper's method: common knots, locally weighted regression and re-timing.
 
 Needs only numpy and scipy (numba, if installed, speeds up ``synthesize_batch``: see
-:mod:`synthesis.engine`); never imports MuJoCo.
+:mod:`synthesis.engine`); never imports MuJoCo. Modules whose names start with an
+underscore are the solver's internals.
 """
 
+from synthesis._validate import NotFittedError
 from synthesis.bspline import SplineMovement
 from synthesis.knots import fit_examples, select_common_knots
 from synthesis.library import LibraryFormatError, MovementLibrary
@@ -14,6 +16,7 @@ __all__ = [
     "LWRSynthesizer",
     "LibraryFormatError",
     "MovementLibrary",
+    "NotFittedError",
     "SplineMovement",
     "SynthesisBatch",
     "TimingModel",

@@ -15,28 +15,38 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.interpolate import BSpline
 
+from synthesis._validate import finite_array
+
 DEGREE = 5
 """Spline degree used throughout (the paper's "fifth order" splines)."""
 
 
 def clamped_knots(interior: np.ndarray | list[float] = ()) -> np.ndarray:
-    """Clamped knot vector on [0, 1]: six zeros, the sorted interior knots, six ones.
+    """Clamped knot vector on [0, 1]: six zeros, the sorted interior knots (n,), six ones.
 
-    Raises ValueError if an interior knot is not strictly inside (0, 1) or not finite.
+    Raises:
+        ValueError: if the interior knots are not a finite 1-D array strictly inside (0, 1).
     """
-    inner = np.sort(np.asarray(interior, dtype=float).ravel())
-    if inner.size and (not np.all(np.isfinite(inner)) or inner[0] <= 0.0 or inner[-1] >= 1.0):
-        raise ValueError("interior knots must be finite and strictly inside (0, 1)")
+    inner = np.sort(finite_array(interior, "interior knots", ("n",)))
+    if inner.size and (inner[0] <= 0.0 or inner[-1] >= 1.0):
+        raise ValueError("interior knots must lie strictly inside (0, 1)")
     return np.concatenate([np.zeros(DEGREE + 1), inner, np.ones(DEGREE + 1)])
 
 
 def validate_knots(knots: np.ndarray) -> np.ndarray:
-    """Return ``knots`` as a float array after checking it is a clamped quintic vector on [0, 1]."""
-    t = np.asarray(knots, dtype=float)
-    if t.ndim != 1 or t.size < 2 * (DEGREE + 1):
-        raise ValueError(f"knots must be a 1-D array of at least {2 * (DEGREE + 1)} values")
-    if not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
-        raise ValueError("knots must be finite and non-decreasing")
+    """Return ``knots`` (n,) as a float array after checking it is a clamped quintic knot
+    vector on [0, 1].
+
+    Raises:
+        ValueError: if ``knots`` is not a finite 1-D array of at least 12 values,
+            non-decreasing, with six zeros first, six ones last and distinct interior knots
+            strictly inside (0, 1).
+    """
+    t = finite_array(knots, "knots", ("n",))
+    if t.size < 2 * (DEGREE + 1):
+        raise ValueError(f"knots must hold at least {2 * (DEGREE + 1)} values, got {t.size}")
+    if np.any(np.diff(t) < 0):
+        raise ValueError("knots must be non-decreasing")
     if np.any(t[: DEGREE + 1] != 0.0) or np.any(t[-DEGREE - 1 :] != 1.0):
         raise ValueError("knots must be clamped: six zeros first and six ones last")
     inner = t[DEGREE + 1 : -DEGREE - 1]
@@ -46,19 +56,23 @@ def validate_knots(knots: np.ndarray) -> np.ndarray:
 
 
 def basis_count(knots: np.ndarray) -> int:
-    """Number N of quintic B-spline basis functions on ``knots``."""
+    """Number N of quintic B-spline basis functions on ``knots`` (n,): n - 6."""
     return len(knots) - DEGREE - 1
 
 
 def design_matrix(s: np.ndarray, knots: np.ndarray, derivative: int = 0) -> sp.csr_array:
     """Sparse (n, N) matrix of the basis (or its ``derivative``-th s-derivative) at phases ``s``.
 
-    ``s`` must lie in [0, 1]. Derivatives use the exact identity that the derivative of a
-    degree-5 B-spline basis is a fixed linear map of the degree-4 basis on the inner knots.
+    ``s`` (any shape, read flattened) must lie in [0, 1]. Derivatives use the exact identity
+    that the derivative of a degree-5 B-spline basis is a fixed linear map of the degree-4
+    basis on the inner knots.
+
+    Raises:
+        ValueError: if a phase is not finite or lies outside [0, 1].
     """
-    s = np.asarray(s, dtype=float).ravel()
-    if s.size and (not np.all(np.isfinite(s)) or s.min() < 0.0 or s.max() > 1.0):
-        raise ValueError("phases s must be finite and inside [0, 1]")
+    s = finite_array(s, "phases s").ravel()
+    if s.size and (s.min() < 0.0 or s.max() > 1.0):
+        raise ValueError("phases s must lie inside [0, 1]")
     n_basis = basis_count(knots)
     if derivative == 0:
         return sp.csr_array(BSpline.design_matrix(s, knots, DEGREE))
@@ -70,11 +84,13 @@ def design_matrix(s: np.ndarray, knots: np.ndarray, derivative: int = 0) -> sp.c
 
 
 def check_times(t: float | np.ndarray, duration: float) -> np.ndarray:
-    """Times ``t`` (s) as a float array clipped to [0, T]; ValueError if not finite or outside
-    [0, T] by more than rounding (1e-12 T)."""
-    t = np.asarray(t, dtype=float)
-    if not np.all(np.isfinite(t)):
-        raise ValueError("times must be finite")
+    """Times ``t`` (s, any shape) as a float array clipped to [0, T], T = ``duration`` (s).
+
+    Raises:
+        ValueError: if a time is not finite or lies outside [0, T] by more than rounding
+            (1e-12 T).
+    """
+    t = finite_array(t, "times t")
     tol = 1e-12 * duration
     if t.size and (t.min() < -tol or t.max() > duration + tol):
         raise ValueError(f"times must lie in [0, T={duration:.6g} s]")
@@ -91,6 +107,11 @@ class SplineMovement:
             (m for Cartesian space, rad for joint space).
         duration: T, the movement's duration (s).
         release_phase: s_r in (0, 1), the normalized time at which the ball leaves the hand.
+
+    Raises:
+        ValueError: if the knots are not a clamped quintic vector on [0, 1], the
+            coefficients not a finite (N, D) array, the duration not positive or the release
+            phase not inside (0, 1).
     """
 
     knots: np.ndarray
@@ -100,13 +121,7 @@ class SplineMovement:
 
     def __post_init__(self) -> None:
         knots = validate_knots(self.knots)
-        coef = np.asarray(self.coefficients, dtype=float)
-        if coef.ndim != 2 or coef.shape[0] != basis_count(knots):
-            raise ValueError(
-                f"coefficients must have shape (N={basis_count(knots)}, D), got {coef.shape}"
-            )
-        if not np.all(np.isfinite(coef)):
-            raise ValueError("coefficients must be finite")
+        coef = finite_array(self.coefficients, "coefficients", (basis_count(knots), "D"))
         object.__setattr__(self, "knots", knots)
         object.__setattr__(self, "coefficients", coef)
         self._set_timing(self.duration, self.release_phase)

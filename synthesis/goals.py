@@ -1,4 +1,4 @@
-"""The domain of the library's goals: its affine span, its hull, and input checks.
+"""The domain of the library's goals: its affine span, its hull, and the check of goals.
 
 Goals may span fewer dimensions than they have coordinates (the paper's robot
 experiment has its 5 examples on one line of the 2-D plane), so the domain
@@ -10,25 +10,19 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import ConvexHull
 
+from synthesis._validate import finite_array
+
 
 def check_goals(goals: np.ndarray, goal_dim: int) -> tuple[np.ndarray, bool]:
-    """Return ``goals`` as a float (Q, m) array and whether one goal (shape (m,)) was given.
+    """Return ``goals`` (m) as a float (Q, m) array and whether one goal (shape (m,)) was given.
 
     Raises:
-        ValueError: on a wrong shape or non-finite values.
+        ValueError: if ``goals`` is not numeric, has neither shape (m,) nor (Q, m), or is not
+            finite.
     """
-    try:
-        q = np.asarray(goals, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"a goal must be a numeric array of shape ({goal_dim},)") from None
+    q = finite_array(goals, "goals", (goal_dim,), ("Q", goal_dim))
     single = q.ndim == 1
-    if single:
-        q = q[None, :]
-    if q.ndim != 2 or q.shape[1] != goal_dim:
-        raise ValueError(f"goals must have shape ({goal_dim},) or (Q, {goal_dim}), got {q.shape}")
-    if not np.all(np.isfinite(q)):
-        raise ValueError("goals must be finite (got NaN or infinity)")
-    return q, single
+    return (q[None, :] if single else q), single
 
 
 class GoalDomain:
@@ -41,7 +35,7 @@ class GoalDomain:
     """
 
     def __init__(self, goals: np.ndarray, rel_tol: float = 1e-9) -> None:
-        goals = np.asarray(goals, dtype=float)
+        goals = finite_array(goals, "goals", ("K", "m"))
         self.origin = goals.mean(axis=0)
         centred = goals - self.origin
         _, sing, vt = np.linalg.svd(centred, full_matrices=False)

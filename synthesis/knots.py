@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import BSpline
 
+from synthesis._gram import StackedDesign
 from synthesis.bspline import DEGREE, basis_count, clamped_knots, validate_knots
-from synthesis.gram import StackedDesign
 from synthesis.library import MovementLibrary
 
 END_ORDERS = (0, 1, 2)

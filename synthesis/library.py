@@ -16,9 +16,10 @@ import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
+
+from synthesis._validate import finite_array
 
 SCHEMA_VERSION = 1
 SPACES = ("cartesian", "joint")
@@ -26,18 +27,6 @@ SPACES = ("cartesian", "joint")
 
 class LibraryFormatError(ValueError):
     """A library file is unreadable, truncated, of the wrong schema, or holds invalid data."""
-
-
-def _as_float_array(value: Any, name: str, ndim: int) -> np.ndarray:
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be numeric: {exc}") from None
-    if array.ndim != ndim:
-        raise ValueError(f"{name} must be {ndim}-D, got shape {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f"{name} holds NaN or infinite values")
-    return array
 
 
 @dataclass(frozen=True)
@@ -73,17 +62,12 @@ class MovementLibrary:
     velocities: Sequence[np.ndarray] | None = None
 
     def __post_init__(self) -> None:
-        goals = _as_float_array(self.goals, "goals", 2)
+        goals = finite_array(self.goals, "goals", ("K", "m"))
         n_examples = goals.shape[0]
         if n_examples < 1:
             raise ValueError("a library needs at least one example")
-        durations = _as_float_array(self.durations, "durations", 1)
-        phases = _as_float_array(self.release_phases, "release_phases", 1)
-        if durations.shape != (n_examples,) or phases.shape != (n_examples,):
-            raise ValueError(
-                f"durations and release_phases must have shape ({n_examples},), "
-                f"got {durations.shape} and {phases.shape}"
-            )
+        durations = finite_array(self.durations, "durations", (n_examples,))
+        phases = finite_array(self.release_phases, "release_phases", (n_examples,))
         if np.any(durations <= 0):
             raise ValueError("durations must be positive (s)")
         if np.any((phases <= 0) | (phases >= 1)):
@@ -92,27 +76,26 @@ class MovementLibrary:
             raise ValueError(f"space must be one of {SPACES}, got {self.space!r}")
         if len(self.trajectories) != n_examples:
             raise ValueError(f"expected {n_examples} trajectories, got {len(self.trajectories)}")
-        trajectories = [
-            _as_float_array(p, f"trajectories[{i}]", 2) for i, p in enumerate(self.trajectories)
+        first = finite_array(self.trajectories[0], "trajectories[0]", ("n_0", "D"))
+        n_dof = first.shape[1]
+        trajectories = [first] + [
+            finite_array(p, f"trajectories[{i}]", (f"n_{i}", n_dof))
+            for i, p in enumerate(self.trajectories[1:], start=1)
         ]
-        n_dof = trajectories[0].shape[1]
         dof_names = tuple(str(name) for name in self.dof_names)
         if len(dof_names) != n_dof:
             raise ValueError(f"dof_names has {len(dof_names)} names for D={n_dof} dimensions")
         times = self._checked_times(trajectories, durations)
-        for i, p in enumerate(trajectories):
-            if p.shape[1] != n_dof:
-                raise ValueError(f"trajectories[{i}] has D={p.shape[1]}, expected {n_dof}")
         velocities = None
         if self.velocities is not None:
             if len(self.velocities) != n_examples:
-                raise ValueError(f"expected {n_examples} velocity arrays")
+                raise ValueError(
+                    f"expected {n_examples} velocity arrays, got {len(self.velocities)}"
+                )
             velocities = [
-                _as_float_array(v, f"velocities[{i}]", 2) for i, v in enumerate(self.velocities)
+                finite_array(v, f"velocities[{i}]", p.shape)
+                for i, (v, p) in enumerate(zip(self.velocities, trajectories, strict=True))
             ]
-            for i, (v, p) in enumerate(zip(velocities, trajectories, strict=True)):
-                if v.shape != p.shape:
-                    raise ValueError(f"velocities[{i}] has shape {v.shape}, expected {p.shape}")
         try:
             meta = json.loads(json.dumps(self.meta))
         except (TypeError, ValueError) as exc:
@@ -140,11 +123,9 @@ class MovementLibrary:
             raise ValueError(f"expected {len(trajectories)} time arrays, got {len(self.times)}")
         times = []
         for i, (t, p, T) in enumerate(zip(self.times, trajectories, durations, strict=True)):
-            t = _as_float_array(t, f"times[{i}]", 1)
-            if t.shape[0] != p.shape[0] or t.shape[0] < 2:
-                raise ValueError(
-                    f"times[{i}] must have {p.shape[0]} >= 2 samples, got {t.shape[0]}"
-                )
+            t = finite_array(t, f"times[{i}]", (p.shape[0],))
+            if t.shape[0] < 2:
+                raise ValueError(f"times[{i}] must hold at least 2 samples, got {t.shape[0]}")
             if np.any(np.diff(t) <= 0):
                 raise ValueError(f"times[{i}] must be strictly increasing")
             if t[0] != 0.0 or abs(t[-1] - T) > 1e-9 * T:

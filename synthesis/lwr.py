@@ -5,9 +5,8 @@ all examples. Its normal equations are ``(sum_i w_i G_i) b = sum_i w_i h_i`` wit
 per-example Gram matrices ``G_i = A_i^T A_i`` and right-hand sides ``h_i = A_i^T P_i``
 precomputed at ``fit`` -- this is Eq. 6 exactly, not an approximation. The Gram
 matrices are banded (B-splines have local support), so each goal costs one
-banded Cholesky solve. ``synthesize_batch`` solves many goals at once, with the
-compiled kernels of :mod:`synthesis.compiled` when numba is installed, else with numpy
-(:mod:`synthesis.engine`).
+banded Cholesky solve. ``synthesize_batch`` solves many goals at once, with compiled
+kernels when numba is installed, else with numpy (:mod:`synthesis.engine`).
 
 ``local="constant"`` is the paper's method. ``local="linear"`` is classic locally
 weighted (linear) regression in the goal (Atkeson, Moore and Schaal 1997, the
@@ -23,30 +22,39 @@ from dataclasses import dataclass
 from types import ModuleType
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.linalg import splu
 from scipy.spatial.distance import cdist
 
-from synthesis.banded import (
+from synthesis._banded import (
     dense_to_lower_band,
     not_positive_definite,
     solve_banded_spd,
     solveh_banded_batch,
 )
+from synthesis._gram import StackedDesign
+from synthesis._validate import finite_array, require_fitted
 from synthesis.bspline import DEGREE, SplineMovement, basis_count, design_matrix, validate_knots
-from synthesis.engine import compiled_kernels, run_in_slices
+from synthesis.engine import compiled_kernels
 from synthesis.goals import GoalDomain, check_goals
-from synthesis.gram import StackedDesign
 from synthesis.knots import library_knots
 from synthesis.library import MovementLibrary
 from synthesis.timing import TimingModel
 
+__all__ = [
+    "LOCAL_MODELS",
+    "LWRSynthesizer",
+    "SynthesisBatch",
+    "kernel_radii",
+    "release_states",
+    "tricube",
+]
+
 LOCAL_MODELS = ("constant", "linear")
-EMPTY_SUPPORT = "no example carries weight at some goal (kernel support is empty)"
+_EMPTY_SUPPORT = "no example carries weight at some goal (kernel support is empty)"
 
 
 def tricube(d: np.ndarray) -> np.ndarray:
-    """Tricube kernel (Eq. 9): (1 - |d|^3)^3 for |d| < 1, else 0."""
+    """Tricube kernel (Eq. 9) of distances ``d`` in kernel radii: (1 - |d|^3)^3 for |d| < 1,
+    else 0; same shape as ``d``."""
     w = np.minimum(np.abs(d), 1.0)
     cube = w * w
     cube *= w
@@ -57,7 +65,11 @@ def tricube(d: np.ndarray) -> np.ndarray:
 
 
 def kernel_radii(goals: np.ndarray, scale: float = 2.0) -> np.ndarray:
-    """Eq. 8: a_i = scale * min_{j != i} ||q_i - q_j|| for goals (K, m); (K,) in m."""
+    """Eq. 8: a_i = scale * min_{j != i} ||q_i - q_j|| for goals (K, m) (m); (K,) in m.
+
+    Raises:
+        ValueError: for fewer than two goals or two equal goals.
+    """
     if len(goals) < 2:
         raise ValueError("LWR needs at least two examples (the kernel radius is their spacing)")
     dist = cdist(goals, goals)
@@ -76,7 +88,7 @@ class SynthesisBatch:
         knots: the common knot vector on [0, 1].
         coefficients: (Q, N, D) spline coefficients on normalized time.
         durations: (Q,) durations T (s).
-        release_phases: (Q,) release phases s_r.
+        release_phases: (Q,) release phases s_r in (0, 1).
     """
 
     knots: np.ndarray
@@ -104,7 +116,21 @@ class SynthesisBatch:
 def release_states(
     knots: np.ndarray, coefficients: np.ndarray, durations: np.ndarray, phases: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Positions (Q, D) and velocities (Q, D, per second) of Q splines at their own phases."""
+    """Positions and velocities of Q movements at their own phases.
+
+    Args:
+        knots: the clamped quintic knot vector on [0, 1] of all Q movements.
+        coefficients: (Q, N, D) spline coefficients on normalized time.
+        durations: (Q,) durations T (s).
+        phases: (Q,) phases s in [0, 1] (e.g. the release phases).
+
+    Returns:
+        Positions (Q, D) and velocities (Q, D), per second, at t = s T.
+    """
+    knots = validate_knots(knots)
+    coefficients = finite_array(coefficients, "coefficients", ("Q", basis_count(knots), "D"))
+    durations = finite_array(durations, "durations", (len(coefficients),))
+    phases = finite_array(phases, "phases", (len(coefficients),))
     out = []
     for nu in (0, 1):
         basis = design_matrix(phases, knots, nu).tocoo()
@@ -125,11 +151,14 @@ class LWRSynthesizer:
         knots: a fixed clamped quintic knot vector on [0, 1]; ``None`` selects common
             knots from the library at ``fit`` (Section III-A).
         velocity_weight: weight of the phase-velocity residuals ``dS/ds - T_i v_ij``
-            (m per unit phase) against the position residuals (dimensionless). With 500 Hz
-            examples any weight from 1e-4 to 1 gave the same throws to 0.005 cm (as the
-            paper found, dense positions already carry the velocities).
+            (m per unit phase) against the position residuals (dimensionless).
         timing: the re-timing model; ``None`` uses :class:`TimingModel` with its defaults.
-        knot_options: keyword arguments of :func:`select_common_knots`.
+        knot_options: keyword arguments of :func:`synthesis.knots.select_common_knots`.
+
+    Attributes set by :meth:`fit`: ``knots`` (the common knot vector), ``goal_dim`` (the
+    goals' dimension m), ``n_dof`` (the trajectories' dimension D), ``goals`` (K, m) (the
+    examples' goals, m), ``radii`` (K,) (the kernel radii a_i of Eq. 8, m) and ``domain``
+    (the goals' :class:`synthesis.goals.GoalDomain`).
     """
 
     def __init__(
@@ -154,10 +183,17 @@ class LWRSynthesizer:
         self.timing = timing or TimingModel()
         self.knot_options = dict(knot_options or {})
         self.knots: np.ndarray | None = self._given_knots
+        self._fitted = False
 
     # ------------------------------------------------------------------ fit
     def fit(self, library: MovementLibrary) -> LWRSynthesizer:
-        """Precompute every example's normal equations on the common knots; return self."""
+        """Precompute every example's normal equations on the common knots; return self.
+
+        Raises:
+            TypeError: if ``library`` is not a :class:`MovementLibrary`.
+            ValueError: if two examples share a goal or there are fewer than two.
+        """
+        self._fitted = False
         knots = self.knots = library_knots(library, self._given_knots, self.knot_options)
         self.goal_dim = library.goal_dim
         self.n_dof = library.n_dof
@@ -191,12 +227,18 @@ class LWRSynthesizer:
         self._by_first = np.argsort(self.goals[:, 0], kind="stable")
         self._first_sorted = np.ascontiguousarray(self.goals[self._by_first, 0])
         self.timing.fit(library.goals, library.durations, library.release_phases, self.domain)
+        self._fitted = True
         return self
 
     # ------------------------------------------------------------ weights
     def weights(self, goal: np.ndarray) -> np.ndarray:
-        """Kernel weights w_i(q) (Eqs. 7-9): goal (m,) -> (K,), goals (Q, m) -> (Q, K)."""
-        self._require_fitted()
+        """Kernel weights w_i(q) (Eqs. 7-9): goal (m,) -> (K,), goals (Q, m) -> (Q, K).
+
+        Raises:
+            NotFittedError: (a RuntimeError) before :meth:`fit`.
+            ValueError: if the goals have the wrong shape or are not finite.
+        """
+        self._require_fitted("weights")
         q, single = check_goals(goal, self.goal_dim)
         w = self._weights(q)
         return w[0] if single else w
@@ -206,15 +248,16 @@ class LWRSynthesizer:
 
     # --------------------------------------------------------- synthesis
     def synthesize(self, goal: np.ndarray) -> SplineMovement:
-        """The movement for one goal (m,): Eq. 6 solved, re-timed by the timing model (Eq. 12).
+        """The movement for one goal (m,) (m): Eq. 6 solved, re-timed by the timing model
+        (Eq. 12).
 
         Raises:
+            NotFittedError: (a RuntimeError) before :meth:`fit`.
             ValueError: if the goal has the wrong shape, is not finite, or lies outside the
                 convex hull of the library's goals.
         """
-        q, single = check_goals(goal, self.goal_dim)
-        if not single:
-            raise ValueError(f"synthesize takes one goal of shape ({self.goal_dim},)")
+        self._require_fitted("synthesize")
+        q = finite_array(goal, "goal", (self.goal_dim,))[None, :]
         local = self._checked_local(q)
         band, rhs = self._normal_equations(q, local)
         coef = solve_banded_spd(band[0], rhs[0])
@@ -233,7 +276,13 @@ class LWRSynthesizer:
             chunk: goals whose normal equations are assembled together (numpy code).
             engine: "auto" (the compiled kernels if numba is installed), "numba" or
                 "numpy"; they give the same movements to rounding.
+
+        Raises:
+            NotFittedError: (a RuntimeError) before :meth:`fit`.
+            ValueError: as :meth:`synthesize`, or for an unknown engine.
+            ImportError: for engine "numba" when numba is not installed.
         """
+        self._require_fitted("synthesize_batch")
         q, _ = check_goals(goals, self.goal_dim)
         local = self._checked_local(q)
         kernels = compiled_kernels(engine)
@@ -245,9 +294,9 @@ class LWRSynthesizer:
         return SynthesisBatch(self.knots, self._extract(coef), durations, phases)
 
     # ----------------------------------------------------------- internals
-    def _require_fitted(self) -> None:
-        if not hasattr(self, "_grams"):
-            raise RuntimeError("call fit(library) before synthesizing")
+    def _require_fitted(self, method: str) -> None:
+        how = "fit the synthesizer on a MovementLibrary (fit(library))"
+        require_fitted(self._fitted, self, how, method)
 
     @property
     def _width(self) -> int:
@@ -256,7 +305,6 @@ class LWRSynthesizer:
 
     def _checked_local(self, q: np.ndarray) -> np.ndarray:
         """Span coordinates of goals q (Q, m), after checking they lie in the library's hull."""
-        self._require_fitted()
         local = self.domain.to_local(q)
         self.domain.require_inside(q, local)
         return local
@@ -305,9 +353,9 @@ class LWRSynthesizer:
                 status[start:stop],
             )
 
-        run_in_slices(work, len(q))
+        kernels.run_in_slices(work, len(q))
         if np.any(status == kernels.EMPTY_SUPPORT):
-            raise ValueError(EMPTY_SUPPORT)
+            raise ValueError(_EMPTY_SUPPORT)
         bad = int(np.count_nonzero(status == kernels.NOT_POSITIVE_DEFINITE))
         if bad:
             raise not_positive_definite(bad, len(q))
@@ -317,7 +365,7 @@ class LWRSynthesizer:
         """Banded matrices (Q, U+1, N') and right-hand sides (Q, N', D) of Eq. 6 at goals q."""
         w = self._weights(q)  # (Q, K)
         if not np.all(w.max(axis=1) > 0):
-            raise ValueError(EMPTY_SUPPORT)
+            raise ValueError(_EMPTY_SUPPORT)
         n_basis = basis_count(self.knots)
         if self.local == "constant":
             band = (w @ self._grams).reshape(len(q), DEGREE + 1, n_basis)
@@ -358,21 +406,3 @@ class LWRSynthesizer:
     def _extract(self, coef: np.ndarray) -> np.ndarray:
         """The coefficients b(q) (…, N, D) from the solution of the normal equations."""
         return coef if self._width == 1 else coef[..., :: self._width, :]
-
-
-def brute_force_lwr(library: MovementLibrary, knots: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """Eq. 6 (positions only) solved directly as one sparse weighted least-squares problem over
-    all samples of all examples; (N, D). A reference for tests and benchmarks."""
-    rows, targets, row_weights = [], [], []
-    for i, w in enumerate(weights):
-        if w <= 0:
-            continue
-        rows.append(design_matrix(library.phases(i), knots))
-        targets.append(library.trajectories[i])
-        row_weights.append(np.full(len(library.trajectories[i]), np.sqrt(w)))
-    design = sp.vstack(rows).tocsr()
-    scale = np.concatenate(row_weights)
-    weighted = sp.diags(scale) @ design
-    lhs = (weighted.T @ weighted).tocsc()
-    rhs = weighted.T @ (scale[:, None] * np.concatenate(targets))
-    return splu(lhs).solve(np.asarray(rhs))

@@ -6,8 +6,8 @@ second-difference penalty on the coefficients (a P-spline) so that the fit
 stays well-posed when the basis has more functions than there are examples.
 The paper used one fixed, coarse basis for every library; here the knot
 spacing follows the library's goal spacing (``density`` knot intervals per
-example spacing), so the timing is as accurate on a fine library as on a
-coarse one.
+example spacing), so the basis refines with the library (``knot_spacing``
+gives the paper's fixed basis).
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ import scipy.sparse as sp
 from scipy.interpolate import NdBSpline
 from scipy.spatial import cKDTree
 
+from synthesis._validate import finite_array, require_fitted
 from synthesis.goals import GoalDomain, check_goals
 
 SPLINE_DEGREE = 3
@@ -28,13 +29,15 @@ class TimingModel:
     Args:
         density: knot intervals per example spacing along each axis of the goal domain
             (the median nearest-neighbour distance of the example goals). The default 0.5
-            (one knot interval per two example spacings, a least-squares fit rather than an
-            interpolation) gave the smallest timing and throw errors on all three of the
-            paper's grids (``scripts/reproduce_tables.py --timing-sweep``).
+            is one knot interval per two example spacings: a least-squares fit rather than
+            an interpolation.
         smoothing: weight of the second-difference penalty on the coefficients, relative
             to the data term (dimensionless).
         knot_spacing: if given, a fixed knot spacing (m) whatever the library, like the
             paper's one basis for every grid; overrides ``density``.
+
+    Attributes set by :meth:`fit`: ``domain`` (the goals' :class:`GoalDomain`) and
+    ``basis_shape`` (the number of cubic B-splines along each axis of the domain's span).
     """
 
     def __init__(
@@ -56,8 +59,22 @@ class TimingModel:
         release_phases: np.ndarray,
         domain: GoalDomain | None = None,
     ) -> TimingModel:
-        """Fit T(q) and s_r(q) to the examples' goals (K, m), durations (K,) and phases (K,)."""
-        goals = np.asarray(goals, dtype=float)
+        """Fit T(q) and s_r(q) to the examples' goals (K, m) (m), durations (K,) (s) and
+        release phases (K,); return self.
+
+        Args:
+            goals: (K, m) the examples' goals (m).
+            durations: (K,) their durations T_i (s).
+            release_phases: (K,) their release phases s_r,i.
+            domain: the goals' domain, if already built (a synthesizer shares its own).
+
+        Raises:
+            ValueError: if an argument is not a finite array of its shape.
+        """
+        self._spline = None
+        goals = finite_array(goals, "goals", ("K", "m"))
+        durations = finite_array(durations, "durations", (len(goals),))
+        release_phases = finite_array(release_phases, "release_phases", (len(goals),))
         domain = domain or GoalDomain(goals)
         local = domain.to_local(goals)
         if self.knot_spacing is None:
@@ -88,18 +105,34 @@ class TimingModel:
         return self
 
     def predict(self, goals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Durations T (s) and release phases s_r at goals (Q, m); each (Q,)."""
-        if self._spline is None:
-            raise RuntimeError("TimingModel.predict called before fit")
+        """Durations T (s) and release phases s_r at goals (Q, m) (m); each (Q,).
+
+        Raises:
+            NotFittedError: (a RuntimeError) before :meth:`fit`.
+            ValueError: if the goals are not a finite (m,) or (Q, m) array.
+        """
+        self._require_fitted("predict")
         q, _ = check_goals(goals, self.domain.origin.shape[0])
-        return self.predict_local(self.domain.to_local(q))
+        return self._predict_local(self.domain.to_local(q))
 
     def predict_local(self, local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Like :meth:`predict` for goals already in the domain's span coordinates (Q, r)."""
-        if self._spline is None:
-            raise RuntimeError("TimingModel.predict called before fit")
+        """Like :meth:`predict` for goals already in the domain's span coordinates (Q, r) (m).
+
+        Raises:
+            NotFittedError: (a RuntimeError) before :meth:`fit`.
+            ValueError: if ``local`` is not a finite (Q, r) array.
+        """
+        self._require_fitted("predict_local")
+        local = finite_array(local, "local", ("Q", self.domain.rank))
+        return self._predict_local(local)
+
+    def _predict_local(self, local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         values = self._spline(local)
         return values[:, 0], values[:, 1]
+
+    def _require_fitted(self, method: str) -> None:
+        how = "fit it on the examples' timing (fit(goals, durations, release_phases))"
+        require_fitted(self._spline is not None, self, how, method)
 
 
 def _second_difference_penalty(knots: tuple[np.ndarray, ...]) -> sp.csr_array:

@@ -1,4 +1,9 @@
-"""The world of basket-throw: the arm, the ball's flight, example throws and the env.
+"""The world of basket-throw: the task, the action codec, the arm and its controller, the
+ball's flight, example throws and the env.
+
+The three facts everything else reads: :mod:`throw_env.task` (areas, layouts, the judge),
+:mod:`throw_env.codec` (what an action means) and :mod:`throw_env.control` (how a movement
+is executed). One throw: ``codec.decode -> controller.execute -> task.judge``.
 
 Importing the package registers ``BasketThrow-v0`` (the paper's layout: the basket in the
 vertical throwing plane) and ``BasketThrowFloor-v0`` (the basket on the floor at (x, y)) with

@@ -6,7 +6,8 @@ options on the paper's 0.5 m joint-space library, i.e.
 42 interior knots, N = 48 basis functions per joint, so the default action has
 7 N + 2 = 338 dimensions. It is stored as a literal (not recomputed at import)
 so that the env's action space stays fixed for ``BasketThrow-v0`` even if the designer or the
-knot selection changes; ``tests/throw_env/test_env.py`` checks it still equals the selection.
+knot selection changes; ``tests/throw_env/test_joint_demos.py`` checks it still equals the
+selection.
 """
 
 from __future__ import annotations

@@ -2,8 +2,9 @@ import numpy as np
 import pytest
 
 from baselines.interpolation import CoefficientInterpolator, NearestExample
+from synthesis import NotFittedError
 from synthesis.knots import fit_examples, select_common_knots
-from tests.synthesis.conftest import grid_goals, make_library, minimum_jerk
+from tests.synthesis.helpers import grid_goals, make_library, minimum_jerk
 
 
 def _affine_shape(s, goal):
@@ -11,9 +12,13 @@ def _affine_shape(s, goal):
     return np.column_stack([np.sin(np.pi * w) * goal[0], w * goal[1] - goal[0], w**2 * goal[1]])
 
 
+def _affine_duration(goal):
+    return 0.9 + 0.1 * goal[0] - 0.05 * goal[1]
+
+
 @pytest.fixture(scope="module")
 def affine_library():
-    return make_library(grid_goals(5, 3), _affine_shape, lambda g: 0.9 + 0.1 * g[0] - 0.05 * g[1])
+    return make_library(grid_goals(5, 3), _affine_shape, _affine_duration)
 
 
 def test_interpolator_reproduces_examples_and_is_exact_for_affine_libraries(affine_library):
@@ -26,7 +31,7 @@ def test_interpolator_reproduces_examples_and_is_exact_for_affine_libraries(affi
     np.testing.assert_allclose(batch.durations, affine_library.durations, atol=1e-12)
     goal = np.array([2.7, 1.45])
     movement = interp.synthesize(goal)
-    assert movement.duration == pytest.approx(0.9 + 0.27 - 0.0725, abs=1e-12)
+    assert movement.duration == pytest.approx(_affine_duration(goal), abs=1e-12)
     # with a common duration the sampled phases are shared, so the fits are affine in the goal
     same_t = make_library(grid_goals(5, 3), _affine_shape, lambda g: 1.0)
     movement = CoefficientInterpolator(knots=knots).fit(same_t).synthesize(goal)
@@ -55,3 +60,12 @@ def test_nearest_example(affine_library):
     assert movement.duration == affine_library.durations[index]
     with pytest.raises(ValueError, match="outside"):
         nearest.synthesize(np.array([0.0, 0.0]))
+
+
+@pytest.mark.parametrize("cls", [CoefficientInterpolator, NearestExample])
+@pytest.mark.parametrize("method", ["synthesize", "synthesize_batch"])
+def test_unfitted_baselines_raise_a_clear_runtime_error(cls, method):
+    with pytest.raises(RuntimeError, match=rf"fit the synthesizer on a MovementLibrary.*{method}"):
+        getattr(cls(), method)(np.array([2.0, 1.0]))
+    with pytest.raises(NotFittedError, match=f"{cls.__name__} is not fitted"):
+        getattr(cls(), method)(np.array([[2.0, 1.0]]))

@@ -1,7 +1,7 @@
 import numpy as np
 
+from synthesis._gram import WIDTH, StackedDesign
 from synthesis.bspline import clamped_knots, design_matrix
-from synthesis.gram import WIDTH, StackedDesign
 
 
 def test_stacked_rows_match_the_design_matrix_and_its_derivative():

@@ -1,7 +1,7 @@
 import numpy as np
 
-from synthesis.bspline import design_matrix
-from synthesis.knots import fit_examples, select_common_knots
+from synthesis.bspline import clamped_knots, design_matrix
+from synthesis.knots import _StackedSamples, fit_examples, select_common_knots
 
 
 def test_knot_selection_reaches_tolerance_and_respects_min_gap(curved_library):
@@ -39,9 +39,6 @@ def test_errors_shrink_as_knots_are_added(curved_library):
 
 
 def test_incremental_knot_insertion_equals_a_fresh_fit(curved_library):
-    from synthesis.bspline import clamped_knots
-    from synthesis.knots import _StackedSamples
-
     samples = _StackedSamples(curved_library, np.arange(curved_library.n_examples))
     samples.set_knots(clamped_knots())
     for knot in (0.5, 0.25, 0.26, 0.9, 0.01, 0.75):

@@ -3,7 +3,7 @@ import pytest
 
 from synthesis.timing import TimingModel
 
-from .conftest import grid_goals
+from .helpers import grid_goals
 
 
 @pytest.mark.parametrize("density", [0.5, 1.0, 2.0])
@@ -56,3 +56,9 @@ def test_basis_functions_without_examples_are_kept():
     predicted, phases = model.predict(goals)
     np.testing.assert_allclose(predicted, durations, atol=1e-9)  # linear: reproduced exactly
     np.testing.assert_allclose(phases, 0.6, atol=1e-9)
+
+
+@pytest.mark.parametrize("method", ["predict", "predict_local"])
+def test_unfitted_model_raises_a_clear_runtime_error(method):
+    with pytest.raises(RuntimeError, match=rf"TimingModel is not fitted: .*fit\(goals.* {method}"):
+        getattr(TimingModel(), method)(np.ones((3, 2)))

@@ -1,4 +1,4 @@
-"""The tracking controller and the closed-form flight (issue 3, physics)."""
+"""The tracking controller and the closed-form flight."""
 
 import mujoco
 import numpy as np
@@ -60,18 +60,45 @@ def test_closed_form_flight_matches_fine_integration() -> None:
         assert np.linalg.norm(crossing - expected.point) < 2e-3
 
 
-def test_lumped_hand_inertia_and_model_restored(controller, example_movements) -> None:
-    m = controller.model
-    mass, _, _, inertia = controller._held_inertial
-    free_mass = controller._free_inertial[0]
-    assert mass == pytest.approx(free_mass + m.body_mass[controller.ball_body])
-    assert np.all(inertia > 0)
-    before = (m.body_mass.copy(), m.body_ipos.copy(), m.body_inertia.copy(), m.opt.timestep)
-    controller.execute(mujoco.MjData(m), example_movements[1])
-    np.testing.assert_array_equal(m.body_mass, before[0])
-    np.testing.assert_array_equal(m.body_ipos, before[1])
-    np.testing.assert_array_equal(m.body_inertia, before[2])
-    assert m.opt.timestep == before[3]
+def test_the_controller_owns_its_models(example_movements) -> None:
+    """The model it is given is copied, never written; the ball's mass is lumped into the
+    hand of its own held-ball model only."""
+    given = control.load_model()
+    before = (given.body_mass.copy(), given.body_ipos.copy(), given.body_inertia.copy())
+    ctl = control.ThrowController(given)
+    ctl.execute(mujoco.MjData(given), example_movements[1])
+    assert ctl.model is not given
+    np.testing.assert_array_equal(given.body_mass, before[0])
+    np.testing.assert_array_equal(given.body_ipos, before[1])
+    np.testing.assert_array_equal(given.body_inertia, before[2])
+    assert given.opt.timestep == ctl.model.opt.timestep == ctl.timestep
+    held = ctl._held.body_mass[ctl.hand]
+    assert held == pytest.approx(given.body_mass[ctl.hand] + given.body_mass[ctl.ball_body])
+
+
+def test_execution_is_reentrant_across_threads(controller, example_movements) -> None:
+    """One controller, three threads at once: each throw as it is alone, bit for bit."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    alone = [controller.execute(mujoco.MjData(controller.model), mv) for mv in example_movements]
+
+    def run(mv: SplineMovement) -> control.ExecutionResult:
+        return controller.execute(mujoco.MjData(controller.model), mv)
+
+    with ThreadPoolExecutor(3) as pool:
+        together = list(pool.map(run, example_movements * 2))
+    for k, res in enumerate(together):
+        np.testing.assert_array_equal(res.release_position, alone[k % 3].release_position)
+        np.testing.assert_array_equal(res.release_velocity, alone[k % 3].release_velocity)
+
+
+def test_pose_puts_the_ball_in_the_hand(controller) -> None:
+    data = mujoco.MjData(controller.model)
+    q = controller.model.key_qpos[0, :7]
+    controller.pose(data, q)
+    adr = controller.ball_qadr
+    np.testing.assert_allclose(data.qpos[adr : adr + 3], data.site_xpos[controller.site])
+    np.testing.assert_allclose(data.xpos[controller.ball_body], data.site_xpos[controller.site])
 
 
 def test_tracking_and_release_state(controller, example_movements) -> None:

@@ -1,17 +1,24 @@
-"""Tests of throw_env.demos: the designed example throws and their library."""
+"""Tests of throw_env.demos: the designed example throws and their libraries."""
 
-import ast
 import math
-from pathlib import Path
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
 from synthesis import MovementLibrary
-from throw_env import ballistics, demos
+from throw_env import demos
 from throw_env.ballistics import launch_angle, miss_distance
+from throw_env.task import FLOOR_AREA, PAPER_AREA
 
-AREA = demos.PAPER_AREA
+AREA = PAPER_AREA
+
+
+@pytest.fixture(autouse=True)
+def _private_cache(tmp_path, monkeypatch) -> None:
+    """Libraries built here go to a temporary cache, not the user's."""
+    monkeypatch.setenv("BASKET_THROW_CACHE", str(tmp_path / "cache"))
 
 
 @pytest.fixture(scope="module")
@@ -19,62 +26,18 @@ def designs() -> list[demos.ThrowDesign]:
     return [demos.design_throw(goal) for goal in AREA.grid(0.25)]
 
 
-def test_does_not_import_mujoco() -> None:
-    """demos and ballistics import only the standard library, numpy, scipy and synthesis."""
-    allowed = {
-        "numpy",
-        "scipy",
-        "synthesis",
-        "throw_env",
-        "__future__",
-        "math",
-        "dataclasses",
-        "typing",
-    }
-    for module in (demos, ballistics):
-        tree = ast.parse(Path(module.__file__).read_text())
-        for node in ast.walk(tree):
-            if isinstance(node, ast.Import):
-                names = [alias.name for alias in node.names]
-            elif isinstance(node, ast.ImportFrom):
-                names = [node.module or ""]
-            else:
-                continue
-            for name in names:
-                assert name.split(".")[0] in allowed, f"{module.__name__} imports {name}"
-
-
-@pytest.mark.parametrize(
-    ("spacing", "count", "shape"), [(1.0, 15, (5, 3)), (0.5, 45, (9, 5)), (0.25, 153, (17, 9))]
-)
-def test_grid_counts(spacing: float, count: int, shape: tuple[int, int]) -> None:
-    goals = AREA.grid(spacing)
-    assert goals.shape == (count, 2)
-    assert AREA.grid_shape(spacing) == shape
-    assert np.all(AREA.contains(goals))
-    # x-major: x varies slowest, z fastest; the edges are included.
-    np.testing.assert_array_equal(goals[: shape[1], 0], AREA.x_min)
-    np.testing.assert_allclose(goals[: shape[1], 1], np.linspace(0.1, 2.1, shape[1]))
-    np.testing.assert_allclose(goals[-1], [5.2, 2.1])
-    assert len(np.unique(goals.round(9), axis=0)) == count
-
-
-def test_test_grid_and_area() -> None:
-    goals = demos.test_grid()
-    assert goals.shape == (13041, 2)
-    np.testing.assert_array_equal(goals, AREA.test_grid())
-    assert np.all(AREA.contains(goals))
-    assert not np.any(AREA.contains(np.array([[1.1, 1.0], [5.3, 1.0], [2.0, 0.0], [2.0, 2.2]])))
-    reduced = AREA.shrunk(0.5)
-    assert (reduced.x_min, reduced.x_max) == pytest.approx((1.7, 4.7))
-    assert demos.BASE_XZ == (-0.5, 0.1)
-    np.testing.assert_array_equal(demos.SHOULDER, [-0.5, 0.0, 1.6])
-
-
-@pytest.mark.parametrize("spacing", [0.0, -0.5, 0.3, np.nan, "x"])
-def test_grid_rejects_bad_spacing(spacing) -> None:
-    with pytest.raises(ValueError, match="spacing"):
-        AREA.grid(spacing)
+def test_designing_does_not_import_mujoco() -> None:
+    """The designer and the Cartesian libraries run without MuJoCo (only joint space needs
+    it)."""
+    code = (
+        "import sys\n"
+        "from throw_env import demos\n"
+        "demos.make_library(1.0, cache=False)\n"
+        "demos.floor_library(1.0, 'cartesian', cache=False)\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] == 'mujoco'))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
 
 
 def test_every_example_hits_its_basket(designs) -> None:
@@ -141,10 +104,6 @@ def test_sampling(designs) -> None:
         n = math.ceil(d.duration * 500.0) + 1
         assert d.times.shape == (n,) and d.positions.shape == d.velocities.shape == (n, 3)
         np.testing.assert_array_equal(d.times, np.linspace(0.0, d.duration, n))
-        p, v, a = d.state(d.times)
-        np.testing.assert_allclose(d.positions, p, atol=1e-14)
-        np.testing.assert_allclose(d.velocities, v, atol=1e-13)
-        np.testing.assert_allclose(d.accelerations, a, atol=1e-11)
 
 
 def test_velocities_match_finite_differences(designs) -> None:
@@ -205,31 +164,20 @@ def test_design_rejects_bad_goals() -> None:
         demos.design_throw([2.0, 1.0], rate=0.0)
 
 
-def test_make_library(tmp_path) -> None:
+def test_make_library() -> None:
     lib = demos.make_library(grid=0.5)
     assert isinstance(lib, MovementLibrary)
     assert lib.n_examples == 45 and lib.goal_dim == 2 and lib.n_dof == 3
     assert lib.space == "cartesian" and tuple(lib.dof_names) == ("x", "y", "z")
     np.testing.assert_array_equal(lib.goals, AREA.grid(0.5))
     assert lib.meta["grid_m"] == 0.5 and lib.meta["version"] == demos.DESIGN_VERSION
+    assert lib.meta["area_m"] == {"low": [1.2, 0.1], "high": [5.2, 2.1], "axes": ["x", "z"]}
     assert lib.meta["entry_angle_rad"] == pytest.approx(np.deg2rad(60.0))
     for i in (0, 22, 44):
         d = demos.design_throw(lib.goals[i])
         np.testing.assert_array_equal(lib.trajectories[i], d.positions)
         np.testing.assert_array_equal(lib.sample_velocities(i), d.velocities)
         assert lib.durations[i] == d.duration and lib.release_phases[i] == d.release_phase
-    path = lib.save(tmp_path / "lib.npz")
-    back = MovementLibrary.load(path)
-    np.testing.assert_array_equal(back.goals, lib.goals)
-    np.testing.assert_array_equal(back.durations, lib.durations)
-    np.testing.assert_array_equal(back.release_phases, lib.release_phases)
-    assert back.meta == lib.meta
-    for a, b in zip(back.trajectories, lib.trajectories, strict=True):
-        np.testing.assert_array_equal(a, b)
-    for a, b in zip(back.velocities, lib.velocities, strict=True):
-        np.testing.assert_array_equal(a, b)
-    for a, b in zip(back.times, lib.times, strict=True):
-        np.testing.assert_array_equal(a, b)
 
 
 def test_make_library_counts_and_errors() -> None:
@@ -240,15 +188,39 @@ def test_make_library_counts_and_errors() -> None:
     for bad in (0.0, -1.0, 0.3, 0.7):
         with pytest.raises(ValueError, match="spacing"):
             demos.make_library(grid=bad)
+    with pytest.raises(ValueError, match="rate"):
+        demos.make_library(rate=-500.0)
+    with pytest.raises(ValueError, match="Area"):
+        demos.make_library(area=(1.2, 5.2, 0.1, 2.1))
+    with pytest.raises(ValueError, match="floor_library"):
+        demos.make_library(area=FLOOR_AREA)
 
 
-def test_design_timing_matches_the_designed_throws():
+def test_library_for_goals_takes_any_reachable_goals() -> None:
+    goals = np.array([[1.5, 0.6], [2.3, 0.9], [3.1, 1.2], [3.9, 1.5], [4.7, 1.8]])
+    lib = demos.library_for_goals(goals, meta={"experiment": "robot line"})
+    assert lib.n_examples == 5 and lib.meta["experiment"] == "robot line"
+    np.testing.assert_array_equal(lib.goals, goals)
+    with pytest.raises(ValueError, match=r"\(K, 2\)"):
+        demos.library_for_goals(goals[0])
+    with pytest.raises(ValueError, match="space"):
+        demos.library_for_goals(goals, space="polar")
+
+
+def test_design_timing_is_the_vectorized_design():
+    """design_timing over many goals at once gives each design's release phase, and T is
+    the time the speed profile needs to cover the whole path (sigma_r + sigma_f)."""
     goals = np.array([[1.2, 0.1], [3.3, 1.7], [5.2, 2.1]])
     timing = demos.design_timing(goals)
-    for goal, duration, phase in zip(goals, timing.duration, timing.release_phase, strict=True):
+    for k, goal in enumerate(goals):
         design = demos.design_throw(goal)
-        assert duration == pytest.approx(design.duration, rel=1e-14)
-        assert phase == pytest.approx(design.release_phase, rel=1e-14)
+        assert timing.release_phase[k] == pytest.approx(design.accel_time / design.duration)
+        # The profile integrated over [0, T] (trapezoid rule on a fine grid) is the path.
+        t = np.linspace(0.0, timing.duration[k], 200001)
+        speed = np.linalg.norm(design.velocity(t), axis=1)
+        length = np.sum(0.5 * (speed[1:] + speed[:-1]) * np.diff(t))
+        total = design.release_arc_length + design.follow_through_length
+        assert length == pytest.approx(total, rel=1e-8)
 
 
 def test_release_at_samples_moves_each_release_to_its_nearest_sample():

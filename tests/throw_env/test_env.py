@@ -1,4 +1,4 @@
-"""BasketThrowEnv: the contract of DESIGN.md and issue 3."""
+"""BasketThrowEnv: the Gymnasium contract, its codec handle, and the judge it applies."""
 
 import pickle
 import warnings
@@ -30,10 +30,10 @@ def test_spaces_and_contract(env) -> None:
     assert obs.dtype == np.float32 and obs.shape == (2,)
     np.testing.assert_allclose(obs, [2.0, 1.0], rtol=1e-6)
     out = env.step(env.action_space.sample())
-    obs2, reward, terminated, truncated, info = out
+    _, reward, terminated, truncated, info = out
     assert type(terminated) is bool and type(truncated) is bool
     assert terminated and not truncated and isinstance(reward, float)
-    assert obs2 is not obs and reward == -info["error_m"]
+    assert reward == -info["error_m"]
     for key in (
         "error_m",
         "is_success",
@@ -110,7 +110,7 @@ def test_lwr_as_written_and_error_agrees_with_ballistics(joint_library_05, lwr_0
     for _ in range(20):
         obs, _ = env.reset(seed=int(rng.integers(1 << 30)))
         movement = lwr_05.synthesize(obs)
-        *_, info = env.step(env.unwrapped.encode(movement))
+        *_, info = env.step(env.codec.encode(movement))
         err, _ = ballistics.miss_distance(
             info["release_position"], info["release_velocity"], info["basket"]
         )
@@ -119,26 +119,57 @@ def test_lwr_as_written_and_error_agrees_with_ballistics(joint_library_05, lwr_0
     assert np.mean(errors) < 0.03 and np.max(errors) < 0.085
 
 
-def test_encode_decode_roundtrip_and_errors(lwr_05) -> None:
+def test_codec_is_the_env_handle_and_refuses_foreign_knots(lwr_05) -> None:
     env = BasketThrowEnv()
+    codec = env.codec
+    assert env.action_space == codec.action_space and env.knots is codec.knots
+    np.testing.assert_array_equal(codec.joint_lower, env.model.jnt_range[:7, 0])
     movement = lwr_05.synthesize(np.array([3.0, 1.0]))
-    back = env.decode(env.encode(movement))
+    back = codec.decode(codec.encode(movement))
     np.testing.assert_allclose(back.coefficients, movement.coefficients, atol=1e-6)
-    assert back.duration == pytest.approx(movement.duration, rel=1e-6)
     other = LWRSynthesizer(knot_options={"tol": 1e-3})
     from throw_env.demos import make_library
 
     other.fit(make_library(grid=1.0, space="joint"))
     with pytest.raises(ValueError, match="knots"):
-        env.encode(other.synthesize(np.array([3.0, 1.0])))
+        codec.encode(other.synthesize(np.array([3.0, 1.0])))
     env2 = BasketThrowEnv(knots=other.knots)
     env2.reset(options={"basket": (3.0, 1.0)})
-    env2.step(env2.encode(other.synthesize(np.array([3.0, 1.0]))))
-    from synthesis.bspline import SplineMovement
+    *_, info = env2.step(env2.codec.encode(other.synthesize(np.array([3.0, 1.0]))))
+    assert info["error_m"] < 0.2
 
-    slow = SplineMovement(movement.knots, movement.coefficients, 2.5, movement.release_phase)
-    with pytest.raises(ValueError, match="duration"):
-        env.encode(slow)
+
+@pytest.mark.parametrize("layout", ["paper", "floor"])
+def test_step_equals_the_batch_evaluator(layout) -> None:
+    """``env.step`` and ``throw_env.batch.evaluate_movements`` run one controller and one
+    judge: the same actions give the same release states and errors, bit for bit."""
+    from throw_env.batch import evaluate_movements
+
+    env = BasketThrowEnv(layout=layout)
+    rng = np.random.default_rng(11)
+    goals = env.task.area.sample(rng, 3)
+    # small random perturbations around the mid-box posture: ragged throw lengths
+    actions = np.clip(rng.normal(0.0, 0.05, (3, *env.action_space.shape)), -1, 1)
+    actions[:, -2:] = rng.uniform(-0.9, 0.9, (3, 2))
+    actions = actions.astype(np.float32)
+    batch = env.codec.decode_batch(actions)
+    result = evaluate_movements(
+        goals,
+        batch.coefficients,
+        batch.durations,
+        batch.release_phases,
+        batch.knots,
+        layout=layout,
+        n_workers=1,
+    )
+    assert len(set(result.n_steps.tolist())) == 3
+    for i in range(3):
+        env.reset(options={"basket": goals[i]})
+        *_, info = env.step(actions[i])
+        np.testing.assert_array_equal(info["release_position"], result.release_position[i])
+        np.testing.assert_array_equal(info["release_velocity"], result.release_velocity[i])
+        assert info["error_m"] == result.error_m[i]
+        assert info["is_success"] == result.is_success[i]
 
 
 def test_vector_envs() -> None:
@@ -194,7 +225,7 @@ def _egl_available() -> bool:
 def test_rendering(lwr_05) -> None:
     env = gym.make("BasketThrow-v0", render_mode="rgb_array_list", width=160, height=120)
     obs, _ = env.reset(options={"basket": (2.0, 0.6)})
-    _, _, _, _, info = env.step(env.unwrapped.encode(lwr_05.synthesize(obs)))
+    _, _, _, _, info = env.step(env.unwrapped.codec.encode(lwr_05.synthesize(obs)))
     frames = env.render()
     assert info["is_success"] and len(frames) > 20
     assert frames[0].shape == (120, 160, 3) and frames[0].dtype == np.uint8

@@ -1,4 +1,4 @@
-"""Joint-space example throws: IK of the Cartesian designs (issue 3, part 2)."""
+"""Joint-space example throws: IK of the Cartesian designs."""
 
 import numpy as np
 import pytest
@@ -8,6 +8,7 @@ from throw_env import demos
 from throw_env.arm import JOINT_NAMES, Arm
 from throw_env.batch import evaluate_movements
 from throw_env.knots import DEFAULT_KNOTS
+from throw_env.task import PAPER_AREA
 
 
 @pytest.fixture(scope="module")
@@ -15,9 +16,9 @@ def arm() -> Arm:
     return Arm()
 
 
-def test_joint_library_structure(joint_library_05) -> None:
+def test_joint_library_structure(joint_library_05, libraries) -> None:
     lib = joint_library_05
-    cart = demos.make_library(grid=0.5)
+    cart = libraries.paper(0.5, "cartesian")
     assert lib.space == "joint" and tuple(lib.dof_names) == JOINT_NAMES
     assert lib.n_examples == 45 and lib.n_dof == 7
     np.testing.assert_array_equal(lib.goals, cart.goals)
@@ -31,9 +32,9 @@ def test_joint_library_structure(joint_library_05) -> None:
     np.testing.assert_allclose(starts - starts[0], 0.0, atol=1e-9)
 
 
-def test_residual_limits_and_velocities(joint_library_05, arm) -> None:
+def test_residual_limits_and_velocities(joint_library_05, libraries, arm) -> None:
     lib = joint_library_05
-    cart = demos.make_library(grid=0.5)
+    cart = libraries.paper(0.5, "cartesian")
     for i in range(0, lib.n_examples, 4):
         q = lib.trajectories[i]
         fk = arm.ball_positions(q)
@@ -49,7 +50,7 @@ def test_smooth_and_one_style(joint_library_05) -> None:
     """No branch flips: release postures vary smoothly between neighbouring goals, and every
     trajectory is smooth in time (bounded second differences)."""
     lib = joint_library_05
-    shape = demos.PAPER_AREA.grid_shape(0.5)
+    shape = PAPER_AREA.grid_shape(0.5)
     release = np.array(
         [
             lib.trajectories[i][round(lib.release_phases[i] * (len(lib.times[i]) - 1))]
@@ -75,14 +76,14 @@ def test_default_knots_are_the_selection(joint_library_05) -> None:
 def test_examples_fit_the_codec_box(joint_library_05) -> None:
     import gymnasium as gym
 
-    env = gym.make("throw_env:BasketThrow-v0").unwrapped
-    fits = fit_examples(joint_library_05, env.knots)
-    lo, hi = env.joint_lower, env.joint_upper
+    codec = gym.make("throw_env:BasketThrow-v0").unwrapped.codec
+    fits = fit_examples(joint_library_05, codec.knots)
+    lo, hi = codec.joint_lower, codec.joint_upper
     assert np.all(fits.coefficients >= lo + 0.1) and np.all(fits.coefficients <= hi - 0.1)
-    assert env.duration_range[0] + 0.1 < joint_library_05.durations.min()
-    assert joint_library_05.durations.max() < env.duration_range[1] - 0.1
-    assert env.release_phase_range[0] + 0.1 < joint_library_05.release_phases.min()
-    assert joint_library_05.release_phases.max() < env.release_phase_range[1] - 0.1
+    assert codec.duration_range[0] + 0.1 < joint_library_05.durations.min()
+    assert joint_library_05.durations.max() < codec.duration_range[1] - 0.1
+    assert codec.release_phase_range[0] + 0.1 < joint_library_05.release_phases.min()
+    assert joint_library_05.release_phases.max() < codec.release_phase_range[1] - 0.1
 
 
 def test_every_example_lands_in_its_own_basket(joint_library_05) -> None:
@@ -103,9 +104,9 @@ def test_every_example_lands_in_its_own_basket(joint_library_05) -> None:
 
 
 @pytest.mark.slow
-def test_fine_grid_examples_land(arm) -> None:
+def test_fine_grid_examples_land(libraries) -> None:
     """All 153 examples of the 0.25 m grid, on their own selected knots."""
-    lib = demos.make_library(grid=0.25, space="joint")
+    lib = libraries.paper(0.25, "joint")
     knots = select_common_knots(lib)
     fits = fit_examples(lib, knots)
     res = evaluate_movements(
@@ -116,3 +117,21 @@ def test_fine_grid_examples_land(arm) -> None:
         f"max {100 * res.error_m.max():.3f} cm"
     )
     assert np.all(res.is_success)
+
+
+def test_joint_conversion_reports_each_example(libraries) -> None:
+    """The diagnostics: one entry per example, the worst of them in the library's meta."""
+    cart = libraries.paper(1.0, "cartesian")
+    lib, diag = demos.joint_conversion(cart)
+    for values in diag.max_residual, diag.min_limit_margin, diag.max_velocity_error:
+        assert values.shape == (cart.n_examples,)
+    assert np.all(diag.max_residual < demos.JOINT_IK_TOL)
+    assert np.all(diag.min_limit_margin > 0.1)
+    assert np.all(diag.max_velocity_error < 1e-9)  # the task-space part is exact
+    assert lib.meta["ik"]["max_residual_m"] == diag.max_residual.max()
+    assert lib.meta["ik"]["min_limit_margin_rad"] == diag.min_limit_margin.min()
+
+
+def test_joint_library_needs_a_cartesian_library(joint_library_05) -> None:
+    with pytest.raises(ValueError, match="Cartesian"):
+        demos.joint_library(joint_library_05)

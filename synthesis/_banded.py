@@ -5,8 +5,8 @@ Gram matrices is banded because B-splines have local support). LAPACK's ``pbsv``
 (through scipy) solves one system per call; synthesizing thousands of goals at
 once needs the same factorization vectorized over the goals, which
 :func:`solveh_banded_batch` does (a banded Cholesky, loops over the N rows and
-the band, numpy over the batch). When numba is installed, :mod:`synthesis.compiled`
-does the same work faster (see :mod:`synthesis.engine`).
+the band, numpy over the batch). When numba is installed, the compiled kernels of
+:mod:`synthesis._compiled` do the same work (see :mod:`synthesis.engine`).
 """
 
 from __future__ import annotations

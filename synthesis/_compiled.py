@@ -2,9 +2,9 @@
 
 Optional: this module needs numba (``pip install "basket-throw[fast]"``); without it
 :mod:`synthesis.lwr` solves the same equations with numpy (:mod:`synthesis.engine`).
-The kernels release the GIL, so the caller runs slices of the goals on threads; each
-goal is computed alone and in a fixed order, so its movement depends neither on the
-other goals of the batch nor on the number of threads.
+The kernels release the GIL, so the caller runs slices of the goals on threads
+(:func:`run_in_slices`); each goal is computed alone and in a fixed order, so its
+movement depends neither on the other goals of the batch nor on the number of threads.
 
 The banded Cholesky is latency-bound when one small system is solved at a time, so
 :func:`solve_lanes` solves ``LANES`` systems side by side, the system index innermost:
@@ -17,11 +17,28 @@ Status codes per goal: 0 solved, 1 no example carries weight, 2 not positive def
 
 from __future__ import annotations
 
+import itertools
+import os
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 from numba import njit
 
 LANES = 32
 SOLVED, EMPTY_SUPPORT, NOT_POSITIVE_DEFINITE = 0, 1, 2
+
+
+def run_in_slices(work: Callable[[int, int], None], total: int, min_slice: int = 512) -> None:
+    """Call ``work(start, stop)`` over [0, total) in slices, on one thread per core."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    workers = max(1, min(cores or 1, total // min_slice))
+    bounds = np.linspace(0, total, workers + 1).astype(int)
+    if workers == 1:
+        work(0, total)
+        return
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        list(pool.map(lambda ends: work(*ends), itertools.pairwise(bounds)))
 
 
 @njit(cache=True, nogil=True)
