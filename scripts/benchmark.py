@@ -28,9 +28,11 @@ from pathlib import Path
 import numpy as np
 import scipy
 
+from synthesis._reference import brute_force_lwr
 from synthesis.engine import compiled_kernels
-from synthesis.lwr import LWRSynthesizer, brute_force_lwr
-from throw_env.demos import PAPER_AREA, make_library
+from synthesis.lwr import LWRSynthesizer
+from throw_env.demos import make_library
+from throw_env.task import PAPER_AREA
 
 
 def machine() -> dict:
@@ -69,7 +71,7 @@ def synthesis_benchmark(repeats: int = 5) -> dict:
     results: dict[str, float] = {}
     goals = PAPER_AREA.test_grid()
     rng = np.random.default_rng(0)
-    singles = rng.uniform([1.2, 0.1], [5.2, 2.1], size=(500, 2))
+    singles = PAPER_AREA.sample(rng, 500)
     for grid in (0.5, 0.25):
         library = make_library(grid=grid)
         k = library.n_examples
@@ -111,8 +113,8 @@ def env_benchmark(n_throws: int = 300) -> dict:
     library = make_library(grid=0.5, space="joint")
     lwr = LWRSynthesizer().fit(library)
     env = gym.make("BasketThrow-v0").unwrapped
-    goals = np.random.default_rng(0).uniform([1.2, 0.1], [5.2, 2.1], size=(n_throws, 2))
-    actions = [env.encode(lwr.synthesize(goal)) for goal in goals]
+    goals = PAPER_AREA.sample(np.random.default_rng(0), n_throws)
+    actions = [env.codec.encode(lwr.synthesize(goal)) for goal in goals]
 
     def run_env() -> None:
         for goal, action in zip(goals, actions, strict=True):

@@ -51,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
         height=args.height,
     )
     obs, _ = env.reset(options={"basket": args.basket})
-    *_, info = env.step(env.unwrapped.encode(synth.synthesize(obs)))
+    *_, info = env.step(env.unwrapped.codec.encode(synth.synthesize(obs)))
     frames = env.render()
     env.close()
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -21,35 +21,25 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from baselines import plots
-from baselines.reproduce import (
+from baselines.experiments import plots, reports
+from baselines.experiments.methods import METHODS, TUNED_NAME
+from baselines.experiments.tables import (
     GRIDS,
-    METHODS,
     ROBOT_LINE_X,
-    TUNED_KERNEL_SCALE,
-    TUNED_NAME,
-    error_budget_markdown,
+    TABLES,
     error_budget_rows,
-    evaluate_synthesizer,
-    floor_markdown,
+    error_maps,
     floor_rows,
-    physics_errors,
-    robot_line_markdown,
     robot_line_rows,
     table_rows,
-    write_rows,
 )
-from synthesis.knots import select_common_knots
-from synthesis.lwr import LWRSynthesizer
-from throw_env.demos import PAPER_AREA, make_library
+from throw_env.task import PAPER_AREA
 
 
 def robot_line(out: Path) -> list[Path]:
     """The robot-line experiment: table and Fig. 5 (error over the distance)."""
     rows, goals, errors = robot_line_rows()
-    out.mkdir(parents=True, exist_ok=True)
-    md = out / "robot_line.md"
-    md.write_text(robot_line_markdown(rows))
+    md = reports.write_text(out / "robot_line.md", reports.robot_line_markdown(rows))
     figure = plots.line_errors(goals[:, 0], errors, ROBOT_LINE_X, out / "robot_line.png")
     print(md.read_text())
     return [md, figure]
@@ -57,29 +47,20 @@ def robot_line(out: Path) -> list[Path]:
 
 def figures(space: str, out: Path, grid: float = 0.5) -> list[Path]:
     """Figs. 2-4 and 6 for the ``grid`` library of ``space``."""
-    library = make_library(grid=grid, space=space)
-    knots = select_common_knots(library)
-    goals = PAPER_AREA.test_grid()
-    arm = None
-    if space == "joint":
-        from throw_env.arm import Arm
-
-        arm = Arm()
-    paper = LWRSynthesizer("constant", knots=knots).fit(library)
-    tuned = LWRSynthesizer("linear", kernel_scale=TUNED_KERNEL_SCALE, knots=knots).fit(library)
-    panels = [
-        ("LWR (paper, Eq. 6)", evaluate_synthesizer(paper, goals, space, arm).error_m),
-        (TUNED_NAME, evaluate_synthesizer(tuned, goals, space, arm).error_m),
-    ]
-    if space == "joint":
-        physics, _ = physics_errors(paper.synthesize_batch(goals), goals)
-        panels.insert(1, ("LWR (paper, Eq. 6), PHYSICS", physics.error_m))
+    maps = error_maps(space, grid)
     paths = [
-        plots.error_maps(panels, goals, library.goals, out / f"error_map_{space}_{grid}.png"),
-        plots.timing_surface(paper.timing, library, out / f"timing_{space}_{grid}.png"),
+        plots.error_maps(
+            maps.panels, maps.goals, maps.library.goals, out / f"error_map_{space}_{grid}.png"
+        ),
+        plots.timing_surface(maps.paper.timing, maps.library, out / f"timing_{space}_{grid}.png"),
     ]
     if space == "cartesian":
-        paths.append(plots.speed_profiles(library, paper, 1.1, out / f"speed_profiles_{grid}.png"))
+        middle = sum(PAPER_AREA.bounds("z")) / 2  # the examples' middle row of baskets (m)
+        paths.append(
+            plots.speed_profiles(
+                maps.library, maps.paper, middle, out / f"speed_profiles_{grid}.png"
+            )
+        )
     return paths
 
 
@@ -119,9 +100,7 @@ def main(argv: list[str] | None = None) -> int:
         print("wrote:", *[str(p) for p in written], sep="\n  ")
         return 0
     if args.floor:
-        args.out.mkdir(parents=True, exist_ok=True)
-        path = args.out / "floor.md"
-        path.write_text(floor_markdown(floor_rows()))
+        path = reports.write_text(args.out / "floor.md", reports.floor_markdown(floor_rows()))
         print(path.read_text())
         print("wrote:", path)
         return 0
@@ -129,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
     if physics is None:
         physics = [METHODS[0].name, TUNED_NAME] if args.space == "joint" else []
 
-    bar = tqdm(total=len(args.grids) * 2 * len(METHODS), desc="cells", unit="cell")
+    bar = tqdm(total=len(args.grids) * len(TABLES) * len(METHODS), desc="cells", unit="cell")
 
     def progress(label: str) -> None:
         bar.set_postfix_str(label[-60:])
@@ -137,10 +116,12 @@ def main(argv: list[str] | None = None) -> int:
 
     rows = table_rows(args.space, grids=args.grids, progress=progress, physics=physics)
     bar.close()
-    written = list(write_rows(rows, args.out, f"tables_{args.space}"))
+    written = list(reports.write_rows(rows, args.out, f"tables_{args.space}"))
     if args.space == "cartesian":
-        budget = args.out / "error_budget.md"
-        budget.write_text(error_budget_markdown(error_budget_rows(args.grids)))
+        budget = reports.write_text(
+            args.out / "error_budget.md",
+            reports.error_budget_markdown(error_budget_rows(args.grids)),
+        )
         print(budget.read_text())
         written.append(budget)
     if not args.no_figures:

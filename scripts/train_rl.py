@@ -8,7 +8,10 @@
 Hyperparameters come from ``baselines/hyperparams/<algo>.yml`` (RL Zoo format). One
 timestep is one env throw. Writes under ``--out``: final_model.zip, best_model.zip,
 evaluations.npz, curve.csv (mean/median error (cm) and success rate on the fixed
-evaluation baskets vs env throws), checkpoints/, tb/, monitor/, train_meta.json.
+evaluation baskets vs env throws), checkpoints/, tb/, monitor/, and train_meta.json (the
+run's agent record: codec, action box, hyperparameters, run facts), so that any model of the
+run loads with ``baselines.rl.agent.load``. ``baselines.rl.agent.export_agent`` copies one
+into an agents folder with its record.
 """
 
 from __future__ import annotations
@@ -22,12 +25,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
 def main(argv: list[str] | None = None) -> int:
-    from baselines.sb3 import ALGOS, N_EVAL_BASKETS, coarse_knots, train, write_curve
+    from baselines.rl.curves import write_curve
+    from baselines.rl.hyperparams import ALGOS
+    from baselines.rl.train import N_EVAL_BASKETS, coarse_knots, train
 
     p = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    p.add_argument("--algo", choices=ALGOS, default="ppo")
+    p.add_argument("--algo", choices=list(ALGOS), default="ppo")
     p.add_argument(
         "--timesteps",
         type=int,
@@ -62,6 +67,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--dummy", action="store_true", help="DummyVecEnv instead of SubprocVecEnv")
     p.add_argument("--verbose", type=int, default=0)
     p.add_argument(
+        "--torch-threads",
+        type=int,
+        default=1,
+        help="torch threads of the learner process (default 1: the envs get the cores; "
+        "runs are bitwise reproducible only at a fixed count)",
+    )
+    p.add_argument(
         "--interior-knots",
         type=int,
         default=None,
@@ -90,6 +102,7 @@ def main(argv: list[str] | None = None) -> int:
         verbose=args.verbose,
         command=command,
         knots=None if args.interior_knots is None else coarse_knots(args.interior_knots),
+        torch_threads=args.torch_threads,
     )
     curve = write_curve(result.evaluations_path, args.out / "curve.csv")
     last = curve[-1] if curve else None

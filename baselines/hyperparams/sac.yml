@@ -4,7 +4,7 @@ BasketThrow-v0:
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
   env_wrapper:
-    - baselines.sb3.LibraryBox:
+    - baselines.rl.wrappers.LibraryBox:
         margin: 0.1
         min_half_width: 0.002
   learning_rate: !!float 3e-4

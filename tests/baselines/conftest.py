@@ -7,9 +7,9 @@ TINY_PPO = {"n_steps": 64, "batch_size": 64, "n_epochs": 1}
 
 def train_tiny_ppo(out: Path, **kwargs):
     """A 128-throw PPO run in one process (seconds): enough to save, load and act."""
-    from baselines import sb3
+    from baselines.rl.train import train
 
-    return sb3.train(
+    return train(
         "ppo",
         128,
         seed=0,

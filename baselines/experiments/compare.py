@@ -1,0 +1,356 @@
+"""Compare the synthesizers (fitted on 45 examples) with RL agents, all in physics.
+
+Every policy maps the same baskets to actions of an env's own action space; the actions
+are decoded by that action space's codec (``codec.decode_batch``: the env's,
+``env.unwrapped.codec``, or an agent's own, ``agent.codec``) and executed by
+:func:`throw_env.batch.evaluate_movements`, which runs exactly what ``env.step`` runs
+(same controller, flight, error clip and success). So: same goals, same env, same judge.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import throw_env  # noqa: F401  (registers BasketThrow-v0)
+from baselines.experiments.judge import physics_errors
+from baselines.experiments.methods import METHODS, TUNED_NAME, interior_knots, method_named
+from baselines.policies import SynthesisPolicy
+from throw_env.codec import SplineActionCodec
+from throw_env.task import PAPER_AREA
+
+__all__ = [
+    "COMPARE_GRID",
+    "COMPARE_SEED",
+    "CSV_FIELDS",
+    "PolicyResult",
+    "agent_name",
+    "answer_line",
+    "comparison_goals",
+    "evaluate_policy_physics",
+    "load_agents",
+    "run_comparison",
+    "seconds_per_decision",
+    "synthesizers",
+]
+
+COMPARE_SEED = 2007
+"""Seed of the comparison's random baskets (the agents' training evaluation uses another)."""
+COMPARE_GRID = 0.5
+"""Training-grid side (m) of the synthesizers' joint-space library: 45 examples."""
+CSV_FIELDS = (
+    "policy",
+    "mean_error_cm",
+    "median_error_cm",
+    "max_error_cm",
+    "success_rate",
+    "learned_from",
+    "n_examples",
+    "n_env_throws",
+    "fit_or_train_time_s",
+    "s_per_decision",
+    "n_goals",
+    "prior_knowledge",
+    "notes",
+)
+"""Columns of :meth:`PolicyResult.row`: errors in cm, times in s, success as a fraction."""
+_SYNTHESIZERS = (
+    ("LWR (paper, Eq. 6, constant)", METHODS[0].name),
+    (TUNED_NAME, TUNED_NAME),
+    ("Eq. 5 coefficient interpolation", "Eq. 5 coefficient interpolation"),
+    ("nearest example", "nearest example"),
+)
+"""(row label, the method of :data:`~baselines.experiments.tables.METHODS` it is)."""
+
+
+@dataclass
+class PolicyResult:
+    """One policy's row of the comparison (errors in m per goal, summary in cm)."""
+
+    policy: str
+    errors_m: np.ndarray
+    success: np.ndarray
+    learned_from: str
+    n_examples: int | None
+    n_env_throws: int | None
+    fit_or_train_time_s: float
+    s_per_decision: float
+    prior_knowledge: str = ""
+    notes: str = ""
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def row(self) -> dict[str, Any]:
+        """The CSV row (:data:`CSV_FIELDS`)."""
+        e = self.errors_m * 100.0
+        return {
+            "policy": self.policy,
+            "mean_error_cm": float(e.mean()),
+            "median_error_cm": float(np.median(e)),
+            "max_error_cm": float(e.max()),
+            "success_rate": float(self.success.mean()),
+            "learned_from": self.learned_from,
+            "n_examples": self.n_examples,
+            "n_env_throws": self.n_env_throws,
+            "fit_or_train_time_s": float(self.fit_or_train_time_s),
+            "s_per_decision": float(self.s_per_decision),
+            "n_goals": len(e),
+            "prior_knowledge": self.prior_knowledge,
+            "notes": self.notes,
+        }
+
+
+def comparison_goals(
+    n_goals: int = 2000, grid: bool = False, seed: int = COMPARE_SEED
+) -> np.ndarray:
+    """Baskets (Q, 2) (x, z) (m): the paper's 13041-goal test grid if ``grid``, else
+    ``n_goals`` drawn uniformly over the paper's area from ``seed``."""
+    if grid:
+        return PAPER_AREA.test_grid()
+    if int(n_goals) < 1:
+        raise ValueError(f"n_goals must be a positive integer, got {n_goals}")
+    return PAPER_AREA.sample(np.random.default_rng(seed), int(n_goals))
+
+
+def synthesizers(knots: np.ndarray) -> list[tuple[str, Callable[[], Any]]]:
+    """(row label, factory) of the compared synthesizers, all on ``knots`` (the env's)."""
+    methods = [(label, method_named(name)) for label, name in _SYNTHESIZERS]
+    return [(label, partial(method.make, True, knots)) for label, method in methods]
+
+
+def seconds_per_decision(policy: Any, goals: np.ndarray, repeats: int = 50) -> float:
+    """Mean wall time (s) of one ``predict`` on a single observation."""
+    obs = np.asarray(goals[: max(1, min(repeats, len(goals)))], dtype=np.float32)
+    policy.predict(obs[0], deterministic=True)  # warm-up
+    t = time.perf_counter()
+    for o in obs:
+        policy.predict(o, deterministic=True)
+    return (time.perf_counter() - t) / len(obs)
+
+
+def evaluate_policy_physics(
+    policy: Any,
+    codec: SplineActionCodec,
+    goals: np.ndarray,
+    layout: str = "paper",
+    n_workers: int = 2,
+    chunk: int = 1024,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Errors (Q,) (m) and success flags (Q,) of ``policy`` on baskets (Q, 2) (m).
+
+    The policy's batched actions (``predict(observations (B, 2))``, ``chunk`` at a time)
+    are decoded by ``codec`` (the action space the policy acts on) and executed in the
+    ``layout`` by :func:`throw_env.batch.evaluate_movements` (what ``env.step`` runs).
+    """
+    goals = np.asarray(goals, dtype=np.float64)
+    actions = np.concatenate(
+        [
+            np.asarray(
+                policy.predict(goals[s : s + chunk].astype(np.float32), deterministic=True)[0]
+            ).reshape(-1, codec.size)
+            for s in range(0, len(goals), chunk)
+        ]
+    )
+    errors = physics_errors(codec.decode_batch(actions), goals, layout, n_workers)
+    return errors.error_m, errors.is_success
+
+
+def _same_knots(a: SplineActionCodec, b: SplineActionCodec) -> bool:
+    return a.knots.shape == b.knots.shape and bool(
+        np.allclose(a.knots, b.knots, rtol=0.0, atol=1e-12)
+    )
+
+
+def _agent_result(
+    name: str,
+    agent: Any,
+    env_codec: SplineActionCodec,
+    goals: np.ndarray,
+    layout: str,
+    n_workers: int,
+) -> PolicyResult:
+    """An agent's row: its actions decoded by its own codec (``agent.codec``)."""
+    meta = agent.metadata
+    errors, success = evaluate_policy_physics(agent, agent.codec, goals, layout, n_workers)
+    prior = (
+        "action box narrowed to the 45 examples' coefficient range (LibraryBox)"
+        if meta.get("narrow")
+        else "none (raw action box)"
+    )
+    if not _same_knots(agent.codec, env_codec):
+        prior += (
+            f"; its {interior_knots(agent.codec.knots)} interior knots "
+            f"({agent.codec.size} action dims) selected from the examples"
+        )
+    wall = meta.get("wall_time_s_total")
+    wall = meta.get("wall_time_s_this_run") if wall is None else wall
+    wall = float("nan") if wall is None else float(wall)
+    throws = int(meta.get("total_timesteps") or 0) or None
+    best_at = meta.get("best_model_timesteps")
+    notes = (
+        f"{meta.get('algo', '?').upper()}, seed {meta.get('seed', '?')}, "
+        f"{throws or 0:,} training throws in {wall:.0f} s, best evaluated "
+        f"model"
+        + (f" (saved after {best_at:,} throws)" if best_at else "")
+        + f"; made by `{meta.get('command') or '?'}`"
+    )
+    return PolicyResult(
+        name,
+        errors,
+        success,
+        f"{throws or 0:,} env throws",
+        None,
+        throws,
+        wall,
+        seconds_per_decision(agent, goals),
+        prior_knowledge=prior,
+        notes=notes,
+        extra={"best_model_timesteps": best_at},
+    )
+
+
+def agent_name(agent: Any, label: str) -> str:
+    """Row label of an agent: algorithm, action size and where it comes from."""
+    algo = agent.metadata.get("algo", "rl").upper()
+    return f"{algo} agent, {agent.codec.size} action dims ({label})"
+
+
+def load_agents(
+    agent: str | Path | None = None, extras: Sequence[str | Path] = ()
+) -> tuple[list[tuple[str, Any]], dict[str, list[dict[str, float]]]]:
+    """The agents to compare, (row label, :class:`baselines.rl.agent.ThrowAgent`), the main
+    one first, and each one's training curve by label.
+
+    Args:
+        agent: the main agent's path; None: the package's default agent, followed by the
+            package's other shipped agents unless ``extras`` are given.
+        extras: further agents' paths, labelled by their file (or run folder) name.
+    """
+    from baselines.rl.agent import load, shipped_agent_paths
+
+    if agent is None:
+        main = [(None, "shipped")]
+        others = [(Path(p), "shipped") for p in shipped_agent_paths()[1:]] if not extras else []
+    else:
+        main = [(Path(agent), Path(agent).stem)]
+        others = []
+    for p in map(Path, extras):
+        others.append((p, p.parent.name if p.stem in ("best_model", "final_model") else p.stem))
+    agents, curves = [], {}
+    for path, label in main + others:
+        loaded = load(path)
+        name = agent_name(loaded, label)
+        agents.append((name, loaded))
+        curves[name] = list(loaded.metadata.get("curve") or [])
+    return agents, curves
+
+
+def run_comparison(
+    goals: np.ndarray,
+    agents: Sequence[tuple[str, Any]],
+    n_workers: int = 2,
+    progress: Callable[[str], None] | None = None,
+) -> list[PolicyResult]:
+    """Fit the synthesizers on the 45-example joint-space library and evaluate them and the
+    ``agents`` ((row label, :class:`baselines.rl.agent.ThrowAgent`)) on baskets ``goals``
+    (Q, 2) (m) of ``BasketThrow-v0``; ``progress`` is called with a line before each
+    policy."""
+    say = progress or (lambda s: None)
+    env = gym.make("BasketThrow-v0")
+    try:
+        return _run(goals, agents, env, n_workers, say)
+    finally:
+        env.close()
+
+
+def _run(
+    goals: np.ndarray,
+    agents: Sequence[tuple[str, Any]],
+    env: gym.Env,
+    n_workers: int,
+    say: Callable[[str], None],
+) -> list[PolicyResult]:
+    from throw_env.demos import make_library
+
+    codec, layout = env.unwrapped.codec, env.unwrapped.layout
+    say("building the 45-example joint-space library")
+    library = make_library(COMPARE_GRID, space="joint")
+    results = []
+    for name, factory in synthesizers(codec.knots):
+        say(f"fitting and evaluating {name}")
+        t = time.perf_counter()
+        synth = factory().fit(library)
+        fit_time = time.perf_counter() - t
+        policy = SynthesisPolicy(synth, env)
+        errors, success = evaluate_policy_physics(policy, codec, goals, layout, n_workers)
+        results.append(
+            PolicyResult(
+                name,
+                errors,
+                success,
+                f"{len(library.goals)} examples",
+                len(library.goals),
+                None,
+                fit_time,
+                seconds_per_decision(policy, goals),
+                notes=(
+                    f"{policy.n_clipped} actions clipped to the box" if policy.n_clipped else ""
+                ),
+            )
+        )
+    for name, agent in agents:
+        say(f"evaluating {name}")
+        results.append(_agent_result(name, agent, codec, goals, layout, n_workers))
+    return results
+
+
+def answer_line(
+    results: Sequence[PolicyResult],
+    curve: Sequence[dict[str, float]] | None,
+    agent_name: str | None,
+) -> str:
+    """One line: how many throws the agent needs to match 45 examples, and does it ever.
+
+    ``curve``: the agent's training evaluations (rows with ``timesteps`` and
+    ``mean_error_cm``), or None.
+    """
+    synth = [r for r in results if r.n_examples]
+    agent = next((r for r in results if r.policy == agent_name), None)
+    if not synth or agent is None:
+        return "No agent evaluated: nothing to compare the 45 examples with."
+    paper = synth[0]
+    target = paper.errors_m.mean() * 100
+    a_mean = agent.errors_m.mean() * 100
+    throws = agent.n_env_throws
+    matched = None
+    if curve:
+        matched = next((c["timesteps"] for c in curve if c["mean_error_cm"] <= target), None)
+    if a_mean <= target:
+        when = (
+            f"its training evaluation first reached that level after {matched:,} throws"
+            if matched
+            else ""
+        )
+        return (
+            f"Yes: the agent ({throws:,} env throws) matches {paper.n_examples} examples "
+            f"of {paper.policy} ({a_mean:.2f} vs {target:.2f} cm mean error){'; ' + when}."
+        )
+    best = min(curve, key=lambda c: c["mean_error_cm"]) if curve else None
+    tail = (
+        f" (its best training evaluation: {best['mean_error_cm']:.1f} cm at "
+        f"{best['timesteps']:,} throws)"
+        if best
+        else ""
+    )
+    ratio = a_mean / target if target > 0 else float("inf")
+    return (
+        f"No: after {throws:,} env throws the agent still misses by {a_mean:.1f} cm on "
+        f"average{tail}, {ratio:.1f}x the {target:.2f} cm that {paper.policy} gets from "
+        f"{paper.n_examples} examples: it does not match them within this budget."
+    )

@@ -1,0 +1,98 @@
+"""The synthesizers the experiments compare: the paper's LWR and its variants, Eq. 5
+coefficient interpolation and the nearest example, each a named :class:`Method`."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from baselines.interpolation import CoefficientInterpolator, NearestExample
+from synthesis.bspline import DEGREE
+from synthesis.library import MovementLibrary
+from synthesis.lwr import LWRSynthesizer
+from synthesis.timing import TimingModel
+from throw_env.demos import release_at_samples
+
+__all__ = [
+    "METHODS",
+    "SAMPLED_RELEASE_NAME",
+    "TUNED_KERNEL_SCALE",
+    "TUNED_NAME",
+    "Method",
+    "interior_knots",
+    "method_named",
+]
+
+TUNED_KERNEL_SCALE = 1.3
+"""Kernel scale of the tuned locally linear LWR (Eq. 8's factor; the paper's is 2)."""
+TUNED_NAME = f"LWR locally linear, kernel {TUNED_KERNEL_SCALE}"
+SAMPLED_RELEASE_NAME = "LWR (paper), examples' release at the nearest 500 Hz sample"
+
+
+@dataclass(frozen=True)
+class Method:
+    """A synthesizer configuration in the tables.
+
+    Attributes:
+        name: the row label.
+        make: builds the synthesizer from (velocities, knots).
+        paper: True for the paper's own method (its numbers are printed beside).
+        uses_velocities: False when the velocity flag makes no difference.
+        prepare: applied to the library before fitting (e.g. ``release_at_samples``).
+    """
+
+    name: str
+    make: Callable[[bool, np.ndarray], Any]
+    paper: bool = False
+    uses_velocities: bool = True
+    prepare: Callable[[MovementLibrary], MovementLibrary] | None = None
+
+    def fitted(self, velocities: bool, knots: np.ndarray, library: MovementLibrary) -> Any:
+        """The synthesizer made with (velocities, knots), fitted on the (prepared) library."""
+        return self.make(velocities, knots).fit(self.prepare(library) if self.prepare else library)
+
+
+METHODS = (
+    Method("LWR (paper, Eq. 6)", lambda v, k: LWRSynthesizer("constant", v, knots=k), paper=True),
+    Method(
+        SAMPLED_RELEASE_NAME,
+        lambda v, k: LWRSynthesizer("constant", v, knots=k),
+        paper=True,
+        prepare=release_at_samples,
+    ),
+    Method(
+        "LWR (paper) with a fixed 1 m timing basis",
+        lambda v, k: LWRSynthesizer("constant", v, knots=k, timing=TimingModel(knot_spacing=1.0)),
+    ),
+    Method("LWR locally linear", lambda v, k: LWRSynthesizer("linear", v, knots=k)),
+    Method(
+        TUNED_NAME,
+        lambda v, k: LWRSynthesizer("linear", v, kernel_scale=TUNED_KERNEL_SCALE, knots=k),
+    ),
+    Method(
+        "Eq. 5 coefficient interpolation",
+        lambda v, k: CoefficientInterpolator(knots=k),
+        uses_velocities=False,
+    ),
+    Method("nearest example", lambda v, k: NearestExample(knots=k), uses_velocities=False),
+)
+
+
+def method_named(name: str) -> Method:
+    """The method of :data:`METHODS` labelled ``name``.
+
+    Raises:
+        ValueError: if no method has that label.
+    """
+    for method in METHODS:
+        if method.name == name:
+            return method
+    raise ValueError(f"no method named {name!r}; the methods are {[m.name for m in METHODS]}")
+
+
+def interior_knots(knots: np.ndarray) -> int:
+    """Number of interior knots of a clamped quintic knot vector."""
+    return len(knots) - 2 * (DEGREE + 1)

@@ -1,0 +1,261 @@
+"""Every figure of the experiments: the paper's Figs. 2-6 and the comparison's error maps
+and learning curves. Needs the ``plots`` extra (matplotlib, drawn off-screen)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from synthesis.library import MovementLibrary
+from throw_env.task import PAPER_AREA, SUCCESS_RADIUS, Area
+
+__all__ = [
+    "comparison_error_maps",
+    "error_maps",
+    "learning_curves",
+    "line_errors",
+    "speed_profiles",
+    "timing_surface",
+]
+
+_AXIS_WORDS = {"x": "distance", "y": "sideways offset", "z": "height"}
+"""How an area's axis is named on a figure: ``basket <word> <axis> (m)``."""
+_TIMING_GRID = 0.05
+"""Spacing (m) of the goals on which the timing surface is drawn."""
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _axis_label(area: Area, i: int) -> str:
+    name = area.axes[i]
+    word = _AXIS_WORDS.get(name)
+    return f"basket {word} {name} (m)" if word else f"basket {name} (m)"
+
+
+def _save(fig: Any, path: Path, dpi: int) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    _pyplot().close(fig)
+    return Path(path)
+
+
+def error_maps(
+    panels: Sequence[tuple[str, np.ndarray]],
+    goals: np.ndarray,
+    example_goals: np.ndarray,
+    path: Path,
+    area: Area = PAPER_AREA,
+    vmax_cm: float | None = None,
+    grid: bool = True,
+    ncols: int = 3,
+) -> Path:
+    """Fig. 3: throw error (cm) over the area, one panel per (title, errors (Q,) in m).
+
+    Args:
+        panels: (title, errors (Q,) (m)) per panel, at most ``ncols`` per row.
+        goals: (Q, 2) the baskets (m); with ``grid``, the area's first-axis-major grid
+            (as :meth:`throw_env.task.Area.grid`), drawn as an image; otherwise scattered
+            baskets, drawn as dots.
+        example_goals: (K, 2) the examples' baskets (m), drawn as white dots.
+        path: the PNG written.
+        area: the goal area (its extent and axis names).
+        vmax_cm: top of the shared colour scale (cm); default the 99.5th percentile of
+            all panels' errors.
+    """
+    plt = _pyplot()
+    goals = np.asarray(goals, dtype=float)
+    vmax = vmax_cm or max(float(np.percentile(e * 100, 99.5)) for _, e in panels)
+    ncols = min(ncols, len(panels))
+    nrows = -(-len(panels) // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 2.9 * nrows), squeeze=False)
+    for ax in axes.ravel()[len(panels) :]:
+        ax.set_visible(False)
+    n_0, n_1 = len(np.unique(goals[:, 0])), len(np.unique(goals[:, 1]))
+    style = {"vmin": 0, "vmax": vmax, "cmap": "viridis"}
+    for ax, (title, errors) in zip(axes.ravel(), panels, strict=False):
+        if grid:
+            image = ax.imshow(
+                (errors * 100).reshape(n_0, n_1).T, origin="lower", extent=area.extent, **style
+            )
+        else:
+            image = ax.scatter(goals[:, 0], goals[:, 1], c=errors * 100, s=6, linewidths=0, **style)
+        ax.plot(
+            example_goals[:, 0], example_goals[:, 1], "w.", ms=5, mec="k", mew=0.4, clip_on=False
+        )
+        ax.set_xlim(*area.bounds(area.axes[0]))
+        ax.set_ylim(*area.bounds(area.axes[1]))
+        ax.set_aspect("equal")
+        ax.set_title(
+            f"{title}\nmean {errors.mean() * 100:.2f} cm, max {errors.max() * 100:.2f} cm",
+            fontsize=8,
+        )
+        ax.set_xlabel(_axis_label(area, 0))
+        ax.set_ylabel(_axis_label(area, 1))
+        fig.colorbar(image, ax=ax, label="error (cm)", shrink=0.8, extend="max")
+    return _save(fig, path, 120)
+
+
+def comparison_error_maps(
+    results: Sequence[Any],
+    goals: np.ndarray,
+    example_goals: np.ndarray,
+    path: Path,
+    grid: bool,
+    area: Area = PAPER_AREA,
+) -> Path:
+    """:func:`error_maps` of the comparison: one panel per policy
+    (:class:`~baselines.experiments.compare.PolicyResult`), the colour scale shared and set
+    by the synthesizers' 99th percentile (the agents' larger errors saturate it)."""
+    synth = [r for r in results if r.n_examples] or list(results)
+    vmax = max(float(np.percentile(r.errors_m * 100, 99)) for r in synth)
+    panels = [(r.policy, r.errors_m) for r in results]
+    return error_maps(panels, goals, example_goals, path, area, vmax_cm=vmax, grid=grid)
+
+
+def learning_curves(
+    curves: Mapping[str, Sequence[Mapping[str, float]]], results: Sequence[Any], path: Path
+) -> Path:
+    """Each agent's mean error (cm) on its fixed training-evaluation baskets vs env throws
+    (``curves``: agent name -> rows with ``timesteps`` and ``mean_error_cm``), a star at its
+    evaluated model's error on the comparison goals, the synthesizers' mean errors there
+    as lines (``results``: :class:`~baselines.experiments.compare.PolicyResult`) and the
+    task's success threshold."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.0, 4.2))
+    for (name, curve), color in zip(curves.items(), ["k", "C6", "C7", "C8"], strict=False):
+        if curve:
+            ax.plot(
+                [c["timesteps"] for c in curve],
+                [c["mean_error_cm"] for c in curve],
+                ".-",
+                color=color,
+                ms=3,
+                lw=1,
+                label=f"{name}: training evaluation",
+            )
+        agent = next((r for r in results if r.policy == name), None)
+        if agent is not None and agent.n_env_throws:
+            at = agent.extra.get("best_model_timesteps") or agent.n_env_throws
+            ax.plot([at], [agent.errors_m.mean() * 100], "*", color=color, mec="r", ms=12)
+    ax.plot([], [], "k*", mec="r", ms=10, label="evaluated (best) model, comparison goals")
+    colors = ["C0", "C1", "C2", "C3", "C4"]
+    for c, r in zip(colors, [r for r in results if r.n_examples], strict=False):
+        ax.axhline(
+            r.errors_m.mean() * 100,
+            color=c,
+            ls="--",
+            lw=1.2,
+            label=f"{r.policy} ({r.n_examples} examples)",
+        )
+    ax.set_yscale("log")
+    ax.set_xlim(left=0)
+    ax.set_title(
+        "Learning curve (training evaluation: its fixed baskets; lines: the comparison goals)",
+        fontsize=9,
+    )
+    ax.set_xlabel("env throws")
+    ax.set_ylabel("mean error (cm)")
+    threshold = SUCCESS_RADIUS * 100
+    ax.axhline(
+        threshold, color="0.3", ls=":", lw=1, label=f"success threshold ({threshold:.1f} cm)"
+    )
+    ax.legend(fontsize=7, loc="upper right")
+    ax.grid(alpha=0.3, which="both")
+    return _save(fig, path, 120)
+
+
+def timing_surface(
+    timing: Any, library: MovementLibrary, path: Path, area: Area = PAPER_AREA
+) -> Path:
+    """Fig. 4/7: the fitted release time T(q) s_r(q) (s) over the goals, examples as dots
+    (``timing``: a fitted :class:`synthesis.timing.TimingModel`)."""
+    plt = _pyplot()
+    goals = area.grid(_TIMING_GRID)
+    shape = area.grid_shape(_TIMING_GRID)
+    duration, phase = timing.predict(goals)
+    release = (duration * phase).reshape(shape)
+    fig = plt.figure(figsize=(6.0, 4.2))
+    ax = fig.add_subplot(projection="3d")
+    ax.plot_surface(
+        goals[:, 0].reshape(shape),
+        goals[:, 1].reshape(shape),
+        release,
+        cmap="coolwarm",
+        alpha=0.8,
+        linewidth=0,
+    )
+    ax.scatter(
+        library.goals[:, 0],
+        library.goals[:, 1],
+        library.durations * library.release_phases,
+        color="r",
+        s=8,
+        label="examples' release times",
+    )
+    ax.set_xlabel(_axis_label(area, 0))
+    ax.set_ylabel(_axis_label(area, 1))
+    ax.set_zlabel("release time (s)")
+    ax.legend(loc="upper left", fontsize=8)
+    return _save(fig, path, 120)
+
+
+def speed_profiles(
+    library: MovementLibrary, synthesizer: Any, height: float, path: Path, step: float = 0.25
+) -> Path:
+    """Figs. 2 and 6: Cartesian speed profiles (m/s) of the examples at one basket
+    ``height`` (m) and of movements synthesized for baskets every ``step`` m in between
+    (Cartesian library, fitted ``synthesizer``)."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.4), sharey=True)
+    on_row = np.flatnonzero(np.isclose(library.goals[:, 1], height))
+    cmap = plt.get_cmap("viridis")
+    x_lo, x_hi = library.goals[on_row, 0].min(), library.goals[on_row, 0].max()
+    for i in on_row:
+        speed = np.linalg.norm(library.sample_velocities(i), axis=1)
+        colour = cmap((library.goals[i, 0] - x_lo) / (x_hi - x_lo))
+        axes[0].plot(library.times[i] * 1000, speed, color=colour)
+    for x in np.arange(x_lo, x_hi + 1e-9, step):
+        movement = synthesizer.synthesize(np.array([x, height]))
+        t = np.linspace(0.0, movement.duration, 400)
+        speed = np.linalg.norm(movement.velocity(t), axis=1)
+        axes[1].plot(t * 1000, speed, color=cmap((x - x_lo) / (x_hi - x_lo)))
+        axes[1].plot(
+            movement.release_time * 1000, np.linalg.norm(movement.release_state()[1]), "k.", ms=4
+        )
+    axes[0].set_title(f"examples, basket height {height} m")
+    axes[1].set_title(f"synthesized, baskets every {step} m")
+    for ax in axes:
+        ax.set_xlabel("time (ms)")
+    axes[0].set_ylabel("ball speed (m/s)")
+    return _save(fig, path, 120)
+
+
+def line_errors(
+    distances: np.ndarray,
+    errors: Mapping[str, np.ndarray],
+    examples: Sequence[float],
+    path: Path,
+) -> Path:
+    """Fig. 5: error (cm) of throws along a line at basket x ``distances`` (m), one curve
+    per method (errors in m); the examples' x (m) marked."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.0, 3.4))
+    for name, e in errors.items():
+        ax.plot(distances, e * 100, ".-", label=name, ms=4)
+    for x in examples:
+        ax.axvline(x, color="0.8", lw=0.8, zorder=0)
+    ax.set_xlabel(_axis_label(PAPER_AREA, 0))
+    ax.set_ylabel("error in physics (cm)")
+    ax.set_ylim(bottom=0)
+    ax.legend(fontsize=7)
+    return _save(fig, path, 120)

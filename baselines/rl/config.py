@@ -1,0 +1,162 @@
+"""A training run's settings: :func:`resolve_config` turns :func:`~baselines.rl.train.train`'s
+arguments and the YAML file into one :class:`TrainConfig`; the fixed evaluation baskets
+(:func:`eval_baskets`) and the smaller action spaces (:func:`coarse_knots`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from baselines.rl.hyperparams import (
+    algo_class,
+    check_algo,
+    library_box_kwargs,
+    load_hyperparams,
+)
+from baselines.rl.wrappers import (
+    DEFAULT_GRID,
+    DEFAULT_MARGIN,
+    DEFAULT_MIN_HALF_WIDTH,
+    ENV_ID,
+    library_box,
+)
+from throw_env.codec import ActionBox, SplineActionCodec
+from throw_env.task import PAPER_AREA
+
+__all__ = [
+    "EVAL_SEED",
+    "N_EVAL_BASKETS",
+    "TrainConfig",
+    "coarse_knots",
+    "eval_baskets",
+    "resolve_config",
+]
+
+N_EVAL_BASKETS = 200
+"""Number of fixed evaluation baskets during training."""
+EVAL_SEED = 12345
+"""Seed of the fixed evaluation baskets (not the comparison's goals)."""
+
+
+def eval_baskets(n: int = N_EVAL_BASKETS, seed: int = EVAL_SEED) -> np.ndarray:
+    """(n, 2) baskets (x, z) (m) drawn uniformly over the paper's area from ``seed``."""
+    return PAPER_AREA.sample(np.random.default_rng(seed), int(n))
+
+
+def coarse_knots(n_interior: int, grid: float = DEFAULT_GRID) -> np.ndarray:
+    """A knot vector with at most ``n_interior`` interior knots for a smaller action space:
+    the common knots of the ``grid`` (m) joint-space examples, selected with that cap
+    (Section III-A); the action then has 7 (n_interior + 6) + 2 entries."""
+    from synthesis.knots import select_common_knots
+    from throw_env.demos import make_library
+
+    if int(n_interior) < 0:
+        raise ValueError(f"n_interior must be a non-negative integer, got {n_interior}")
+    return select_common_knots(make_library(grid, space="joint"), max_knots=int(n_interior))
+
+
+# ---------------------------------------------------------------------- config
+@dataclass(frozen=True)
+class TrainConfig:
+    """A training run's settings, resolved from the arguments and the YAML file.
+
+    Attributes:
+        algo: ``"ppo"``, ``"sac"`` or ``"td3"``.
+        total_timesteps: env throws in all.
+        seed: seed of the agent and of the training envs.
+        n_envs: parallel training envs.
+        hyperparams: the YAML file's entry (:func:`load_hyperparams`).
+        overrides: algorithm keyword arguments replacing the YAML file's.
+        env_kwargs: keyword arguments of the env (its knots, if not the default).
+        codec: the action codec of that env.
+        box: the sub-box the agent acts in (``LibraryBox``), or None.
+        box_made_by: the :func:`library_box` arguments the box was made with, or None.
+        eval_freq, checkpoint_freq: env throws between evaluations / checkpoints.
+        n_eval_baskets: number of fixed evaluation baskets.
+        torch_threads: torch's intra-op threads in the learner process.
+    """
+
+    algo: str
+    total_timesteps: int
+    seed: int
+    n_envs: int
+    hyperparams: dict[str, Any]
+    overrides: dict[str, Any]
+    env_kwargs: dict[str, Any]
+    codec: SplineActionCodec
+    box: ActionBox | None
+    box_made_by: dict[str, Any] | None
+    eval_freq: int
+    checkpoint_freq: int
+    n_eval_baskets: int
+    torch_threads: int
+
+    @property
+    def off_policy(self) -> bool:
+        """Whether the algorithm keeps a replay buffer (SAC, TD3)."""
+        from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+
+        return issubclass(algo_class(self.algo), OffPolicyAlgorithm)
+
+
+def _positive(name: str, value: Any) -> int:
+    v = int(value)
+    if v < 1:
+        raise ValueError(f"{name} must be a positive integer, got {value}")
+    return v
+
+
+def resolve_config(
+    algo: str = "ppo",
+    total_timesteps: int | None = None,
+    seed: int = 0,
+    *,
+    n_envs: int | None = None,
+    narrow: bool | None = None,
+    hyperparams: str | Path | None = None,
+    knots: np.ndarray | None = None,
+    eval_freq: int = 10_000,
+    checkpoint_freq: int = 20_000,
+    n_eval_baskets: int = N_EVAL_BASKETS,
+    overrides: dict[str, Any] | None = None,
+    torch_threads: int = 1,
+) -> TrainConfig:
+    """The :class:`TrainConfig` of :func:`train`'s arguments (see there); builds the
+    example library for the ``LibraryBox`` when ``narrow``."""
+    hp = load_hyperparams(algo, hyperparams)
+    box_kwargs = library_box_kwargs(hp)
+    narrow = box_kwargs is not None if narrow is None else bool(narrow)
+    if narrow and box_kwargs is None:
+        box_kwargs = {
+            "grid": DEFAULT_GRID,
+            "margin": DEFAULT_MARGIN,
+            "min_half_width": DEFAULT_MIN_HALF_WIDTH,
+        }
+    env_kwargs = {} if knots is None else {"knots": np.asarray(knots, dtype=float)}
+    probe = gym.make(ENV_ID, **env_kwargs)
+    codec = probe.unwrapped.codec
+    probe.close()
+    box = library_box(codec, **box_kwargs) if narrow else None
+    return TrainConfig(
+        algo=check_algo(algo),
+        total_timesteps=_positive(
+            "total_timesteps",
+            total_timesteps if total_timesteps is not None else float(hp["n_timesteps"]),
+        ),
+        seed=int(seed),
+        n_envs=_positive("n_envs", n_envs if n_envs is not None else hp.get("n_envs", 1)),
+        hyperparams=hp,
+        overrides=dict(overrides or {}),
+        env_kwargs=env_kwargs,
+        codec=codec,
+        box=box,
+        box_made_by=None if box is None else {"function": "library_box", **box_kwargs},
+        eval_freq=_positive("eval_freq", eval_freq),
+        checkpoint_freq=_positive("checkpoint_freq", checkpoint_freq),
+        n_eval_baskets=_positive("n_eval_baskets", n_eval_baskets),
+        torch_threads=_positive("torch_threads", torch_threads),
+    )

@@ -1,0 +1,278 @@
+"""Algorithms and their hyperparameters, in RL Zoo's conventions.
+
+- :data:`ALGOS`: the one table of algorithms, name -> SB3 class (imported on first use);
+- :func:`load_hyperparams`: the ``BasketThrow-v0`` entry of a YAML file in RL Zoo's format
+  (``baselines/hyperparams/<algo>.yml``), read with ``yaml.safe_load`` (which understands
+  the ``!!float`` tags of RL Zoo's files);
+- :func:`parse_policy_kwargs`: RL Zoo writes ``policy_kwargs`` as a Python expression,
+  ``"dict(net_arch=[256, 256], activation_fn=nn.ReLU)"``; this parses it without ``eval``:
+  literals, ``dict(...)`` calls and activation classes of ``torch.nn`` by name, nothing else;
+- :func:`algo_kwargs`: the algorithm's keyword arguments from such an entry;
+- :func:`library_box_kwargs`: the :class:`~baselines.rl.wrappers.LibraryBox` arguments its
+  ``env_wrapper`` lists.
+"""
+
+from __future__ import annotations
+
+import ast
+from collections.abc import Iterator, Mapping
+from importlib import resources
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from baselines.rl.wrappers import DEFAULT_GRID, DEFAULT_MARGIN, DEFAULT_MIN_HALF_WIDTH, ENV_ID
+
+__all__ = [
+    "ACTIVATIONS",
+    "ALGOS",
+    "LIBRARY_BOX",
+    "algo_class",
+    "algo_kwargs",
+    "check_algo",
+    "hyperparams_path",
+    "library_box_kwargs",
+    "load_hyperparams",
+    "parse_policy_kwargs",
+]
+
+LIBRARY_BOX = "baselines.rl.wrappers.LibraryBox"
+"""The dotted name under which a YAML file's ``env_wrapper`` lists :class:`LibraryBox`."""
+ACTIVATIONS = ("ELU", "GELU", "Identity", "LeakyReLU", "ReLU", "SELU", "SiLU", "Sigmoid", "Tanh")
+"""The ``torch.nn`` classes ``policy_kwargs`` may name (as ``nn.X``, ``th.nn.X`` or
+``torch.nn.X``)."""
+_NN_PREFIXES = ("nn", "th.nn", "torch.nn")
+_NOT_ALGO_KWARGS = (
+    "n_envs",
+    "n_timesteps",
+    "policy",
+    "env_wrapper",
+    "normalize",
+    "frame_stack",
+    "callback",
+    "vec_env_wrapper",
+    "noise_type",
+    "noise_std",
+    "eval_freq",
+    "checkpoint_freq",
+    "log_interval",
+)
+"""Keys of an RL Zoo entry that configure the run, not the algorithm's constructor."""
+
+
+class _AlgoTable(Mapping):
+    """Algorithm name -> SB3 class; Stable-Baselines3 is imported on the first lookup."""
+
+    _classes: ClassVar[dict[str, str]] = {"ppo": "PPO", "sac": "SAC", "td3": "TD3"}
+
+    def __getitem__(self, name: str) -> type:
+        attr = self._classes[name]
+        import stable_baselines3
+
+        return getattr(stable_baselines3, attr)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._classes)
+
+    def __len__(self) -> int:
+        return len(self._classes)
+
+    def __repr__(self) -> str:
+        return f"ALGOS({', '.join(f'{k}: {v}' for k, v in self._classes.items())})"
+
+
+ALGOS: Mapping[str, type] = _AlgoTable()
+"""The algorithms, as RL Zoo's ``ALGOS``: ``{"ppo": PPO, "sac": SAC, "td3": TD3}``."""
+
+
+def check_algo(algo: str) -> str:
+    """``algo`` in lower case, one of :data:`ALGOS`'s keys.
+
+    Raises:
+        ValueError: for another name.
+    """
+    name = str(algo).lower()
+    if name not in ALGOS:
+        raise ValueError(f"algo must be one of {tuple(ALGOS)}, got {algo!r}")
+    return name
+
+
+def algo_class(algo: str) -> type:
+    """The SB3 class of ``algo`` (``"ppo"`` -> ``stable_baselines3.PPO``)."""
+    return ALGOS[check_algo(algo)]
+
+
+def hyperparams_path(algo: str) -> Path:
+    """The packaged YAML file of ``algo`` (``baselines/hyperparams/<algo>.yml``)."""
+    return Path(str(resources.files("baselines") / "hyperparams" / f"{check_algo(algo)}.yml"))
+
+
+def load_hyperparams(algo: str, path: str | Path | None = None) -> dict[str, Any]:
+    """The ``BasketThrow-v0`` entry of ``algo``'s YAML file (RL Zoo format).
+
+    Args:
+        algo: ``"ppo"``, ``"sac"`` or ``"td3"``.
+        path: another file in the same format (default: :func:`hyperparams_path`).
+
+    Returns:
+        The raw entry: ``n_envs``, ``n_timesteps``, ``policy``, ``env_wrapper``, the
+        algorithm's keyword arguments, ``policy_kwargs`` as a string, ...
+
+    Raises:
+        ValueError: if the file has no ``BasketThrow-v0`` entry.
+    """
+    import yaml
+
+    p = hyperparams_path(algo) if path is None else Path(path)
+    data = yaml.safe_load(p.read_text())
+    if not isinstance(data, dict) or not isinstance(data.get(ENV_ID), dict):
+        raise ValueError(f"{p}: no {ENV_ID!r} entry in the hyperparameter file")
+    return dict(data[ENV_ID])
+
+
+# ------------------------------------------------------------------ policy_kwargs
+def _activation(dotted: str, text: str) -> type:
+    prefix, _, name = dotted.rpartition(".")
+    if prefix not in _NN_PREFIXES or name not in ACTIVATIONS:
+        raise ValueError(
+            f"policy_kwargs {text!r}: {dotted!r} is not allowed; names must be torch.nn "
+            f"activations written nn.X with X in {ACTIVATIONS}"
+        )
+    import torch.nn
+
+    return getattr(torch.nn, name)
+
+
+def _dotted(node: ast.expr) -> str | None:
+    if isinstance(node, ast.Name):
+        return node.id
+    if isinstance(node, ast.Attribute):
+        base = _dotted(node.value)
+        return None if base is None else f"{base}.{node.attr}"
+    return None
+
+
+def _value(node: ast.expr, text: str) -> Any:
+    if isinstance(node, ast.Call):
+        if (
+            not isinstance(node.func, ast.Name)
+            or node.func.id != "dict"
+            or node.args
+            or any(k.arg is None for k in node.keywords)
+        ):
+            raise ValueError(
+                f"policy_kwargs {text!r}: only dict(key=value, ...) calls are allowed, got "
+                f"{ast.get_source_segment(text, node)!r}"
+            )
+        return {k.arg: _value(k.value, text) for k in node.keywords}
+    if isinstance(node, ast.Dict):
+        if any(k is None for k in node.keys):
+            raise ValueError(f"policy_kwargs {text!r}: ** unpacking is not allowed")
+        return {
+            _value(k, text): _value(v, text) for k, v in zip(node.keys, node.values, strict=True)
+        }
+    if isinstance(node, ast.List | ast.Tuple):
+        items = [_value(e, text) for e in node.elts]
+        return items if isinstance(node, ast.List) else tuple(items)
+    dotted = _dotted(node)
+    if dotted is not None:
+        return _activation(dotted, text)
+    try:
+        return ast.literal_eval(node)
+    except (ValueError, TypeError, SyntaxError):
+        raise ValueError(
+            f"policy_kwargs {text!r}: {ast.get_source_segment(text, node)!r} is not a literal, "
+            f"a dict(...) call or an nn activation"
+        ) from None
+
+
+def parse_policy_kwargs(text: str) -> dict[str, Any]:
+    """The dict that RL Zoo's ``policy_kwargs`` string stands for, parsed without ``eval``.
+
+    Accepted: Python literals (numbers, strings, booleans, None, lists, tuples, dicts),
+    ``dict(key=value, ...)`` calls and the activation classes :data:`ACTIVATIONS` written
+    ``nn.ReLU`` (or ``th.nn.ReLU``, ``torch.nn.ReLU``).
+
+    Raises:
+        ValueError: for anything else (other calls, names, attributes, operators), naming
+            the offending part.
+    """
+    if not isinstance(text, str):
+        raise ValueError(f"policy_kwargs must be a string, got {type(text).__name__}")
+    try:
+        tree = ast.parse(text.strip(), mode="eval")
+    except SyntaxError as exc:
+        raise ValueError(f"policy_kwargs {text!r} is not a Python expression: {exc}") from None
+    value = _value(tree.body, text.strip())
+    if not isinstance(value, dict):
+        raise ValueError(f"policy_kwargs {text!r} must describe a dict")
+    return value
+
+
+# ------------------------------------------------------------------ algorithm kwargs
+def _schedule(value: Any) -> Any:
+    """RL Zoo's ``"lin_<v0>"`` (linear decay from v0 to 0 over the run) or a number."""
+    if not isinstance(value, str):
+        return value
+    if value.startswith("lin_"):
+        v0 = float(value[4:])
+        return lambda progress_remaining: progress_remaining * v0
+    return float(value)
+
+
+def algo_kwargs(hp: dict[str, Any], n_actions: int, seed: int) -> dict[str, Any]:
+    """The algorithm's keyword arguments of a :func:`load_hyperparams` entry.
+
+    ``policy_kwargs`` strings are parsed (:func:`parse_policy_kwargs`), ``noise_type:
+    normal`` with ``noise_std`` (default 0.1, action units) becomes a
+    ``NormalActionNoise`` on ``n_actions`` entries, ``learning_rate`` / ``clip_range``
+    strings become schedules, and ``seed`` is set.
+
+    Raises:
+        ValueError: for a ``noise_type`` other than ``normal`` or a bad ``policy_kwargs``.
+    """
+    kw = {k: v for k, v in hp.items() if k not in _NOT_ALGO_KWARGS}
+    if isinstance(kw.get("policy_kwargs"), str):
+        kw["policy_kwargs"] = parse_policy_kwargs(kw["policy_kwargs"])
+    if hp.get("noise_type"):
+        from stable_baselines3.common.noise import NormalActionNoise
+
+        if hp["noise_type"] != "normal":
+            raise ValueError(f"noise_type {hp['noise_type']!r} is not supported (use 'normal')")
+        sigma = float(hp.get("noise_std", 0.1))
+        kw["action_noise"] = NormalActionNoise(np.zeros(n_actions), sigma * np.ones(n_actions))
+    for key in ("learning_rate", "clip_range"):
+        if key in kw:
+            kw[key] = _schedule(kw[key])
+    kw["seed"] = int(seed)
+    return kw
+
+
+def library_box_kwargs(hp: dict[str, Any]) -> dict[str, float] | None:
+    """The :func:`~baselines.rl.wrappers.library_box` arguments (grid, margin,
+    min_half_width) of the :data:`LIBRARY_BOX` entry in ``env_wrapper``; None if it lists none.
+
+    Raises:
+        ValueError: if ``env_wrapper`` lists another wrapper (training applies only this one).
+    """
+    wrappers = hp.get("env_wrapper") or []
+    if isinstance(wrappers, str | dict):
+        wrappers = [wrappers]
+    found = None
+    for w in wrappers:
+        name = w if isinstance(w, str) else next(iter(w))
+        if name != LIBRARY_BOX:
+            raise ValueError(
+                f"env_wrapper {name!r} is not supported; the only one is {LIBRARY_BOX}"
+            )
+        kwargs = {} if isinstance(w, str) else dict(w[name] or {})
+        unknown = set(kwargs) - {"grid", "margin", "min_half_width"}
+        if unknown:
+            raise ValueError(f"{LIBRARY_BOX} takes grid, margin, min_half_width; got {unknown}")
+        found = {
+            "grid": float(kwargs.get("grid", DEFAULT_GRID)),
+            "margin": float(kwargs.get("margin", DEFAULT_MARGIN)),
+            "min_half_width": float(kwargs.get("min_half_width", DEFAULT_MIN_HALF_WIDTH)),
+        }
+    return found

@@ -1,0 +1,88 @@
+"""The figures: written, labelled from the task's areas, the threshold from the task."""
+
+import numpy as np
+import pytest
+
+pytest.importorskip("matplotlib")
+
+from matplotlib.figure import Figure
+
+from baselines.experiments import plots
+from baselines.experiments.compare import PolicyResult
+from throw_env.task import FLOOR_AREA, PAPER_AREA, SUCCESS_RADIUS
+
+
+@pytest.fixture
+def saved(monkeypatch):
+    """The figures saved during a test (their axes stay readable after closing)."""
+    figures = []
+    original = Figure.savefig
+
+    def savefig(self, *args, **kwargs):
+        figures.append(self)
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(Figure, "savefig", savefig)
+    return figures
+
+
+def test_error_maps_on_a_grid_and_scattered_label_the_areas_axes(tmp_path, saved):
+    goals = FLOOR_AREA.grid(0.5)
+    errors = np.linspace(0.0, 0.1, len(goals))
+    path = plots.error_maps(
+        [("a", errors), ("b", errors[::-1])], goals, goals[::4], tmp_path / "grid.png", FLOOR_AREA
+    )
+    assert path.stat().st_size > 5_000
+    ax = saved[-1].axes[0]
+    assert ax.get_xlabel() == "basket distance x (m)" and "y (m)" in ax.get_ylabel()
+    assert ax.get_xlim() == FLOOR_AREA.bounds("x") and ax.get_ylim() == FLOOR_AREA.bounds("y")
+    assert ax.images[0].get_extent() == list(FLOOR_AREA.extent)
+    scattered = PAPER_AREA.sample(np.random.default_rng(0), 30)
+    plots.error_maps([("c", errors[:30])], scattered, scattered[:3], tmp_path / "dots.png",
+                     grid=False)  # fmt: skip
+    ax = saved[-1].axes[0]
+    assert ax.get_ylabel() == "basket height z (m)" and not ax.images
+
+
+def _result(name, err, n_examples=None, throws=None, best=None):
+    return PolicyResult(
+        name, np.full(5, err), np.ones(5, bool), "", n_examples, throws, 1.0, 1e-3,
+        extra={"best_model_timesteps": best},
+    )  # fmt: skip
+
+
+def test_learning_curves_mark_the_tasks_success_threshold(tmp_path, saved):
+    results = [_result("LWR", 0.014, n_examples=45), _result("agent", 0.05, throws=2000, best=1500)]
+    curve = [{"timesteps": 1000, "mean_error_cm": 20.0}, {"timesteps": 2000, "mean_error_cm": 6.0}]
+    plots.learning_curves({"agent": curve}, results, tmp_path / "curve.png")
+    ax = saved[-1].axes[0]
+    levels = {round(line.get_ydata()[0], 9) for line in ax.get_lines() if len(line.get_ydata())}
+    assert round(SUCCESS_RADIUS * 100, 9) in levels and 1.4 in levels
+    labels = ax.get_legend_handles_labels()[1]
+    assert f"success threshold ({SUCCESS_RADIUS * 100:.1f} cm)" in labels
+    star = next(line for line in ax.get_lines() if line.get_marker() == "*" and line.get_xdata())
+    assert list(star.get_xdata()) == [1500]
+
+
+def test_comparison_error_maps_share_the_synthesizers_scale(tmp_path, saved):
+    goals = PAPER_AREA.grid(0.5)
+    results = [_result("LWR", 0.0, n_examples=45), _result("agent", 0.0, throws=10)]
+    results[0].errors_m = np.linspace(0.0, 0.02, len(goals))
+    results[1].errors_m = np.full(len(goals), 0.5)
+    plots.comparison_error_maps(results, goals, goals, tmp_path / "maps.png", grid=True)
+    vmax = [ax.images[0].get_clim()[1] for ax in saved[-1].axes if ax.images]
+    assert vmax == [pytest.approx(np.percentile(results[0].errors_m * 100, 99))] * 2
+
+
+def test_the_papers_figures_are_written(tmp_path, cartesian_library):
+    from synthesis.lwr import LWRSynthesizer
+
+    lwr = LWRSynthesizer().fit(cartesian_library)
+    middle = sum(PAPER_AREA.bounds("z")) / 2
+    paths = [
+        plots.timing_surface(lwr.timing, cartesian_library, tmp_path / "timing.png"),
+        plots.speed_profiles(cartesian_library, lwr, middle, tmp_path / "speed.png", step=1.0),
+        plots.line_errors(np.array([1.4, 1.5]), {"m": np.array([0.01, 0.02])}, (1.45,),
+                          tmp_path / "line.png"),
+    ]  # fmt: skip
+    assert all(p.stat().st_size > 5_000 for p in paths)
