@@ -1,6 +1,6 @@
 """Trajectory tracking of the throwing arm: computed torque + PD at the servo rate.
 
-The physics recipe (DESIGN.md, "Known pitfalls"):
+The physics recipe:
 
 - RK4 at the model's timestep (2 ms, i.e. the paper's 500 Hz servo rate); contacts are
   disabled in the simulation model (the arm's own geoms touch nothing in a throw and
