@@ -10,7 +10,28 @@ vertical throwing plane) and ``BasketThrowFloor-v0`` (the basket on the floor at
 Gymnasium; see :class:`throw_env.env.BasketThrowEnv`.
 """
 
+import ctypes.util
+import os
+import sys
+
 from gymnasium.envs.registration import register, registry
+
+
+def _choose_gl_backend() -> None:
+    """On a machine without a display, with ``MUJOCO_GL`` unset, pick MuJoCo's headless
+    OpenGL backend (EGL, else OSMesa) before MuJoCo is imported: its default (GLFW) cannot
+    open a context there. A backend the user set is left alone."""
+    if os.environ.get("MUJOCO_GL") or sys.platform in ("darwin", "win32"):
+        return
+    if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
+        return
+    for backend, library in (("egl", "EGL"), ("osmesa", "OSMesa")):
+        if ctypes.util.find_library(library):
+            os.environ["MUJOCO_GL"] = backend
+            return
+
+
+_choose_gl_backend()
 
 for _env_id, _layout in (("BasketThrow-v0", "paper"), ("BasketThrowFloor-v0", "floor")):
     if _env_id not in registry:

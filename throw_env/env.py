@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any, ClassVar
 
@@ -11,7 +12,9 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 from gymnasium import spaces
+from gymnasium.envs.registration import EnvSpec
 
+from synthesis.bspline import SplineMovement
 from throw_env.arm import JOINT_NAMES
 from throw_env.codec import DURATION_RANGE, RELEASE_PHASE_RANGE, SplineActionCodec
 from throw_env.control import DEFAULT_WN, ExecutionResult, ThrowController, load_model
@@ -78,8 +81,8 @@ class BasketThrowEnv(gym.Env):
     limits, the ball's mass lumped into the hand until release, the release at exactly
     t = s_r T with the hand's (``ball_site``'s) position and velocity, then the drag-free
     flight in closed form (``throw_env.ballistics``). See :mod:`throw_env.control`. The
-    simulation stops at the release unless a render mode is set (the follow-through
-    cannot change the flight).
+    simulation stops at the release (the follow-through cannot change the flight), in
+    every render mode: ``render()`` films the last throw on demand.
 
     ## Episode End
     Every ``step`` ends the episode: ``terminated=True``, ``truncated=False``. ``info``:
@@ -124,6 +127,7 @@ class BasketThrowEnv(gym.Env):
     * v0: initial version.
     """
 
+    _spec: EnvSpec | None = None
     metadata: ClassVar[dict[str, Any]] = {
         "render_modes": ["rgb_array", "rgb_array_list"],
         "render_fps": 50,
@@ -200,6 +204,21 @@ class BasketThrowEnv(gym.Env):
         self._pose_start()
 
     @property
+    def spec(self) -> EnvSpec | None:
+        """The env's ``EnvSpec``; array-valued kwargs (``knots``) are kept as lists, so that
+        ``spec.to_json()`` and ``gym.make(spec)`` work with every argument."""
+        return self._spec
+
+    @spec.setter
+    def spec(self, value: EnvSpec | None) -> None:
+        if value is not None and any(isinstance(v, np.ndarray) for v in value.kwargs.values()):
+            kwargs = {
+                k: v.tolist() if isinstance(v, np.ndarray) else v for k, v in value.kwargs.items()
+            }
+            value = dataclasses.replace(value, kwargs=kwargs)
+        self._spec = value
+
+    @property
     def knots(self) -> np.ndarray:
         """The codec's knot vector (read-only), for ``LWRSynthesizer(knots=env.unwrapped.knots)``."""
         return self.codec.knots
@@ -237,13 +256,13 @@ class BasketThrowEnv(gym.Env):
         """Execute the whole throw the action encodes; always terminated=True."""
         movement = self.codec.decode(action)
         goal = self.basket_position
-        options = {} if self._renderer is None else self._renderer.execute_options(movement, goal)
-        result = self.controller.execute(self.data, movement, **options)
-        if self._renderer is not None:
-            self._renderer.finish(self.data)
+        result = self.controller.execute(self.data, movement)
         outcome = judge(
             result.release_position, result.release_velocity, goal, result.unstable, self.max_error
         )
+        self._last_throw = (movement, goal.copy())
+        if self._renderer is not None:
+            self._renderer.frames = []  # filmed on demand by render()
         info = self._info(result, outcome, goal)
         return self._obs(), -info["error_m"], True, False, info
 
@@ -273,16 +292,23 @@ class BasketThrowEnv(gym.Env):
         self.data.mocap_pos[self._basket_mocap] = self.basket_position
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_camlight(self.model, self.data)
+        self._last_throw: tuple[SplineMovement, np.ndarray] | None = None
         if self._renderer is not None:
             self._renderer.frames = []
 
     def render(self) -> np.ndarray | list[np.ndarray] | None:
         """``"rgb_array"``: (H, W, 3) uint8, the last frame of the last throw (or the
-        start pose). ``"rgb_array_list"``: the frames of the whole last throw at 50 fps."""
+        start pose). ``"rgb_array_list"``: the frames of the whole last throw at 50 fps.
+        The throw is filmed here, on demand (``step`` renders nothing)."""
         if self._renderer is None:
             gym.logger.warn("render() called without a render_mode; returning None")
             return None
-        frames = self._renderer.frames or [self._renderer.frame(self.data)]
+        if not self._renderer.frames:
+            if self._last_throw is None:
+                self._renderer.frames = [self._renderer.frame(self.data)]
+            else:
+                self._renderer.film(*self._last_throw)
+        frames = self._renderer.frames
         if self.render_mode == "rgb_array":
             return frames[-1].copy()
         return [f.copy() for f in frames]

@@ -1,14 +1,17 @@
 """Pictures of a throw: the frames ``BasketThrowEnv.render`` returns.
 
-The simulation itself stops at the release; to draw a whole throw, the renderer asks the
-controller to run the follow-through and hold the last posture until the ball has come
-down into the basket, and observes every :data:`RENDER_EVERY` physics steps. The ball is
+Rendering costs nothing until it is asked for: ``env.step`` simulates only up to the
+release, in every render mode. ``render()`` then films the last throw again on a scratch
+state (:meth:`ThrowRenderer.film`): the controller runs the same movement, through the
+follow-through, holding the last posture until the ball has come down into the basket,
+and the renderer draws every :data:`RENDER_EVERY` physics steps. The ball is
 drawn on its exact parabola after the release (the env has no contacts); once it has
 entered the basket it drops straight to the bottom instead of flying through the wall.
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from typing import Any
 
@@ -58,6 +61,7 @@ class ThrowRenderer:
         self.basket_mocap = basket_mocap
         self.frames: list[np.ndarray] = []
         self._renderer: mujoco.Renderer | None = None
+        self._scratch: mujoco.MjData | None = None
         self._goal = np.zeros(3)
         self._entry: np.ndarray | None = None
 
@@ -72,6 +76,16 @@ class ThrowRenderer:
             "observe_every": RENDER_EVERY,
         }
 
+    def film(self, movement: SplineMovement, goal: np.ndarray) -> list[np.ndarray]:
+        """Simulate ``movement`` at the basket ``goal`` (3,) (m) again on a scratch state and
+        return its frames: all of them at 50 fps (``"rgb_array_list"``) or the last one."""
+        if self._scratch is None:
+            self._scratch = mujoco.MjData(self.model)
+        options = self.execute_options(movement, goal)
+        self.controller.execute(self._scratch, movement, **options)
+        self.finish(self._scratch)
+        return self.frames
+
     def finish(self, data: mujoco.MjData) -> None:
         """After the throw: put the basket in place and, in ``"rgb_array"`` mode, keep the
         last frame."""
@@ -82,7 +96,14 @@ class ThrowRenderer:
     def frame(self, data: mujoco.MjData) -> np.ndarray:
         """(H, W, 3) uint8 image of ``data``'s state."""
         if self._renderer is None:
-            self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+            try:
+                self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+            except Exception as exc:  # MuJoCo raises several kinds when no context opens
+                raise RuntimeError(
+                    f"cannot open an OpenGL context to render ({exc}); on a machine without "
+                    f"a display set MUJOCO_GL=egl (or osmesa) before importing mujoco "
+                    f"(MUJOCO_GL is {os.environ.get('MUJOCO_GL')!r} here)"
+                ) from exc
         if self.mode == "rgb_array":
             self._settle_ball(data)
         self._renderer.update_scene(data, camera="side")

@@ -221,17 +221,92 @@ def _egl_available() -> bool:
         return False
 
 
-@pytest.mark.skipif(not _egl_available(), reason="no OpenGL (MUJOCO_GL=egl) context here")
-def test_rendering(lwr_05) -> None:
+needs_gl = pytest.mark.skipif(not _egl_available(), reason="no OpenGL context here")
+
+
+@needs_gl
+def test_rendering_films_the_last_throw_on_demand(lwr_05) -> None:
     env = gym.make("BasketThrow-v0", render_mode="rgb_array_list", width=160, height=120)
+    plain = BasketThrowEnv()
     obs, _ = env.reset(options={"basket": (2.0, 0.6)})
-    _, _, _, _, info = env.step(env.unwrapped.codec.encode(lwr_05.synthesize(obs)))
+    plain.reset(options={"basket": (2.0, 0.6)})
+    action = env.unwrapped.codec.encode(lwr_05.synthesize(obs))
+    *_, info = env.step(action)
+    *_, plain_info = plain.step(action)
+    # step renders nothing and simulates exactly what a render-free env does
+    assert env.unwrapped._renderer.frames == [] and env.unwrapped._renderer._renderer is None
+    np.testing.assert_array_equal(info["release_velocity"], plain_info["release_velocity"])
     frames = env.render()
-    assert info["is_success"] and len(frames) > 20
+    assert info["is_success"] and len(frames) >= 40
     assert frames[0].shape == (120, 160, 3) and frames[0].dtype == np.uint8
-    assert np.ptp(frames[0]) > 50
+    assert np.ptp(frames[0]) > 50 and not np.array_equal(frames[0], frames[-1])
+    again = env.render()  # filmed once
+    assert len(again) == len(frames) and np.array_equal(again[-1], frames[-1])
     env.close()
     env = gym.make("BasketThrow-v0", render_mode="rgb_array", width=160, height=120)
     env.reset(seed=0)
-    assert env.render().shape == (120, 160, 3)
+    start = env.render()
+    assert start.shape == (120, 160, 3)
+    env.step(action)
+    assert not np.array_equal(env.render(), start)
     env.close()
+
+
+@needs_gl
+def test_record_throw_video_keeps_whole_throws(tmp_path, lwr_05) -> None:
+    from gymnasium.wrappers import RecordVideo
+
+    from throw_env.wrappers import RecordThrowVideo
+
+    counts = {}
+    for wrapper in (RecordVideo, RecordThrowVideo):
+        env = wrapper(
+            gym.make("BasketThrow-v0", render_mode="rgb_array_list", width=64, height=48),
+            str(tmp_path / wrapper.__name__),
+            episode_trigger=lambda episode: True,
+        )
+        obs, _ = env.reset(seed=1)
+        env.step(env.unwrapped.codec.encode(lwr_05.synthesize(obs)))
+        counts[wrapper.__name__] = len(env.recorded_frames)
+        env.close()  # writes the video
+    assert counts["RecordVideo"] == 2  # start pose and landing: why the subclass exists
+    assert counts["RecordThrowVideo"] >= 41
+    assert list((tmp_path / "RecordThrowVideo").glob("*.mp4"))
+
+
+def test_headless_without_mujoco_gl_picks_a_backend(tmp_path) -> None:
+    """No display, MUJOCO_GL unset: importing throw_env picks EGL or OSMesa if present;
+    rendering then works, or fails with a clear RuntimeError, never an abort."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY")}
+    code = (
+        "import os, gymnasium as gym, throw_env\n"
+        "print(os.environ.get('MUJOCO_GL'))\n"
+        "e = gym.make('BasketThrow-v0', render_mode='rgb_array', width=32, height=24)\n"
+        "e.reset(seed=0)\n"
+        "try:\n"
+        "    print(e.render().shape)\n"
+        "except RuntimeError as exc:\n"
+        "    print('RuntimeError', exc)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    backend, result = out.stdout.split("\n")[:2]
+    assert backend in ("egl", "osmesa", "None")
+    assert result == "(24, 32, 3)" or result.startswith("RuntimeError cannot open an OpenGL")
+
+
+def test_spec_serializes_with_array_kwargs() -> None:
+    from throw_env.knots import DEFAULT_KNOTS
+
+    knots = np.array(DEFAULT_KNOTS)
+    env = gym.make("BasketThrow-v0", knots=knots)
+    spec = gym.envs.registration.EnvSpec.from_json(env.spec.to_json())
+    again = gym.make(spec)
+    np.testing.assert_array_equal(again.unwrapped.codec.knots, knots)
+    assert again.action_space == env.action_space
