@@ -6,7 +6,8 @@
   the ``!!float`` tags of RL Zoo's files);
 - :func:`parse_policy_kwargs`: RL Zoo writes ``policy_kwargs`` as a Python expression,
   ``"dict(net_arch=[256, 256], activation_fn=nn.ReLU)"``; this parses it without ``eval``:
-  literals, ``dict(...)`` calls and activation classes of ``torch.nn`` by name, nothing else;
+  literals, ``dict(...)`` calls, activation classes of ``torch.nn`` and optimizers of
+  ``torch.optim`` by name, nothing else; :func:`format_policy_kwargs` writes such a string;
 - :func:`algo_kwargs`: the algorithm's keyword arguments from such an entry;
 - :func:`library_box_kwargs`: the :class:`~baselines.rl.wrappers.LibraryBox` arguments its
   ``env_wrapper`` lists.
@@ -15,6 +16,7 @@
 from __future__ import annotations
 
 import ast
+import keyword
 from collections.abc import Iterator, Mapping
 from importlib import resources
 from pathlib import Path
@@ -28,9 +30,11 @@ __all__ = [
     "ACTIVATIONS",
     "ALGOS",
     "LIBRARY_BOX",
+    "OPTIMIZERS",
     "algo_class",
     "algo_kwargs",
     "check_algo",
+    "format_policy_kwargs",
     "hyperparams_path",
     "library_box_kwargs",
     "load_hyperparams",
@@ -43,6 +47,11 @@ ACTIVATIONS = ("ELU", "GELU", "Identity", "LeakyReLU", "ReLU", "SELU", "SiLU", "
 """The ``torch.nn`` classes ``policy_kwargs`` may name (as ``nn.X``, ``th.nn.X`` or
 ``torch.nn.X``)."""
 _NN_PREFIXES = ("nn", "th.nn", "torch.nn")
+OPTIMIZERS = ("Adam", "AdamW", "RMSprop", "SGD")
+"""The ``torch.optim`` classes ``policy_kwargs`` may name (as ``th.optim.X``, ``torch.optim.X``
+or ``optim.X``), e.g. for ``optimizer_class``."""
+_OPTIM_PREFIXES = ("optim", "th.optim", "torch.optim")
+_KEYWORDS = frozenset(keyword.kwlist)
 _NOT_ALGO_KWARGS = (
     "n_envs",
     "n_timesteps",
@@ -119,29 +128,45 @@ def load_hyperparams(algo: str, path: str | Path | None = None) -> dict[str, Any
         The raw entry: ``n_envs``, ``n_timesteps``, ``policy``, ``env_wrapper``, the
         algorithm's keyword arguments, ``policy_kwargs`` as a string, ...
 
+    The file is read with ``yaml.safe_load``: tags that build Python objects
+    (``!!python/object/apply:...``) are refused, nothing in the file runs.
+
     Raises:
-        ValueError: if the file has no ``BasketThrow-v0`` entry.
+        ValueError: if the file is not plain YAML (such tags included) or has no
+            ``BasketThrow-v0`` entry.
     """
     import yaml
 
     p = hyperparams_path(algo) if path is None else Path(path)
-    data = yaml.safe_load(p.read_text())
+    try:
+        data = yaml.safe_load(p.read_text())
+    except yaml.YAMLError as exc:
+        raise ValueError(
+            f"{p}: not a plain YAML hyperparameter file (only standard tags are read, none "
+            f"that builds Python objects): {exc}"
+        ) from None
     if not isinstance(data, dict) or not isinstance(data.get(ENV_ID), dict):
         raise ValueError(f"{p}: no {ENV_ID!r} entry in the hyperparameter file")
     return dict(data[ENV_ID])
 
 
 # ------------------------------------------------------------------ policy_kwargs
-def _activation(dotted: str, text: str) -> type:
+def _named_class(dotted: str, text: str) -> type:
+    """The activation (``nn.X``) or optimizer (``th.optim.X``) class ``dotted`` names."""
     prefix, _, name = dotted.rpartition(".")
-    if prefix not in _NN_PREFIXES or name not in ACTIVATIONS:
-        raise ValueError(
-            f"policy_kwargs {text!r}: {dotted!r} is not allowed; names must be torch.nn "
-            f"activations written nn.X with X in {ACTIVATIONS}"
-        )
-    import torch.nn
+    if prefix in _NN_PREFIXES and name in ACTIVATIONS:
+        import torch.nn
 
-    return getattr(torch.nn, name)
+        return getattr(torch.nn, name)
+    if prefix in _OPTIM_PREFIXES and name in OPTIMIZERS:
+        import torch.optim
+
+        return getattr(torch.optim, name)
+    raise ValueError(
+        f"policy_kwargs {text!r}: {dotted!r} is not allowed; names must be torch.nn "
+        f"activations written nn.X with X in {ACTIVATIONS}, or torch.optim optimizers written "
+        f"th.optim.X with X in {OPTIMIZERS}"
+    )
 
 
 def _dotted(node: ast.expr) -> str | None:
@@ -177,7 +202,7 @@ def _value(node: ast.expr, text: str) -> Any:
         return items if isinstance(node, ast.List) else tuple(items)
     dotted = _dotted(node)
     if dotted is not None:
-        return _activation(dotted, text)
+        return _named_class(dotted, text)
     try:
         return ast.literal_eval(node)
     except (ValueError, TypeError, SyntaxError):
@@ -191,8 +216,9 @@ def parse_policy_kwargs(text: str) -> dict[str, Any]:
     """The dict that RL Zoo's ``policy_kwargs`` string stands for, parsed without ``eval``.
 
     Accepted: Python literals (numbers, strings, booleans, None, lists, tuples, dicts),
-    ``dict(key=value, ...)`` calls and the activation classes :data:`ACTIVATIONS` written
-    ``nn.ReLU`` (or ``th.nn.ReLU``, ``torch.nn.ReLU``).
+    ``dict(key=value, ...)`` calls, the activation classes :data:`ACTIVATIONS` written
+    ``nn.ReLU`` (or ``th.nn.ReLU``, ``torch.nn.ReLU``) and the optimizers
+    :data:`OPTIMIZERS` written ``th.optim.Adam`` (or ``torch.optim.Adam``, ``optim.Adam``).
 
     Raises:
         ValueError: for anything else (other calls, names, attributes, operators), naming
@@ -208,6 +234,57 @@ def parse_policy_kwargs(text: str) -> dict[str, Any]:
     if not isinstance(value, dict):
         raise ValueError(f"policy_kwargs {text!r} must describe a dict")
     return value
+
+
+def _class_name(cls: type) -> str:
+    import torch.nn
+    import torch.optim
+
+    name = cls.__name__
+    if name in ACTIVATIONS and getattr(torch.nn, name) is cls:
+        return f"nn.{name}"
+    if name in OPTIMIZERS and getattr(torch.optim, name) is cls:
+        return f"th.optim.{name}"
+    raise ValueError(
+        f"{cls.__module__}.{name} cannot be written in policy_kwargs: only the activations "
+        f"{ACTIVATIONS} and the optimizers {OPTIMIZERS} can"
+    )
+
+
+def _format(value: Any) -> str:
+    if isinstance(value, type):
+        return _class_name(value)
+    if isinstance(value, dict):
+        if all(isinstance(k, str) and k.isidentifier() and k not in _KEYWORDS for k in value):
+            return "dict(" + ", ".join(f"{k}={_format(v)}" for k, v in value.items()) + ")"
+        return "{" + ", ".join(f"{_format(k)}: {_format(v)}" for k, v in value.items()) + "}"
+    if isinstance(value, list):
+        return "[" + ", ".join(_format(v) for v in value) + "]"
+    if isinstance(value, tuple):
+        inner = ", ".join(_format(v) for v in value)
+        return f"({inner},)" if len(value) == 1 else f"({inner})"
+    if isinstance(value, float) and not np.isfinite(value):
+        raise ValueError(f"policy_kwargs cannot hold the non-finite number {value}")
+    if value is None or isinstance(value, bool | int | float | str):
+        return repr(value)
+    raise ValueError(
+        f"policy_kwargs cannot hold {value!r} ({type(value).__name__}): only literals, dicts, "
+        f"lists, tuples, activations and optimizers"
+    )
+
+
+def format_policy_kwargs(kwargs: Mapping[str, Any]) -> str:
+    """``kwargs`` in RL Zoo's string form, ``"dict(net_arch=[64], activation_fn=nn.Tanh)"``:
+    the inverse of :func:`parse_policy_kwargs` (``parse_policy_kwargs(format_policy_kwargs(kw))
+    == kw``).
+
+    Raises:
+        ValueError: for a value :func:`parse_policy_kwargs` would not accept (another class,
+            a function, an object, a non-finite number).
+    """
+    text = _format(dict(kwargs))
+    parse_policy_kwargs(text)  # the round trip is part of the contract
+    return text
 
 
 # ------------------------------------------------------------------ algorithm kwargs
