@@ -12,12 +12,14 @@ compiled kernels are compiled (or loaded from numba's cache) before timing.
 --env: ``BasketThrow-v0`` throws per second on one core (reset + step of LWR-synthesized
 actions), the same number of bare ``mj_step`` calls on the env's own model (the physical
 limit), their ratio, and the 13041-throw physics evaluation on all cores.
+
+Writes --out/benchmark.json atomically; a second run on the same --out refuses while the
+first one runs (its timings would disturb each other).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import time
@@ -28,6 +30,7 @@ from pathlib import Path
 import numpy as np
 import scipy
 
+from baselines.outputs import run_locked, write_json
 from synthesis._reference import brute_force_lwr
 from synthesis.engine import compiled_kernels
 from synthesis.lwr import LWRSynthesizer
@@ -159,6 +162,7 @@ def env_benchmark(n_throws: int = 300) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Parse arguments and benchmark under the lock of --out; return the exit code."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--synthesis", action="store_true", help="benchmark the synthesizer")
     parser.add_argument("--env", action="store_true", help="benchmark the environment")
@@ -167,6 +171,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not (args.synthesis or args.env):
         parser.error("choose at least one benchmark: --synthesis and/or --env")
+    return run_locked(args.out, lambda: benchmark(args))
+
+
+def benchmark(args: argparse.Namespace) -> int:
+    """Run the benchmarks the parsed ``args`` choose, print and write them; return 0."""
     report = {"machine": machine()}
     if args.synthesis:
         report["synthesis"] = synthesis_benchmark(args.repeats)
@@ -179,9 +188,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"[{section}]")
         for name, value in figures.items():
             print(f"  {name:36s} {value:12.3f}")
-    args.out.mkdir(parents=True, exist_ok=True)
-    path = args.out / "benchmark.json"
-    path.write_text(json.dumps(report, indent=2))
+    path = write_json(args.out / "benchmark.json", report)
     print(f"wrote {path}")
     return 0
 

@@ -1,5 +1,6 @@
 """Render a synthesized throw to a video: LWR on the 0.5 m joint-space library, executed
-in BasketThrow-v0, filmed by the side camera (headless with MUJOCO_GL=egl)."""
+in BasketThrow-v0, filmed by the side camera (headless with MUJOCO_GL=egl). The video is
+written atomically (a temporary file beside it, then renamed)."""
 
 from __future__ import annotations
 
@@ -39,6 +40,7 @@ def main(argv: list[str] | None = None) -> int:
     import imageio.v2 as imageio
 
     import throw_env  # noqa: F401  (registers the envs)
+    from baselines.outputs import atomic_path
     from synthesis.lwr import LWRSynthesizer
     from throw_env.demos import make_library
 
@@ -54,17 +56,19 @@ def main(argv: list[str] | None = None) -> int:
     *_, info = env.step(env.unwrapped.codec.encode(synth.synthesize(obs)))
     frames = env.render()
     env.close()
-    args.out.parent.mkdir(parents=True, exist_ok=True)
     fps = env.metadata["render_fps"]
     if args.out.suffix.lower() == ".gif":
-        imageio.mimsave(args.out, frames, duration=1000 / fps, loop=0)
+        with atomic_path(args.out) as tmp:
+            imageio.mimsave(tmp, frames, duration=1000 / fps, loop=0)
     else:
         try:
-            imageio.mimsave(args.out, frames, fps=fps, macro_block_size=1)
+            with atomic_path(args.out) as tmp:
+                imageio.mimsave(tmp, frames, fps=fps, macro_block_size=1)
         except ValueError:  # no video backend installed
             gif = args.out.with_suffix(".gif")
             print(f"no mp4 writer (pip install imageio[ffmpeg]); writing {gif} instead")
-            imageio.mimsave(gif, frames, duration=1000 / fps, loop=0)
+            with atomic_path(gif) as tmp:
+                imageio.mimsave(tmp, frames, duration=1000 / fps, loop=0)
             args.out = gif
     print(
         f"basket {tuple(args.basket)} m: error {100 * info['error_m']:.2f} cm, "

@@ -12,6 +12,8 @@ executed in MuJoCo) and the figures: error over the area (Fig. 3), the timing fu
 (Fig. 4) and the speed profiles (Figs. 2/6). ``--robot-line`` repeats the paper's robot
 experiment (5 examples along a line, Fig. 5) in physics; ``--floor`` evaluates the
 synthesizers on BasketThrowFloor-v0 (baskets on the floor, the arm aims sideways).
+Every file is written atomically; a second run on the same --out refuses while the first
+one runs.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from baselines.experiments.tables import (
     robot_line_rows,
     table_rows,
 )
+from baselines.outputs import run_locked
 from throw_env.task import PAPER_AREA
 
 
@@ -65,6 +68,7 @@ def figures(space: str, out: Path, grid: float = 0.5) -> list[Path]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Parse arguments and run under the lock of --out; return the exit code."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--space", choices=("cartesian", "joint"), default="cartesian")
     parser.add_argument(
@@ -95,6 +99,11 @@ def main(argv: list[str] | None = None) -> int:
         help="evaluate on BasketThrowFloor-v0 (2000 seeded baskets) instead",
     )
     args = parser.parse_args(argv)
+    return run_locked(args.out, lambda: reproduce(args))
+
+
+def reproduce(args: argparse.Namespace) -> int:
+    """Run the experiment the parsed ``args`` choose and write its files; return 0."""
     if args.robot_line:
         written = robot_line(args.out)
         print("wrote:", *[str(p) for p in written], sep="\n  ")

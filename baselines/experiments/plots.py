@@ -1,5 +1,6 @@
 """Every figure of the experiments: the paper's Figs. 2-6 and the comparison's error maps
-and learning curves. Needs the ``plots`` extra (matplotlib, drawn off-screen)."""
+and learning curves. Needs the ``plots`` extra (matplotlib, drawn off-screen). Each figure
+is written atomically: a reader never finds half a PNG."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from baselines.outputs import save_figure
 from synthesis.library import MovementLibrary
 from throw_env.task import PAPER_AREA, SUCCESS_RADIUS, Area
 
@@ -43,10 +45,12 @@ def _axis_label(area: Area, i: int) -> str:
 
 
 def _save(fig: Any, path: Path, dpi: int) -> Path:
+    """Lay out, write atomically (:func:`baselines.outputs.save_figure`) and close ``fig``."""
     fig.tight_layout()
-    fig.savefig(path, dpi=dpi)
-    _pyplot().close(fig)
-    return Path(path)
+    try:
+        return save_figure(fig, path, dpi=dpi)
+    finally:
+        _pyplot().close(fig)
 
 
 def error_maps(

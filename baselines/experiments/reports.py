@@ -1,8 +1,8 @@
 """Writers of the experiments' results: markdown tables, CSV and JSON.
 
-Every file is written atomically (a temporary file in the same folder, then
-``os.replace``), so a reader never sees half a table. Errors are printed in cm and
-times in s, with the unit in the column name.
+Every file is written atomically (:func:`baselines.outputs.write_text`: a temporary file
+in the same folder, then ``os.replace``), so a reader never sees half a table. Errors are
+printed in cm and times in s, with the unit in the column name.
 """
 
 from __future__ import annotations
@@ -10,14 +10,13 @@ from __future__ import annotations
 import csv
 import io
 import json
-import os
-import uuid
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
 from baselines.experiments.compare import CSV_FIELDS, PolicyResult
 from baselines.experiments.tables import TABLES
+from baselines.outputs import write_text
 from throw_env.task import SUCCESS_RADIUS
 
 __all__ = [
@@ -33,22 +32,6 @@ __all__ = [
 ]
 
 _TITLES = {"I": "Table I (positions + velocities)", "II": "Table II (positions only)"}
-
-
-def write_text(path: str | Path, text: str) -> Path:
-    """Write ``text`` to ``path`` atomically (temporary file in the same folder, then
-    ``os.replace``), creating the folder; line endings are written as given."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
-    try:
-        with open(tmp, "x", newline="") as handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return path
 
 
 def _csv_text(rows: Iterable[dict[str, Any]], fields: Sequence[str]) -> str:

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import csv
+import io
 from pathlib import Path
 
 import numpy as np
+
+from baselines.outputs import write_text
 
 __all__ = ["CURVE_FIELDS", "read_curve", "write_curve"]
 
@@ -18,7 +21,8 @@ def read_curve(evaluations: str | Path) -> list[dict[str, float]]:
     ``EvalCallback`` (rewards = -error (m) per evaluation basket); [] if there is none."""
     if not Path(evaluations).exists():
         return []
-    d = np.load(evaluations)
+    with np.load(evaluations) as npz:
+        d = {k: npz[k] for k in npz.files}
     rows = []
     for i, ts in enumerate(d["timesteps"]):
         err = -np.asarray(d["results"][i], dtype=float) * 100.0
@@ -36,10 +40,12 @@ def read_curve(evaluations: str | Path) -> list[dict[str, float]]:
 
 
 def write_curve(evaluations: str | Path, path: str | Path) -> list[dict[str, float]]:
-    """Write :func:`read_curve`'s rows of ``evaluations`` as a CSV at ``path``; return them."""
+    """Write :func:`read_curve`'s rows of ``evaluations`` as a CSV at ``path`` (atomically);
+    return them."""
     rows = read_curve(evaluations)
-    with open(path, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(CURVE_FIELDS))
-        writer.writeheader()
-        writer.writerows(rows)
+    buffer = io.StringIO(newline="")
+    writer = csv.DictWriter(buffer, fieldnames=list(CURVE_FIELDS))
+    writer.writeheader()
+    writer.writerows(rows)
+    write_text(path, buffer.getvalue())
     return rows

@@ -147,6 +147,13 @@ def test_compare_policies_without_agents_end_to_end(tmp_path):
     assert (out / "compare.md").read_text().startswith("**No agent evaluated")
     assert (out / "error_maps.png").stat().st_size > 10_000
     assert not (out / "learning_curve.png").exists()
+    # written atomically, under a lock released at the end: nothing else is left
+    assert sorted(p.name for p in out.iterdir()) == [
+        "compare.csv",
+        "compare.json",
+        "compare.md",
+        "error_maps.png",
+    ]
 
 
 def test_compare_policies_with_the_shipped_agents_end_to_end(tmp_path):
