@@ -2,7 +2,7 @@
 
     python scripts/compare_policies.py                      # defaults: a few minutes
     python scripts/compare_policies.py --grid               # the paper's 13041 baskets
-    python scripts/compare_policies.py --agent results/agents/ppo_k16_s1/best_model.zip
+    python scripts/compare_policies.py --agent results/agents/ppo_k16_s1/best_model.pt
 
 Every policy (LWR paper / locally linear / Eq. 5 interpolation / nearest example / the
 agents) acts on BasketThrow-v0's own action space (an agent on the one it was trained
@@ -10,6 +10,10 @@ on) for the same baskets; the actions are executed in MuJoCo by the env's own co
 and judged by its error. Writes under --out: compare.csv (one row per policy),
 compare.md (table + the one-line answer), compare.json, error_maps.png (Fig. 3 for every
 policy) and learning_curve.png. A fresh agent is trained by scripts/train_rl.py.
+
+Agents are read in the safe format (``<name>.pt`` weights and their JSON record); an SB3
+zip needs --trust-agent, because loading one runs code from the file (SB3 zips hold
+cloudpickled objects). A second run on the same --out refuses while the first one runs.
 """
 
 from __future__ import annotations
@@ -47,23 +51,38 @@ def main(argv: list[str] | None = None) -> int:
         "--agent",
         type=Path,
         default=None,
-        help="an agent zip (default: the one shipped in the package)",
+        help="an agent's weights <name>.pt with its record (default: the one shipped in the "
+        "package)",
     )
     p.add_argument(
         "--extra-agent",
         type=Path,
         action="append",
         default=[],
-        help="further agent zips to compare (repeatable), e.g. a raw-box agent; by default "
+        help="further agents to compare (repeatable), e.g. a raw-box agent; by default "
         "the package's other shipped agents",
+    )
+    p.add_argument(
+        "--trust-agent",
+        action="store_true",
+        help="also load SB3 zips; this runs code from the files (SB3 zips hold cloudpickled "
+        "objects): only for files you trust",
     )
     p.add_argument("--no-agent", action="store_true", help="compare the synthesizers only")
     p.add_argument("--workers", type=int, default=2, help="physics worker processes")
     args = p.parse_args(argv)
 
+    from baselines.outputs import run_locked
+
+    return run_locked(args.out, lambda: compare_policies(args))
+
+
+def compare_policies(args: argparse.Namespace) -> int:
+    """Run the comparison of the parsed ``args`` and write its files; return the exit code."""
     from tqdm import tqdm
 
     from baselines.experiments import compare, plots, reports
+    from baselines.rl.agent import UntrustedAgentError
     from throw_env.task import PAPER_AREA
 
     t0 = time.perf_counter()
@@ -74,9 +93,15 @@ def main(argv: list[str] | None = None) -> int:
         if args.grid
         else f"{len(goals)} random baskets over the paper's area (seed {seed})"
     )
-    agents, curves = (
-        ([], {}) if args.no_agent else compare.load_agents(args.agent, args.extra_agent)
-    )
+    try:
+        agents, curves = (
+            ([], {})
+            if args.no_agent
+            else compare.load_agents(args.agent, args.extra_agent, trusted=args.trust_agent)
+        )
+    except UntrustedAgentError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
 
     steps = 4 + len(agents)
     bar = tqdm(total=steps, desc="policies", unit="policy")

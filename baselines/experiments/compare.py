@@ -222,15 +222,18 @@ def agent_name(agent: Any, label: str) -> str:
 
 
 def load_agents(
-    agent: str | Path | None = None, extras: Sequence[str | Path] = ()
+    agent: str | Path | None = None, extras: Sequence[str | Path] = (), trusted: bool = False
 ) -> tuple[list[tuple[str, Any]], dict[str, list[dict[str, float]]]]:
     """The agents to compare, (row label, :class:`baselines.rl.agent.ThrowAgent`), the main
     one first, and each one's training curve by label.
 
     Args:
-        agent: the main agent's path; None: the package's default agent, followed by the
-            package's other shipped agents unless ``extras`` are given.
+        agent: the main agent's path (its ``.pt`` weights); None: the package's default
+            agent, followed by the package's other shipped agents unless ``extras`` are
+            given.
         extras: further agents' paths, labelled by their file (or run folder) name.
+        trusted: also load SB3 zips (:func:`baselines.rl.agent.load`: this runs code from
+            the files).
     """
     from baselines.rl.agent import load, shipped_agent_paths
 
@@ -244,7 +247,7 @@ def load_agents(
         others.append((p, p.parent.name if p.stem in ("best_model", "final_model") else p.stem))
     agents, curves = [], {}
     for path, label in main + others:
-        loaded = load(path)
+        loaded = load(path, trusted=trusted)
         name = agent_name(loaded, label)
         agents.append((name, loaded))
         curves[name] = list(loaded.metadata.get("curve") or [])

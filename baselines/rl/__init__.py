@@ -5,8 +5,11 @@ coefficients, T and s_r that the synthesizers output).
   ``FixedBaskets``, ``make_env``;
 - :mod:`baselines.rl.hyperparams`: the algorithm table ``ALGOS`` and RL-Zoo-format YAML files;
 - :mod:`baselines.rl.train`: ``train`` with evaluation on fixed baskets, checkpoints and
-  resuming (:mod:`baselines.rl.config`: its settings; :mod:`baselines.rl.callbacks`);
-- :mod:`baselines.rl.agent`: ``ThrowAgent``, ``load``, ``export_agent``: an agent is its
-  SB3 zip plus a JSON record holding its codec and box;
+  resuming (:mod:`baselines.rl.config`: its settings; :mod:`baselines.rl.callbacks`;
+  :mod:`baselines.rl.runlog`: the run's record, with the SHA-256 of its checkpoints);
+- :mod:`baselines.rl.agent`: ``ThrowAgent``, ``load``, ``save_agent``, ``export_agent``: an
+  agent is its policy weights (:mod:`baselines.rl.weights`, a safe format: tensors only)
+  plus a JSON record (:mod:`baselines.rl.record`) holding its codec, box and network; SB3
+  zips load only when trusted (loading one runs code from the file);
 - :mod:`baselines.rl.curves`: learning curves.
 """

@@ -1,31 +1,21 @@
-"""Trained agents as data: SB3 weights plus one JSON record, loaded without recomputing.
+"""Trained agents as data: policy weights plus one JSON record, loaded without running code.
 
-An agent is its SB3 zip and a record beside it, ``<name>.json`` (an exported agent) or
-``train_meta.json`` (a training run's folder, for its best, final and checkpoint models).
-The record holds everything needed to act (format :data:`RECORD_FORMAT`):
-
-- ``codec``: :meth:`SplineActionCodec.to_dict` of the env the agent acts on (knots, joint
-  limits, T and s_r ranges);
-- ``box``: :meth:`ActionBox.to_dict` of the sub-box it acts in (``LibraryBox``), stored
-  exactly, or null for the env's whole box; ``box_made_by`` says how it was computed;
-- ``algo``, ``seed``, ``narrow``, ``hyperparams``, ``overrides``, ``n_envs``;
-- run facts: ``total_timesteps`` (env throws of the whole run), ``best_model_timesteps``
-  (throws after which the best evaluated model was saved), ``wall_time_s_this_run`` and
-  ``wall_time_s_total`` (s), ``command``, ``versions``, ``eval_baskets``;
-- ``curve``: the learning curve (:func:`~baselines.rl.curves.read_curve` rows), in
-  exported records.
-
-:func:`load` reads the record and the weights and builds nothing else (no example library,
+An agent is its weights ``<name>.pt`` (:mod:`baselines.rl.weights`: tensors only, read
+with ``torch.load(weights_only=True)``) and its record (:mod:`baselines.rl.record`):
+``<name>.json`` beside it (an exported agent) or ``train_meta.json`` (a training run's
+folder, for its ``best_model.pt`` and ``final_model.pt``). The record holds the codec and
+box it acts through and the description of its network; :func:`load` rebuilds the SB3
+policy from it and reads the weights over it, building nothing else (no example library,
 no env): a fraction of a second once SB3 is imported.
+
+SB3 zips (a training run's ``*.zip`` and checkpoints, or an agent from elsewhere) hold
+cloudpickled objects: loading one runs code from the file. :func:`load` reads them only
+when told the file is trusted (``trusted=True``; ``--trust-agent`` on the command line).
+:func:`save_agent` writes any loaded agent in the safe format.
 """
 
 from __future__ import annotations
 
-import json
-import os
-import shutil
-import tempfile
-import zipfile
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -35,6 +25,18 @@ import numpy as np
 
 from baselines.rl.curves import read_curve, write_curve
 from baselines.rl.hyperparams import algo_class, check_algo
+from baselines.rl.record import (
+    RECORD_FORMAT,
+    RUN_RECORD,
+    agent_record,
+    current_format,
+    find_record,
+    read_record,
+    write_record,
+    zip_algo,
+    zip_timesteps,
+)
+from baselines.rl.weights import WEIGHTS_SUFFIX, load_policy, policy_spec, save_weights
 from baselines.rl.wrappers import ENV_ID
 from throw_env.codec import ActionBox, SplineActionCodec
 
@@ -42,139 +44,51 @@ __all__ = [
     "DEFAULT_AGENT",
     "RECORD_FORMAT",
     "RUN_RECORD",
+    "TRUST_NOTE",
     "ThrowAgent",
+    "UntrustedAgentError",
     "agent_record",
     "export_agent",
     "find_record",
     "load",
     "read_record",
+    "save_agent",
     "shipped_agent_path",
     "shipped_agent_paths",
     "write_record",
+    "zip_timesteps",
 ]
 
-RECORD_FORMAT = 1
-"""Version of the agent record's layout (the ``"format"`` field)."""
-RUN_RECORD = "train_meta.json"
-"""Name of a training run's record in its output folder."""
 DEFAULT_AGENT = "ppo_basket_throw"
 """The default shipped agent: PPO on 16 interior knots (156 action dims), in LibraryBox."""
 CURVE_NOTE = (
     "mean/median/max error (cm) and success rate of the deterministic policy on the fixed "
     "training-evaluation baskets (baselines.rl.train.eval_baskets) vs env throws"
 )
-_REQUIRED = ("format", "algo", "narrow", "codec", "box")
+TRUST_NOTE = "runs code from the file: SB3 zips hold cloudpickled objects"
+"""What loading an SB3 zip with ``trusted=True`` does."""
+_RUN_ONLY = ("checkpoints", "weights")
+"""Fields of a run's record that describe the run's files, not an exported agent."""
 
 
-# ------------------------------------------------------------------------- record
-def agent_record(
-    algo: str,
-    seed: int | None,
-    codec: SplineActionCodec,
-    box: ActionBox | None,
-    **facts: Any,
-) -> dict[str, Any]:
-    """A record (format :data:`RECORD_FORMAT`): the fields needed to act, then ``facts``."""
-    return {
-        "format": RECORD_FORMAT,
-        "algo": check_algo(algo),
-        "seed": None if seed is None else int(seed),
-        "narrow": box is not None,
-        "codec": codec.to_dict(),
-        "box": None if box is None else box.to_dict(),
-        **facts,
-    }
-
-
-def write_record(record: dict[str, Any], path: str | Path) -> Path:
-    """Write ``record`` as JSON at ``path`` atomically (temporary file + rename)."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        json.dump(record, f, indent=2)
-        f.write("\n")
-    os.replace(tmp, path)
-    return path
-
-
-def read_record(path: str | Path) -> dict[str, Any]:
-    """The record at ``path``, checked: its format, the fields to act, a codec and box
-    that parse and agree in size.
-
-    Raises:
-        ValueError: naming the file and what is wrong with it.
-    """
-    path = Path(path)
-    try:
-        record = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{path}: not a JSON agent record ({exc})") from None
-    if not isinstance(record, dict) or record.get("format") != RECORD_FORMAT:
-        found = record.get("format") if isinstance(record, dict) else None
-        raise ValueError(
-            f"{path}: agent record format {found!r}, expected {RECORD_FORMAT}; a record "
-            f"without codec and box cannot be loaded (pass codec= and box= to load())"
-        )
-    missing = [k for k in _REQUIRED if k not in record]
-    if missing:
-        raise ValueError(f"{path}: the agent record lacks {missing}")
-    try:
-        codec = SplineActionCodec.from_dict(record["codec"])
-        box = None if record["box"] is None else ActionBox.from_dict(record["box"])
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{path}: bad codec or box in the agent record: {exc}") from None
-    if box is not None and box.low.size != codec.size:
-        raise ValueError(
-            f"{path}: the box has {box.low.size} entries, the codec's action {codec.size}"
-        )
-    if bool(record["narrow"]) != (box is not None):
-        raise ValueError(f"{path}: 'narrow' is {record['narrow']} but 'box' is {record['box']}")
-    return record
-
-
-def _current_format(path: Path) -> bool:
-    """Whether the JSON file at ``path`` is a record of format :data:`RECORD_FORMAT`."""
-    try:
-        record = json.loads(path.read_text())
-    except json.JSONDecodeError:
-        return False
-    return isinstance(record, dict) and record.get("format") == RECORD_FORMAT
-
-
-def find_record(model_path: str | Path) -> Path | None:
-    """The record of the model zip ``model_path``: ``<stem>.json`` beside it, else the
-    run's :data:`RUN_RECORD` in its folder (or the folder above, for a checkpoint)."""
-    p = Path(model_path)
-    candidates = [p.with_suffix(".json"), p.parent / RUN_RECORD]
-    if p.parent.name == "checkpoints":
-        candidates.append(p.parent.parent / RUN_RECORD)
-    return next((c for c in candidates if c.exists()), None)
-
-
-def zip_timesteps(model_path: str | Path) -> int:
-    """``num_timesteps`` (env throws) saved in an SB3 model zip, read without loading it."""
-    with zipfile.ZipFile(model_path) as z:
-        return int(json.loads(z.read("data"))["num_timesteps"])
-
-
-def _zip_algo(model_path: Path) -> str:
-    """The algorithm of an SB3 zip, from its policy class."""
-    with zipfile.ZipFile(model_path) as z:
-        text = json.dumps(json.loads(z.read("data")).get("policy_class", {}))
-    return "sac" if "sac.policies" in text else "td3" if "td3.policies" in text else "ppo"
+class UntrustedAgentError(ValueError):
+    """An SB3 zip was to be loaded without ``trusted=True``."""
 
 
 # -------------------------------------------------------------------------- agent
 class ThrowAgent:
-    """A trained SB3 model and the codec and box that map its actions onto the env's.
+    """A trained SB3 policy and the codec and box that map its actions onto the env's.
 
     Attributes:
-        model: the SB3 algorithm (PPO / SAC / TD3).
+        model: the SB3 policy network (``stable_baselines3.common.policies.BasePolicy``:
+            PPO's ``ActorCriticPolicy``, ``SACPolicy``, ``TD3Policy``), in evaluation mode.
         codec: the :class:`SplineActionCodec` of the env it acts on (:meth:`make_env`).
         box: the :class:`ActionBox` its actions map through (``LibraryBox``), or None
             when it acts on the env's whole box.
-        metadata: its record (algo, seed, narrow, total_timesteps, best_model_timesteps,
-            wall_time_s_total, command, hyperparameters, versions, curve, ...).
+        metadata: its record (algo, seed, narrow, policy, total_timesteps,
+            best_model_timesteps, wall_time_s_total, command, hyperparameters, versions,
+            curve, ...) and ``model_timesteps`` (env throws after which its weights were
+            saved, when known).
     """
 
     def __init__(
@@ -197,7 +111,7 @@ class ThrowAgent:
         self.metadata = dict(metadata or {})
 
     def __repr__(self) -> str:
-        algo = self.metadata.get("algo", type(self.model).__name__.lower())
+        algo = self.metadata.get("algo", "rl")
         where = "in its LibraryBox" if self.box is not None else "on the whole box"
         return f"ThrowAgent({algo}, {self.codec.size} action dims, {where})"
 
@@ -251,13 +165,11 @@ class ThrowAgent:
 
 
 # --------------------------------------------------------------------------- load
-def _load_model(algo: str, path: Path) -> Any:
-    """The SB3 model at ``path`` on the CPU, loaded on one torch thread.
-
-    SB3 builds the policy (with its random initialisation, a QR decomposition per layer)
-    before it reads the stored weights over it; on a busy machine torch's thread pool
-    makes that ~30 times slower. The caller's thread count is restored afterwards.
-    """
+def _load_sb3(algo: str, path: Path) -> Any:
+    """The SB3 model at ``path`` on the CPU, loaded on one torch thread (SB3 builds the
+    policy, with its random initialisation, before it reads the stored weights over it; on
+    a busy machine torch's thread pool makes that ~30 times slower). The caller's thread
+    count is restored. Runs code from the file."""
     import torch
 
     threads = torch.get_num_threads()
@@ -269,15 +181,54 @@ def _load_model(algo: str, path: Path) -> Any:
 
 
 def shipped_agent_path() -> Path:
-    """The default agent zip shipped in the package (``baselines/agents/``)."""
-    return Path(str(resources.files("baselines") / "agents" / f"{DEFAULT_AGENT}.zip"))
+    """The default agent's weights shipped in the package (``baselines/agents/``)."""
+    name = f"{DEFAULT_AGENT}{WEIGHTS_SUFFIX}"
+    return Path(str(resources.files("baselines") / "agents" / name))
 
 
 def shipped_agent_paths() -> list[Path]:
-    """Every agent zip shipped in the package, the default first, then by name."""
+    """Every agent's weights shipped in the package, the default first, then by name."""
     default = shipped_agent_path()
-    others = sorted(p for p in default.parent.glob("*.zip") if p.name != default.name)
+    others = sorted(p for p in default.parent.glob(f"*{WEIGHTS_SUFFIX}") if p.name != default.name)
     return [default, *others] if default.exists() else others
+
+
+def _untrusted(p: Path) -> UntrustedAgentError:
+    safe = p.with_suffix(WEIGHTS_SUFFIX)
+    what = f"Load its safe weights {safe} instead, or pass" if safe.exists() else "Pass"
+    return UntrustedAgentError(
+        f"{p} is a Stable-Baselines3 zip: loading one {TRUST_NOTE}. {what} trusted=True "
+        f"(--trust-agent) only for a file you trust (your own run's)"
+    )
+
+
+def _load_safe(p: Path, given: bool) -> ThrowAgent:
+    """The agent of the weights file ``p`` and its record."""
+    if given:
+        raise ValueError(
+            f"{p}: safe weights always come with their record; codec=, box= and algo= are "
+            f"only for a trusted SB3 zip without one"
+        )
+    record_path = find_record(p)
+    if record_path is None:
+        raise ValueError(
+            f"{p}: no agent record ({p.with_suffix('.json').name} or {RUN_RECORD}) beside "
+            f"it: the network and the action codec it acts through are unknown"
+        )
+    meta = read_record(record_path)
+    if "policy" not in meta:
+        raise ValueError(f"{record_path}: the record does not describe the policy network")
+    listed = meta.get("weights")
+    entry = listed.get(p.name) if isinstance(listed, dict) else None
+    entry = entry if isinstance(entry, dict) else {}
+    policy = load_policy(meta["algo"], meta["policy"], p, entry.get("sha256"))
+    if isinstance(entry.get("timesteps"), int):
+        meta["model_timesteps"] = entry["timesteps"]
+    codec = SplineActionCodec.from_dict(meta["codec"])
+    box = None if meta["box"] is None else ActionBox.from_dict(meta["box"])
+    if not meta.get("curve") and (p.parent / "evaluations.npz").exists():
+        meta["curve"] = read_curve(p.parent / "evaluations.npz")
+    return ThrowAgent(policy, codec, box, meta)
 
 
 def load(
@@ -286,23 +237,30 @@ def load(
     codec: SplineActionCodec | None = None,
     box: ActionBox | None = None,
     algo: str | None = None,
+    trusted: bool = False,
 ) -> ThrowAgent:
-    """Load an agent: its record and its SB3 weights; nothing is recomputed.
+    """Load an agent: its record and its weights; nothing is recomputed.
 
     Args:
-        path: an SB3 model zip (None: the default shipped agent). Its record is found by
-            :func:`find_record`.
-        codec, box: only for a zip without a record (or with a record of another format):
-            the codec of the env it acts on and the box it acts in (None: the codec's
-            whole box).
-        algo: ``"ppo"`` / ``"sac"`` / ``"td3"`` for a zip without a record (default: read
-            from the zip's policy class).
+        path: the agent's weights file ``<name>.pt`` (None: the default shipped agent),
+            with its record beside it (:func:`find_record`); or an SB3 zip with
+            ``trusted=True``.
+        codec, box: only for a trusted zip without a record (or with a record of another
+            format): the codec of the env it acts on and the box it acts in (None: the
+            codec's whole box).
+        algo: ``"ppo"`` / ``"sac"`` / ``"td3"`` for a trusted zip without a record
+            (default: read from the zip's policy class).
+        trusted: allow an SB3 zip. Loading one **runs code from the file: SB3 zips hold
+            cloudpickled objects**; say so only for files you trust (your own runs'). A
+            ``.pt`` file never needs it.
 
     Raises:
-        FileNotFoundError: if there is no zip at ``path``.
-        ValueError: for a zip without a record and no ``codec``, for ``codec`` / ``box``
-            given beside a record, for a bad record, or if the model's action size is
-            not the codec's.
+        FileNotFoundError: if there is no file at ``path``.
+        UntrustedAgentError: (a ``ValueError``) for an SB3 zip without ``trusted=True``;
+            nothing in it is read.
+        ValueError: for weights without a record, a zip without a record and no ``codec``,
+            ``codec`` / ``box`` given beside a record, a bad record, weights that do not
+            fit it, or a model whose action size is not the codec's.
     """
     p = shipped_agent_path() if path is None else Path(path)
     if not p.exists():
@@ -310,8 +268,14 @@ def load(
             " (the package ships none: train one with scripts/train_rl.py)" if path is None else ""
         )
         raise FileNotFoundError(f"no agent at {p}{hint}")
+    if p.suffix == WEIGHTS_SUFFIX:
+        return _load_safe(p, codec is not None or box is not None or algo is not None)
+    if p.suffix != ".zip":
+        raise ValueError(f"{p}: an agent is a {WEIGHTS_SUFFIX} weights file (or a trusted SB3 zip)")
+    if not trusted:
+        raise _untrusted(p)
     record_path = find_record(p)
-    if record_path is not None and codec is not None and not _current_format(record_path):
+    if record_path is not None and codec is not None and not current_format(record_path):
         record_path = None  # a record of another format: the caller's codec and box decide
     if record_path is None:
         if codec is None:
@@ -320,7 +284,7 @@ def load(
                 f"it, so its action codec and box are unknown; pass codec= (the env's, "
                 f"env.unwrapped.codec) and box= (its ActionBox, or None for the whole box)"
             )
-        a = check_algo(algo) if algo is not None else _zip_algo(p)
+        a = check_algo(algo) if algo is not None else zip_algo(p)
         steps = zip_timesteps(p)
         meta = agent_record(
             a,
@@ -343,39 +307,80 @@ def load(
         box = None if meta["box"] is None else ActionBox.from_dict(meta["box"])
         if not meta.get("curve") and (p.parent / "evaluations.npz").exists():
             meta["curve"] = read_curve(p.parent / "evaluations.npz")
-    return ThrowAgent(_load_model(meta["algo"], p), codec, box, meta)
+    model = _load_sb3(meta["algo"], p)
+    meta["model_timesteps"] = int(model.num_timesteps)
+    try:
+        meta["policy"] = policy_spec(model)
+    except ValueError:  # a network the safe format cannot describe: save_agent refuses it
+        meta.pop("policy", None)
+    return ThrowAgent(model.policy, codec, box, meta)
 
 
-# ------------------------------------------------------------------------- export
+# ------------------------------------------------------------------------- save
+def save_agent(agent: ThrowAgent, path: str | Path, **facts: Any) -> Path:
+    """Write ``agent`` in the safe format: its weights at ``path`` (``<name>.pt``) and its
+    record ``<name>.json`` beside them (its metadata, its codec and box, the network's
+    description, the weights' SHA-256, and ``facts``); return ``path``.
+
+    ``save_agent(load(zip_path, trusted=True), "agents/x.pt")`` converts an SB3 zip.
+
+    Raises:
+        ValueError: if ``path`` does not end in ``.pt`` or the agent's network cannot be
+            described safely (see :func:`~baselines.rl.weights.policy_spec`).
+    """
+    path = Path(path)
+    if path.suffix != WEIGHTS_SUFFIX:
+        raise ValueError(f"agent weights are written as <name>{WEIGHTS_SUFFIX}, got {path}")
+    meta = {k: v for k, v in agent.metadata.items() if k not in _RUN_ONLY}
+    if "policy" not in meta:
+        raise ValueError("the agent's network has no safe description (see policy_spec)")
+    timesteps = meta.pop("model_timesteps", meta.get("best_model_timesteps"))
+    sha = save_weights(agent.model, path)
+    record = agent_record(
+        meta.pop("algo"),
+        meta.pop("seed", None),
+        agent.codec,
+        agent.box,
+        **{k: v for k, v in meta.items() if k not in ("format", "narrow", "codec", "box")},
+    )
+    record.update(facts)
+    record["weights"] = {path.name: {"sha256": sha, "timesteps": timesteps}}
+    write_record(record, path.with_suffix(".json"))
+    return path
+
+
 def export_agent(
     run_dir: str | Path,
     dest_dir: str | Path | None = None,
     name: str = DEFAULT_AGENT,
-    model: str = "best_model.zip",
+    model: str = "best_model",
 ) -> Path:
-    """Copy a training run's model into ``dest_dir`` (default: the package's agents
-    folder) as ``<name>.zip``, with its record ``<name>.json`` (the run's record plus
-    ``best_model_timesteps``, the learning curve and where it came from) and
-    ``<name>_curve.csv``; return the zip's path.
+    """Write a training run's model into ``dest_dir`` (default: the package's agents
+    folder) in the safe format: ``<name>.pt``, its record ``<name>.json`` (the run's record
+    plus ``best_model_timesteps``, the learning curve and where it came from) and
+    ``<name>_curve.csv``; return the weights' path.
+
+    Args:
+        run_dir: the run's output folder.
+        dest_dir: where to write.
+        name: the agent's file name without suffix.
+        model: ``"best_model"`` or ``"final_model"`` (a suffix is ignored): its safe
+            weights ``<model>.pt`` in ``run_dir`` are exported.
 
     ``total_timesteps`` in the record is the whole training budget (env throws);
     ``best_model_timesteps`` the throws after which the exported model was saved.
     """
     run_dir = Path(run_dir)
     dest = Path(dest_dir) if dest_dir is not None else shipped_agent_path().parent
-    dest.mkdir(parents=True, exist_ok=True)
-    record = read_record(run_dir / RUN_RECORD)
-    source = run_dir / model
-    record.update(
-        {
-            "best_model_timesteps": zip_timesteps(source),
-            "exported_from": str(source),
-            "curve_note": CURVE_NOTE,
-            "curve": read_curve(run_dir / "evaluations.npz"),
-        }
+    source = run_dir / f"{Path(model).stem}{WEIGHTS_SUFFIX}"
+    agent = load(source)
+    path = save_agent(
+        agent,
+        dest / f"{name}{WEIGHTS_SUFFIX}",
+        best_model_timesteps=agent.metadata.get("model_timesteps"),
+        exported_from=str(source),
+        curve_note=CURVE_NOTE,
+        curve=read_curve(run_dir / "evaluations.npz"),
     )
-    zip_path = dest / f"{name}.zip"
-    shutil.copyfile(source, zip_path)
-    write_record(record, dest / f"{name}.json")
     write_curve(run_dir / "evaluations.npz", dest / f"{name}_curve.csv")
-    return zip_path
+    return path

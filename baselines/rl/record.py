@@ -1,0 +1,146 @@
+"""The agent record: one JSON file that says everything needed to act with an agent's weights.
+
+An exported agent's record is ``<name>.json`` beside its weights ``<name>.pt``; a training
+run's is ``train_meta.json`` in its folder (for its best and final models, and its
+checkpoints). Format :data:`RECORD_FORMAT`:
+
+- ``codec``: :meth:`SplineActionCodec.to_dict` of the env the agent acts on (knots, joint
+  limits, T and s_r ranges);
+- ``box``: :meth:`ActionBox.to_dict` of the sub-box it acts in (``LibraryBox``), stored
+  exactly, or null for the env's whole box; ``box_made_by`` says how it was computed;
+- ``algo``, ``seed``, ``narrow``, ``hyperparams``, ``overrides``, ``n_envs``;
+- ``policy``: how to rebuild the policy network without unpickling anything
+  (:func:`baselines.rl.weights.policy_spec`: the policy class from a whitelist, the
+  observation and action spaces, ``policy_kwargs`` in RL Zoo's string form);
+- ``weights``: per weights file name, its SHA-256 and the env throws after which it was
+  saved (``timesteps``);
+- run facts: ``requested_timesteps`` and ``total_timesteps`` (env throws of the whole
+  run), ``best_model_timesteps``, ``wall_time_s_this_run`` and ``wall_time_s_total`` (s),
+  ``segments`` (one per part of a resumed run), ``command``, ``versions``, ``eval_baskets``;
+  a run's record also lists its ``checkpoints`` with their SHA-256;
+- ``curve``: the learning curve (:func:`~baselines.rl.curves.read_curve` rows), in
+  exported records.
+
+Records written before ``policy`` and ``weights`` existed still describe their SB3 zips,
+which load only as trusted files (:func:`baselines.rl.agent.load`).
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+from typing import Any
+
+from baselines.outputs import write_json
+from baselines.rl.hyperparams import check_algo
+from throw_env.codec import ActionBox, SplineActionCodec
+
+__all__ = [
+    "RECORD_FORMAT",
+    "RUN_RECORD",
+    "agent_record",
+    "find_record",
+    "read_record",
+    "write_record",
+    "zip_timesteps",
+]
+
+RECORD_FORMAT = 1
+"""Version of the agent record's layout (the ``"format"`` field)."""
+RUN_RECORD = "train_meta.json"
+"""Name of a training run's record in its output folder."""
+_REQUIRED = ("format", "algo", "narrow", "codec", "box")
+
+
+def agent_record(
+    algo: str,
+    seed: int | None,
+    codec: SplineActionCodec,
+    box: ActionBox | None,
+    **facts: Any,
+) -> dict[str, Any]:
+    """A record (format :data:`RECORD_FORMAT`): the fields needed to act, then ``facts``."""
+    return {
+        "format": RECORD_FORMAT,
+        "algo": check_algo(algo),
+        "seed": None if seed is None else int(seed),
+        "narrow": box is not None,
+        "codec": codec.to_dict(),
+        "box": None if box is None else box.to_dict(),
+        **facts,
+    }
+
+
+def write_record(record: dict[str, Any], path: str | Path) -> Path:
+    """Write ``record`` as JSON at ``path`` atomically (temporary file + rename)."""
+    return write_json(path, record)
+
+
+def read_record(path: str | Path) -> dict[str, Any]:
+    """The record at ``path``, checked: its format, the fields to act, a codec and box
+    that parse and agree in size.
+
+    Raises:
+        ValueError: naming the file and what is wrong with it.
+    """
+    path = Path(path)
+    try:
+        record = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: not a JSON agent record ({exc})") from None
+    if not isinstance(record, dict) or record.get("format") != RECORD_FORMAT:
+        found = record.get("format") if isinstance(record, dict) else None
+        raise ValueError(
+            f"{path}: agent record format {found!r}, expected {RECORD_FORMAT}; a record "
+            f"without codec and box cannot be loaded (pass codec= and box= to load())"
+        )
+    missing = [k for k in _REQUIRED if k not in record]
+    if missing:
+        raise ValueError(f"{path}: the agent record lacks {missing}")
+    try:
+        codec = SplineActionCodec.from_dict(record["codec"])
+        box = None if record["box"] is None else ActionBox.from_dict(record["box"])
+    except (TypeError, ValueError, KeyError) as exc:
+        raise ValueError(f"{path}: bad codec or box in the agent record: {exc}") from None
+    if box is not None and box.low.size != codec.size:
+        raise ValueError(
+            f"{path}: the box has {box.low.size} entries, the codec's action {codec.size}"
+        )
+    if bool(record["narrow"]) != (box is not None):
+        raise ValueError(f"{path}: 'narrow' is {record['narrow']} but 'box' is {record['box']}")
+    return record
+
+
+def current_format(path: Path) -> bool:
+    """Whether the JSON file at ``path`` is a record of format :data:`RECORD_FORMAT`."""
+    try:
+        record = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        return False
+    return isinstance(record, dict) and record.get("format") == RECORD_FORMAT
+
+
+def find_record(model_path: str | Path) -> Path | None:
+    """The record of the model file ``model_path`` (weights or zip): ``<stem>.json`` beside
+    it, else the run's :data:`RUN_RECORD` in its folder (or the folder above, for a
+    checkpoint)."""
+    p = Path(model_path)
+    candidates = [p.with_suffix(".json"), p.parent / RUN_RECORD]
+    if p.parent.name == "checkpoints":
+        candidates.append(p.parent.parent / RUN_RECORD)
+    return next((c for c in candidates if c.exists()), None)
+
+
+def zip_timesteps(model_path: str | Path) -> int:
+    """``num_timesteps`` (env throws) saved in an SB3 model zip, read from its JSON ``data``
+    entry without unpickling anything."""
+    with zipfile.ZipFile(model_path) as z:
+        return int(json.loads(z.read("data"))["num_timesteps"])
+
+
+def zip_algo(model_path: str | Path) -> str:
+    """The algorithm of an SB3 zip, from its policy class's name (read as JSON text)."""
+    with zipfile.ZipFile(model_path) as z:
+        text = json.dumps(json.loads(z.read("data")).get("policy_class", {}))
+    return "sac" if "sac.policies" in text else "td3" if "td3.policies" in text else "ppo"

@@ -1,0 +1,215 @@
+"""Policy weights in a safe format: a policy rebuilt from its record, its weights read
+without running code from the file.
+
+An SB3 zip holds cloudpickled objects (its policy class, spaces, schedules), so loading
+one runs code from the file. The safe format is two files instead:
+
+- ``<name>.pt``: the policy's ``state_dict`` (tensors only) saved with ``torch.save`` and
+  read with ``torch.load(weights_only=True)``, torch's restricted loader that builds
+  tensors and plain containers and refuses everything else;
+- the agent record (:mod:`baselines.rl.record`) with ``policy``: :func:`policy_spec`, what
+  rebuilding the network takes, in plain JSON: the policy class by name from
+  :data:`POLICY_CLASSES`, the observation and action spaces (bounds, shape, dtype) and
+  ``policy_kwargs`` in RL Zoo's string form (:func:`~baselines.rl.hyperparams.
+  format_policy_kwargs`, parsed back by the same whitelist as the YAML files).
+
+:func:`load_policy` builds the SB3 policy as the algorithm builds it
+(``policy_class(observation_space, action_space, lr_schedule, **policy_kwargs)``) and
+loads the weights over it, so its actions equal those of the SB3 zip bit for bit.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import itertools
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import gymnasium as gym
+import numpy as np
+
+from baselines.outputs import write_bytes
+from baselines.rl.hyperparams import algo_class, format_policy_kwargs, parse_policy_kwargs
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.base_class import BaseAlgorithm
+    from stable_baselines3.common.policies import BasePolicy
+
+__all__ = [
+    "POLICY_CLASSES",
+    "WEIGHTS_SUFFIX",
+    "load_policy",
+    "policy_spec",
+    "save_weights",
+]
+
+WEIGHTS_SUFFIX = ".pt"
+"""Suffix of a safe weights file."""
+POLICY_CLASSES = ("MlpPolicy",)
+"""Policy classes (SB3 aliases of each algorithm) a record may name."""
+_DTYPES = ("float32", "float64")
+MAX_SPACE_SIZE = 100_000
+"""Most entries a recorded observation or action space may have."""
+
+
+def _box_to_dict(space: gym.Space) -> dict[str, Any]:
+    if not isinstance(space, gym.spaces.Box) or str(space.dtype) not in _DTYPES:
+        raise ValueError(f"only float Box spaces can be recorded, got {space}")
+
+    def bound(values: np.ndarray) -> float | list[float]:
+        flat = values.astype(np.float64).ravel()
+        return float(flat[0]) if flat.size and np.all(flat == flat[0]) else flat.tolist()
+
+    return {
+        "shape": list(space.shape),
+        "dtype": str(space.dtype),
+        "low": bound(space.low),
+        "high": bound(space.high),
+    }
+
+
+def _box_from_dict(d: Any, what: str) -> gym.spaces.Box:
+    try:
+        shape = tuple(int(n) for n in d["shape"])
+        if not shape or min(shape) < 1 or math.prod(shape) > MAX_SPACE_SIZE:
+            raise ValueError(f"shape {shape} is not 1 to {MAX_SPACE_SIZE} entries")
+        dtype = str(d["dtype"])
+        if dtype not in _DTYPES:
+            raise ValueError(f"dtype {dtype!r} is not one of {_DTYPES}")
+        low, high = (
+            np.broadcast_to(np.asarray(d[k], dtype=np.float64), shape).astype(dtype)
+            for k in ("low", "high")
+        )
+        return gym.spaces.Box(low, high, shape, dtype)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"bad {what} in the policy description: {exc}") from None
+
+
+def policy_spec(model: BaseAlgorithm) -> dict[str, Any]:
+    """The record's ``policy`` entry of an SB3 algorithm: what :func:`load_policy` needs.
+
+    Raises:
+        ValueError: for a policy class not in :data:`POLICY_CLASSES`, spaces that are not
+            float boxes, or ``policy_kwargs`` that cannot be written safely (classes other
+            than the whitelisted activations and optimizers, functions, objects).
+    """
+    from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+
+    aliases = type(model).policy_aliases
+    name = next((a for a in POLICY_CLASSES if aliases.get(a) is type(model.policy)), None)
+    if name is None:
+        raise ValueError(
+            f"{type(model.policy).__name__} cannot be recorded: the policy class must be one "
+            f"of {POLICY_CLASSES}"
+        )
+    kwargs = dict(model.policy_kwargs)
+    if isinstance(model, OnPolicyAlgorithm):  # the on-policy algorithms pass it separately
+        kwargs["use_sde"] = bool(model.use_sde)
+    return {
+        "class": name,
+        "observation_space": _box_to_dict(model.observation_space),
+        "action_space": _box_to_dict(model.action_space),
+        "kwargs": format_policy_kwargs(kwargs),
+    }
+
+
+def save_weights(policy: BasePolicy, path: str | Path) -> str:
+    """Write ``policy``'s ``state_dict`` (tensors only) to ``path`` atomically; return the
+    file's SHA-256 (64 hex digits)."""
+    import torch
+
+    state = {k: v.detach().cpu().contiguous() for k, v in policy.state_dict().items()}
+    buffer = io.BytesIO()
+    torch.save(state, buffer)
+    data = buffer.getvalue()
+    write_bytes(path, data)
+    return hashlib.sha256(data).hexdigest()
+
+
+def _read_state(path: Path, sha256: str | None) -> dict[str, Any]:
+    """The tensors of the weights file ``path``, checked against ``sha256`` if given."""
+    import torch
+
+    data = path.read_bytes()
+    if sha256 is not None and hashlib.sha256(data).hexdigest() != sha256:
+        raise ValueError(f"{path}: the weights are not the ones its record names (SHA-256)")
+    try:
+        state = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
+    except Exception as exc:  # any failure of the restricted loader: not a weights file
+        raise ValueError(f"{path}: not a weights file (tensors only): {exc}") from None
+    if not isinstance(state, dict) or not all(
+        isinstance(k, str) and isinstance(v, torch.Tensor) for k, v in state.items()
+    ):
+        raise ValueError(f"{path}: not a weights file: expected a dict of named tensors")
+    return state
+
+
+def _network_size(kwargs: dict[str, Any], n_obs: int, n_act: int) -> int:
+    """A lower bound of the parameters of the MLP that ``kwargs`` (``net_arch``) describe
+    between ``n_obs`` inputs and ``n_act`` outputs: the weight matrices of each head."""
+    arch = kwargs.get("net_arch") or []
+    heads = arch.values() if isinstance(arch, dict) else [arch]
+    size = 0
+    for widths in heads:
+        if not isinstance(widths, list | tuple) or not all(
+            isinstance(w, int) and not isinstance(w, bool) and w >= 1 for w in widths
+        ):
+            raise ValueError(f"net_arch {arch!r} is not lists of positive layer widths")
+        dims = [n_obs, *widths, n_act]
+        size += sum(a * b for a, b in itertools.pairwise(dims))
+    return size
+
+
+def load_policy(
+    algo: str, spec: dict[str, Any], path: str | Path, sha256: str | None = None
+) -> BasePolicy:
+    """The SB3 policy that ``spec`` (:func:`policy_spec`) describes, with the weights of
+    ``path`` (a :data:`WEIGHTS_SUFFIX` file), on the CPU, in evaluation mode.
+
+    Nothing from the file runs: the network is built from the JSON description and the
+    file is read with ``torch.load(weights_only=True)``. Built on one torch thread (the
+    random initialisation that the weights then replace is ~30x slower on a busy
+    machine's thread pool); the caller's thread count is restored.
+
+    Args:
+        algo: ``"ppo"``, ``"sac"`` or ``"td3"``.
+        spec: the record's ``policy`` entry.
+        path: the weights file.
+        sha256: the file's SHA-256 from the record, checked before reading (None: not
+            checked).
+
+    Raises:
+        ValueError: for a bad description, a file that is not a weights file, weights that
+            do not fit the network, or a SHA-256 that does not match.
+    """
+    import torch
+
+    path = Path(path)
+    if not isinstance(spec, dict) or spec.get("class") not in POLICY_CLASSES:
+        found = spec.get("class") if isinstance(spec, dict) else spec
+        raise ValueError(f"{path}: policy class {found!r} is not one of {POLICY_CLASSES}")
+    cls = algo_class(algo).policy_aliases[spec["class"]]
+    obs_space = _box_from_dict(spec.get("observation_space"), "observation_space")
+    act_space = _box_from_dict(spec.get("action_space"), "action_space")
+    kwargs = parse_policy_kwargs(spec.get("kwargs", "dict()"))
+    state = _read_state(path, sha256)
+    stored = sum(int(v.numel()) for v in state.values())
+    needed = _network_size(kwargs, math.prod(obs_space.shape), math.prod(act_space.shape))
+    if needed > 4 * stored + 1_000_000:  # a crafted record: do not allocate its network
+        raise ValueError(
+            f"{path}: the recorded network needs at least {needed} parameters, the file "
+            f"holds {stored}; not building it"
+        )
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        policy = cls(obs_space, act_space, lambda _progress: 0.0, **kwargs)
+        policy.load_state_dict(state, strict=True)
+    except (RuntimeError, TypeError) as exc:
+        raise ValueError(f"{path}: the weights do not fit the recorded policy: {exc}") from None
+    finally:
+        torch.set_num_threads(threads)
+    policy.set_training_mode(False)
+    return policy

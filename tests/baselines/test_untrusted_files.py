@@ -1,0 +1,176 @@
+"""Files from others run no code: crafted agent zips, weights files and YAML files, each with
+a payload that would leave a marker file, are refused by default and leave no marker."""
+
+import base64
+import importlib.util
+import json
+import pickle
+import shutil
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from baselines.rl import agent as rl_agent
+from baselines.rl import hyperparams
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+class _Payload:
+    """Unpickling this opens (creates) the file ``marker``: code running from a file."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = str(marker)
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))
+
+
+def _crafted_zip(path: Path, marker: Path) -> Path:
+    """An SB3-looking zip whose ``data`` entry carries a pickled payload, as SB3 stores its
+    cloudpickled objects (base64 under ``:serialized:``)."""
+    payload = base64.b64encode(pickle.dumps(_Payload(marker))).decode()
+    data = {
+        "policy_class": {":type:": "<class 'abc.ABCMeta'>", ":serialized:": payload},
+        "num_timesteps": 100,
+    }
+    with zipfile.ZipFile(path, "w") as z:
+        z.writestr("data", json.dumps(data))
+        z.writestr("_stable_baselines3_version", "2.9.2")
+    return path
+
+
+def _script(name: str):
+    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_a_crafted_agent_zip_runs_no_code_unless_trusted(tmp_path, capsys):
+    marker = tmp_path / "marker"
+    crafted = _crafted_zip(tmp_path / "agent.zip", marker)
+    codec = rl_agent.load().codec
+    for kwargs in ({}, {"codec": codec}, {"codec": codec, "algo": "ppo"}):
+        with pytest.raises(rl_agent.UntrustedAgentError, match="runs code from the file"):
+            rl_agent.load(crafted, **kwargs)
+    # the same refusal through the comparison's command line, with a clear message
+    argv = ["--agent", str(crafted), "--out", str(tmp_path / "cmp"), "--n-goals", "2"]
+    assert _script("compare_policies").main(argv) == 2
+    assert "--trust-agent" in capsys.readouterr().err
+    assert not marker.exists()
+    # the payload is live: trusting the file runs it (SB3 then fails on the rest)
+    with pytest.raises(Exception):  # noqa: B017 - whatever SB3 makes of the crafted file
+        rl_agent.load(crafted, codec=codec, algo="ppo", trusted=True)
+    assert marker.exists()
+
+
+def test_a_crafted_weights_file_is_refused_without_running_it(tmp_path):
+    import torch
+
+    marker = tmp_path / "marker"
+    shipped = rl_agent.shipped_agent_path()
+    record = json.loads(shipped.with_suffix(".json").read_text())
+    record.pop("weights")  # no SHA-256 to check: the loader itself must refuse the file
+    (tmp_path / "agent.json").write_text(json.dumps(record))
+    torch.save({"x": _Payload(marker)}, tmp_path / "agent.pt")
+    with pytest.raises(ValueError, match="not a weights file"):
+        rl_agent.load(tmp_path / "agent.pt")
+    assert not marker.exists()
+    # tensors that do not fit the recorded network, and weights that are not the recorded ones
+    torch.save({"x": torch.zeros(3)}, tmp_path / "agent.pt")
+    with pytest.raises(ValueError, match="do not fit"):
+        rl_agent.load(tmp_path / "agent.pt")
+    shutil.copy(shipped, tmp_path / "agent.pt")
+    assert rl_agent.load(tmp_path / "agent.pt").codec.size == 156
+    record["weights"] = {"agent.pt": {"sha256": "0" * 64, "timesteps": 1}}
+    (tmp_path / "agent.json").write_text(json.dumps(record))
+    with pytest.raises(ValueError, match="SHA-256"):
+        rl_agent.load(tmp_path / "agent.pt")
+    # a network far larger than the weights (a memory bomb) is not built
+    record.pop("weights")
+    kwargs = record["policy"]["kwargs"]
+    record["policy"]["kwargs"] = kwargs.replace("pi=[256, 256]", "pi=[1000000, 1000000]")
+    (tmp_path / "agent.json").write_text(json.dumps(record))
+    with pytest.raises(ValueError, match="not building it"):
+        rl_agent.load(tmp_path / "agent.pt")
+    record["policy"]["kwargs"] = kwargs
+    # a policy class outside the whitelist is refused before anything is built
+    record["policy"]["class"] = "stable_baselines3.common.policies.ActorCriticPolicy"
+    (tmp_path / "agent.json").write_text(json.dumps(record))
+    with pytest.raises(ValueError, match="policy class"):
+        rl_agent.load(tmp_path / "agent.pt")
+
+
+def test_the_shipped_agents_load_without_unpickling_anything(monkeypatch):
+    """The safe format never calls pickle's full unpickler (torch's weights-only loader has
+    its own restricted one)."""
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("an unrestricted unpickler was called")
+
+    monkeypatch.setattr(pickle, "loads", refuse)
+    monkeypatch.setattr(pickle, "load", refuse)
+    import cloudpickle
+
+    monkeypatch.setattr(cloudpickle, "loads", refuse)
+    for path in rl_agent.shipped_agent_paths():
+        agent = rl_agent.load(path)
+        actions, _ = agent.predict(np.array([[3.0, 1.0]], dtype=np.float32))
+        assert np.isfinite(actions).all()
+
+
+def test_a_crafted_yaml_file_runs_no_code(tmp_path):
+    import yaml
+
+    marker = tmp_path / "marker"
+    text = f'BasketThrow-v0:\n  n_envs: !!python/object/apply:builtins.open ["{marker}", "w"]\n'
+    (tmp_path / "evil.yml").write_text(text)
+    with pytest.raises(ValueError, match="plain YAML"):
+        hyperparams.load_hyperparams("ppo", tmp_path / "evil.yml")
+    assert not marker.exists()
+    yaml.unsafe_load(text)  # the payload is live: an unsafe loader runs it
+    assert marker.exists()
+
+    marker.unlink()
+    (tmp_path / "kwargs.yml").write_text(
+        f"BasketThrow-v0:\n  policy_kwargs: \"dict(a=open('{marker}', 'w'))\"\n"
+    )
+    hp = hyperparams.load_hyperparams("ppo", tmp_path / "kwargs.yml")
+    with pytest.raises(ValueError, match="policy_kwargs"):
+        hyperparams.algo_kwargs(hp, 156, seed=0)
+    assert not marker.exists()
+
+
+def test_optimizers_are_named_from_a_whitelist_and_policy_kwargs_round_trip():
+    import torch
+
+    parse = hyperparams.parse_policy_kwargs
+    kwargs = parse("dict(optimizer_class=th.optim.AdamW, optimizer_kwargs=dict(eps=1e-5))")
+    assert kwargs == {"optimizer_class": torch.optim.AdamW, "optimizer_kwargs": {"eps": 1e-5}}
+    assert parse("dict(o=torch.optim.SGD, p=optim.RMSprop)") == {
+        "o": torch.optim.SGD,
+        "p": torch.optim.RMSprop,
+    }
+    for bad in ("dict(o=th.optim.LBFGS)", "dict(o=th.optim.Optimizer)", "dict(o=os.system)"):
+        with pytest.raises(ValueError, match="not allowed"):
+            parse(bad)
+    full = {
+        "net_arch": {"pi": [256, 256], "vf": [64]},
+        "activation_fn": torch.nn.Tanh,
+        "optimizer_class": torch.optim.Adam,
+        "ortho_init": True,
+        "log_std_init": -2.0,
+        "x": (1,),
+        "y": {1: None},
+    }
+    text = hyperparams.format_policy_kwargs(full)
+    assert "activation_fn=nn.Tanh" in text and "optimizer_class=th.optim.Adam" in text
+    assert parse(text) == full
+    for bad in ({"f": torch.nn.Module}, {"f": lambda: 0}, {"f": float("nan")}):
+        with pytest.raises(ValueError, match="policy_kwargs"):
+            hyperparams.format_policy_kwargs(bad)
