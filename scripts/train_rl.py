@@ -6,12 +6,20 @@
     tensorboard --logdir results/train_rl/tb
 
 Hyperparameters come from ``baselines/hyperparams/<algo>.yml`` (RL Zoo format). One
-timestep is one env throw. Writes under ``--out``: final_model.zip, best_model.zip,
-evaluations.npz, curve.csv (mean/median error (cm) and success rate on the fixed
-evaluation baskets vs env throws), checkpoints/, tb/, monitor/, and train_meta.json (the
-run's agent record: codec, action box, hyperparameters, run facts), so that any model of the
-run loads with ``baselines.rl.agent.load``. ``baselines.rl.agent.export_agent`` copies one
-into an agents folder with its record.
+timestep is one env throw; the run ends at --timesteps rounded up to whole rollouts (PPO:
+n_steps x n_envs throws), resumed or not. Writes under ``--out``: final_model.pt and
+best_model.pt (safe weights: load them with ``baselines.rl.agent.load``), the same as SB3
+zips (to go on training with SB3), evaluations.npz, curve.csv (mean/median error (cm) and
+success rate on the fixed evaluation baskets vs env throws), checkpoints/, tb/,
+monitor/segment_<k>_from_<throws>/ (one per part of a resumed run), and train_meta.json
+(the run's agent record: codec, action box, network, hyperparameters, run facts, the
+SHA-256 of every checkpoint and weights file). ``baselines.rl.agent.export_agent`` writes
+one model into an agents folder with its record. Every file is written atomically;
+a second run on the same --out refuses while the first one runs.
+
+--resume continues from the newest checkpoint this run wrote (its SHA-256 is in
+train_meta.json; any other, changed or unreadable checkpoint is passed over, with a line
+saying so), with new baskets, and keeps the earlier evaluations and logs.
 """
 
 from __future__ import annotations
@@ -25,9 +33,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
 def main(argv: list[str] | None = None) -> int:
-    from baselines.rl.curves import write_curve
+    """Parse arguments, train under the lock of --out; return the exit code."""
     from baselines.rl.hyperparams import ALGOS
-    from baselines.rl.train import N_EVAL_BASKETS, coarse_knots, train
+    from baselines.rl.train import N_EVAL_BASKETS
 
     p = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -82,9 +90,19 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = p.parse_args(argv)
 
+    from baselines.outputs import run_locked
+
     command = "python scripts/train_rl.py " + " ".join(
         shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:])
     )
+    return run_locked(args.out, lambda: run(args, command))
+
+
+def run(args: argparse.Namespace, command: str) -> int:
+    """Train with the parsed ``args``, write curve.csv and report; return the exit code."""
+    from baselines.rl.curves import write_curve
+    from baselines.rl.train import coarse_knots, train
+
     result = train(
         args.algo,
         args.timesteps,
@@ -115,7 +133,7 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"last evaluation: {last['mean_error_cm']:.2f} cm mean error, success "
             f"{last['success_rate']:.2%}; best: {best['mean_error_cm']:.2f} cm at "
-            f"{best['timesteps']} throws (best_model.zip)"
+            f"{best['timesteps']} throws (best_model.pt)"
         )
     return 0
 

@@ -1,40 +1,53 @@
 """Training callbacks and checkpoints: evaluation on fixed baskets, checkpoints, resuming.
 
-Both callbacks count their calls from the run's start (``model.num_timesteps`` when
-training starts), so a resumed run evaluates and checkpoints at the same throw counts as an
-uninterrupted one. :class:`ThrowEvalCallback` restores its own evaluation history on resume
-(:meth:`ThrowEvalCallback.restore`).
+Both callbacks count from the run's start (``model.num_timesteps`` when training starts),
+so a resumed run evaluates and checkpoints at the same throw counts as an uninterrupted
+one. :class:`RunCheckpointCallback` saves between rollouts, after the previous rollout's
+gradient steps: a checkpoint holds everything the run has learnt up to its throw count, and
+a run resumed from it goes on with the next rollout, as the uninterrupted run did.
+:class:`ThrowEvalCallback` restores its own evaluation history on resume
+(:meth:`ThrowEvalCallback.restore`). Every file is written under a temporary name and moved
+into place, and recorded in the run's record (:class:`~baselines.rl.runlog.RunLog`) with
+its SHA-256.
 """
 
 from __future__ import annotations
 
+import os
 import re
 import zipfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
-from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
+from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+
+from baselines.outputs import atomic_path
+from baselines.rl.runlog import RunLog
+from baselines.rl.weights import WEIGHTS_SUFFIX, save_weights
 
 __all__ = [
     "CHECKPOINT_PREFIX",
     "RunCheckpointCallback",
     "ThrowEvalCallback",
+    "checkpoint_timesteps",
     "checkpoints",
     "latest_checkpoint",
     "replay_buffer_path",
+    "save_model",
 ]
 
 CHECKPOINT_PREFIX = "rl_model"
 """Checkpoints are ``checkpoints/rl_model_<throws>_steps.zip`` (SB3's naming)."""
 
 
-def checkpoints(out: str | Path) -> list[Path]:
-    """Complete model checkpoints in ``out/checkpoints``, most timesteps first (a file cut
-    short by a kill while it was being written is not a readable zip and is left out)."""
+def checkpoints(out: str | Path, complete_only: bool = True) -> list[Path]:
+    """Model checkpoints in ``out/checkpoints``, most timesteps first; with
+    ``complete_only``, only files that are readable zips."""
     found = []
     for p in (Path(out) / "checkpoints").glob(f"{CHECKPOINT_PREFIX}_*_steps.zip"):
         m = re.fullmatch(rf"{CHECKPOINT_PREFIX}_(\d+)_steps\.zip", p.name)
-        if m and zipfile.is_zipfile(p):
+        if m and (not complete_only or zipfile.is_zipfile(p)):
             found.append((int(m.group(1)), p))
     return [p for _, p in sorted(found, reverse=True)]
 
@@ -51,30 +64,102 @@ def checkpoint_timesteps(checkpoint: str | Path) -> int:
 
 
 def replay_buffer_path(checkpoint: str | Path) -> Path:
-    """The replay buffer SB3's ``CheckpointCallback`` saved beside ``checkpoint``."""
+    """The replay buffer saved beside ``checkpoint``."""
     p = Path(checkpoint)
     return p.with_name(f"{CHECKPOINT_PREFIX}_replay_buffer_{checkpoint_timesteps(p)}_steps.pkl")
 
 
-class _CountFromRunStart:
-    """Mixin for a ``BaseCallback``: at training start, ``n_calls`` is the number of vector
-    env steps the model has already done, so ``n_calls % freq`` falls on the same throw
-    counts in a resumed run as in an uninterrupted one."""
+def save_model(model: Any, out: Path, stem: str, run: RunLog) -> None:
+    """Write ``model`` as ``<stem>.zip`` (SB3, to go on training) and ``<stem>.pt`` (its safe
+    weights, to share) in ``out``, each atomically, and record the weights in ``run``."""
+    with atomic_path(out / f"{stem}.zip") as tmp:
+        model.save(tmp)
+    sha = save_weights(model.policy, out / f"{stem}{WEIGHTS_SUFFIX}")
+    run.add_weights(f"{stem}{WEIGHTS_SUFFIX}", sha, model.num_timesteps)
+
+
+class RunCheckpointCallback(BaseCallback):
+    """Save a checkpoint (and the replay buffer, for SAC / TD3) each time the run passes a
+    multiple of ``save_freq`` env throws, at the next rollout boundary or at the end.
+
+    Args:
+        save_freq: env throws between checkpoints.
+        run: the run's record, to which each checkpoint's SHA-256 is added.
+        save_replay_buffer: also save the replay buffer.
+    """
+
+    def __init__(
+        self, save_freq: int, run: RunLog, save_replay_buffer: bool = False, verbose: int = 0
+    ) -> None:
+        super().__init__(verbose)
+        self.save_freq = int(save_freq)
+        self.run = run
+        self.save_replay_buffer = save_replay_buffer
+        self.folder = run.out / "checkpoints"
+        self._last = 0
+
+    def _on_training_start(self) -> None:
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self._last = self.model.num_timesteps
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_start(self) -> None:
+        self._maybe_save()
+
+    def _on_training_end(self) -> None:
+        self._maybe_save()
+
+    def _maybe_save(self) -> None:
+        n = int(self.model.num_timesteps)
+        if n // self.save_freq <= self._last // self.save_freq:
+            return
+        path = self.folder / f"{CHECKPOINT_PREFIX}_{n}_steps.zip"
+        with atomic_path(path) as tmp:
+            self.model.save(tmp)
+        buffer = None
+        if self.save_replay_buffer and getattr(self.model, "replay_buffer", None) is not None:
+            buffer = replay_buffer_path(path)
+            with atomic_path(buffer) as tmp:
+                self.model.save_replay_buffer(tmp)
+        self.run.add_checkpoint(path, n, buffer)
+        self._last = n
+        if self.verbose:
+            print(f"saved checkpoint {path}")
+
+
+class ThrowEvalCallback(EvalCallback):
+    """SB3's ``EvalCallback``, counting from the run's start, that writes its history
+    (``evaluations.npz``) and its best model (``best_model.zip`` and ``best_model.pt``)
+    atomically, records the best model in the run's record, logs the mean and median error
+    (cm) of each evaluation (``eval/mean_error_cm``, ``eval/median_error_cm``; rewards are
+    -error (m)) and can continue an earlier run's history (:meth:`restore`).
+
+    Args:
+        eval_env: the evaluation env (fixed baskets).
+        run: the run's record; the run's folder holds the outputs.
+        **kwargs: ``EvalCallback``'s (``n_eval_episodes``, ``eval_freq`` in calls, ...).
+    """
+
+    def __init__(self, eval_env: Any, run: RunLog | None = None, **kwargs: Any) -> None:
+        out = None if run is None else run.out
+        super().__init__(
+            eval_env,
+            log_path=None if out is None else str(out),
+            best_model_save_path=None,
+            **kwargs,
+        )
+        self.run = run
+        if out is not None:
+            # SB3 writes the history with np.savez at log_path (".npz" added) after each
+            # evaluation; it writes it to a temporary name here, moved into place after.
+            self.log_path = str(out / ".evaluations.partial")
+            self.evaluations_path = out / "evaluations.npz"
 
     def _on_training_start(self) -> None:
         super()._on_training_start()
         self.n_calls = self.model.num_timesteps // self.training_env.num_envs
-
-
-class RunCheckpointCallback(_CountFromRunStart, CheckpointCallback):
-    """SB3's ``CheckpointCallback``, counting from the run's start."""
-
-
-class ThrowEvalCallback(_CountFromRunStart, EvalCallback):
-    """SB3's ``EvalCallback`` (best model kept, ``evaluations.npz``), counting from the
-    run's start, that also logs the mean and median error (cm) of each evaluation
-    (``eval/mean_error_cm``, ``eval/median_error_cm``; rewards are -error (m)) and can
-    continue an earlier run's history (:meth:`restore`)."""
 
     def restore(self, evaluations: str | Path, up_to_timesteps: int) -> int:
         """Continue the evaluation history of ``evaluations`` (an ``evaluations.npz`` of an
@@ -102,8 +187,14 @@ class ThrowEvalCallback(_CountFromRunStart, EvalCallback):
 
     def _on_step(self) -> bool:
         n_before = len(self.evaluations_results)
+        best_before = self.best_mean_reward
         continue_training = super()._on_step()
         if len(self.evaluations_results) > n_before:
+            if self.run is not None:
+                os.replace(f"{self.log_path}.npz", self.evaluations_path)
+                if self.best_mean_reward > best_before:
+                    save_model(self.model, self.run.out, "best_model", self.run)
+                    self.run.write(self.num_timesteps, best_model_timesteps=self.num_timesteps)
             rewards = np.asarray(self.evaluations_results[-1])
             self.logger.record("eval/mean_error_cm", float(-rewards.mean() * 100))
             self.logger.record("eval/median_error_cm", float(-np.median(rewards) * 100))

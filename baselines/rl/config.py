@@ -1,12 +1,14 @@
 """A training run's settings: :func:`resolve_config` turns :func:`~baselines.rl.train.train`'s
 arguments and the YAML file into one :class:`TrainConfig`; the fixed evaluation baskets
-(:func:`eval_baskets`) and the smaller action spaces (:func:`coarse_knots`)."""
+(:func:`eval_baskets`), the smaller action spaces (:func:`coarse_knots`) and the run's
+length in whole rollouts (:func:`rollout_throws`, :func:`target_timesteps`)."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
@@ -27,6 +29,9 @@ from baselines.rl.wrappers import (
 from throw_env.codec import ActionBox, SplineActionCodec
 from throw_env.task import PAPER_AREA
 
+if TYPE_CHECKING:
+    from stable_baselines3.common.base_class import BaseAlgorithm
+
 __all__ = [
     "EVAL_SEED",
     "N_EVAL_BASKETS",
@@ -34,6 +39,8 @@ __all__ = [
     "coarse_knots",
     "eval_baskets",
     "resolve_config",
+    "rollout_throws",
+    "target_timesteps",
 ]
 
 N_EVAL_BASKETS = 200
@@ -160,3 +167,21 @@ def resolve_config(
         n_eval_baskets=_positive("n_eval_baskets", n_eval_baskets),
         torch_threads=_positive("torch_threads", torch_threads),
     )
+
+
+# --------------------------------------------------------------------- run length
+def rollout_throws(model: BaseAlgorithm) -> int:
+    """Env throws per rollout of ``model``: ``n_steps * n_envs`` (PPO) or ``train_freq *
+    n_envs`` (SAC / TD3). A run's total is a whole number of rollouts."""
+    from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+
+    if isinstance(model, OnPolicyAlgorithm):
+        return int(model.n_steps) * int(model.n_envs)
+    return int(model.train_freq.frequency) * int(model.n_envs)
+
+
+def target_timesteps(requested: int, start: int, per_rollout: int) -> int:
+    """The throw count a run ends at: ``requested`` rounded up to whole rollouts of
+    ``per_rollout`` throws counted from ``start`` (0 for a run's checkpoints, which fall
+    on rollout boundaries)."""
+    return start + max(0, math.ceil((requested - start) / per_rollout)) * per_rollout

@@ -12,26 +12,30 @@ Training follows RL Zoo's conventions: one YAML file per algorithm
 (:mod:`baselines.rl.hyperparams`), ``SubprocVecEnv`` over the cores, an ``EvalCallback`` on
 a fixed set of baskets (:func:`eval_baskets`; ``eval/success_rate``,
 ``eval/mean_error_cm``, best model kept), checkpoints, TensorBoard logs, a progress bar,
-and ``resume=True`` from the latest complete checkpoint. The run's record
-(``train_meta.json``, :mod:`baselines.rl.agent`) holds the codec and the box, so any model
-of the run loads with :func:`baselines.rl.agent.load`.
+and ``resume=True`` from the latest checkpoint the run wrote. The run's record
+(``train_meta.json``, :mod:`baselines.rl.record`, kept by :class:`~baselines.rl.runlog.
+RunLog`) holds the codec, the box and the network's description, so the run's safe weights
+(``best_model.pt``, ``final_model.pt``) load with :func:`baselines.rl.agent.load`.
+
+Resuming continues the run: it loads the newest checkpoint whose SHA-256 the record holds
+(falling back to the one before, with a line saying why, for any checkpoint that is not
+listed, changed, cut short or unreadable), draws new baskets (the seeds move on by the
+throws done), keeps the evaluation history up to the checkpoint and every part's Monitor
+logs, sums the parts' wall times, and ends at exactly the run's ``total_timesteps``.
+A training run holds the lock of its output folder (:func:`baselines.outputs.output_lock`).
 """
 
 from __future__ import annotations
 
-import json
 import pickle
-import platform
-import shutil
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import gymnasium as gym
 import numpy as np
 
-from baselines.rl.agent import RUN_RECORD, agent_record, write_record, zip_timesteps
+from baselines.outputs import output_lock, remove_temporaries
 from baselines.rl.config import (
     EVAL_SEED,
     N_EVAL_BASKETS,
@@ -39,9 +43,13 @@ from baselines.rl.config import (
     coarse_knots,
     eval_baskets,
     resolve_config,
+    rollout_throws,
+    target_timesteps,
 )
 from baselines.rl.hyperparams import algo_class, algo_kwargs
-from baselines.rl.wrappers import ENV_ID, make_env
+from baselines.rl.runlog import RunLog, run_record
+from baselines.rl.weights import WEIGHTS_SUFFIX
+from baselines.rl.wrappers import make_env
 
 if TYPE_CHECKING:
     from stable_baselines3.common.base_class import BaseAlgorithm
@@ -56,25 +64,27 @@ __all__ = [
     "coarse_knots",
     "eval_baskets",
     "resolve_config",
+    "rollout_throws",
+    "target_timesteps",
     "train",
 ]
 
 
 # ------------------------------------------------------------------ envs, model
 def build_envs(
-    cfg: TrainConfig, out: Path, start: int, subproc: bool | None
+    cfg: TrainConfig, monitor_dir: Path, start: int, subproc: bool | None
 ) -> tuple[VecEnv, VecEnv]:
     """(training VecEnv, evaluation VecEnv on the fixed baskets).
 
     Training env i is seeded ``seed + start + i``: a run resumed after ``start`` throws
-    draws new baskets, and keeps the earlier Monitor logs (``monitor/from_<start>``).
+    draws new baskets. Its Monitor logs go to ``monitor_dir`` (one folder per part).
     """
     env = make_env(
         cfg.n_envs,
         cfg.seed + start,
         box=cfg.box,
         subproc=subproc,
-        monitor_dir=str(out / "monitor" / f"from_{start}"),
+        monitor_dir=str(monitor_dir),
         env_kwargs=cfg.env_kwargs,
     )
     eval_env = make_env(
@@ -88,135 +98,86 @@ def build_envs(
     return env, eval_env
 
 
-def create_model(
-    cfg: TrainConfig, env: VecEnv, out: Path, resumed_from: Path | None, verbose: int
-) -> BaseAlgorithm:
-    """A new model (seeded ``cfg.seed``), or the checkpoint ``resumed_from`` with its
-    replay buffer (SAC / TD3) when it is readable."""
-    cls = algo_class(cfg.algo)
-    if resumed_from is None:
-        kw = algo_kwargs(cfg.hyperparams, int(np.prod(env.action_space.shape)), cfg.seed)
-        kw.update(cfg.overrides)
-        return cls(
-            cfg.hyperparams.get("policy", "MlpPolicy"),
-            env,
-            device="cpu",
-            verbose=verbose,
-            tensorboard_log=str(out / "tb"),
-            **kw,
-        )
-    from baselines.rl.callbacks import replay_buffer_path
+def create_model(cfg: TrainConfig, env: VecEnv, out: Path, verbose: int) -> BaseAlgorithm:
+    """A new model, seeded ``cfg.seed``."""
+    kw = algo_kwargs(cfg.hyperparams, int(np.prod(env.action_space.shape)), cfg.seed)
+    kw.update(cfg.overrides)
+    return algo_class(cfg.algo)(
+        cfg.hyperparams.get("policy", "MlpPolicy"),
+        env,
+        device="cpu",
+        verbose=verbose,
+        tensorboard_log=str(out / "tb"),
+        **kw,
+    )
 
-    model = cls.load(resumed_from, env=env, device="cpu", tensorboard_log=str(out / "tb"))
-    buffer = replay_buffer_path(resumed_from)
-    if cfg.off_policy and buffer.exists():
+
+def resume_model(
+    cfg: TrainConfig, out: Path, verbose: int
+) -> tuple[BaseAlgorithm, Path, Path | None] | None:
+    """(model, checkpoint, its replay buffer or None) of the newest checkpoint in ``out``
+    that the run wrote, unchanged, and that loads; None if there is none. Each checkpoint
+    passed over is named with the reason on stdout.
+
+    Raises:
+        ValueError: if the checkpoint was trained with another number of envs.
+    """
+    cls = algo_class(cfg.algo)
+    for ckpt, buffer in RunLog.verified_checkpoints(out):
+        try:  # the file is the run's own (SHA-256 as recorded): SB3 may unpickle it
+            model = cls.load(ckpt, device="cpu", tensorboard_log=str(out / "tb"), verbose=verbose)
+        except Exception as exc:  # any failure: fall back to an earlier one
+            print(f"checkpoint {ckpt} does not load ({exc!r}); falling back to the previous one")
+            continue
+        if model.n_envs != cfg.n_envs:
+            raise ValueError(
+                f"{ckpt} was trained with n_envs={model.n_envs}; resume it with the same "
+                f"(got {cfg.n_envs})"
+            )
+        return model, ckpt, buffer
+    return None
+
+
+def continue_model(
+    model: BaseAlgorithm, cfg: TrainConfig, env: VecEnv, buffer: Path | None, start: int
+) -> None:
+    """Attach a resumed ``model`` to ``env``, move its seeds on to ``seed + start`` (SB3's
+    loading re-seeds with the run's first seed, which would replay the first baskets and
+    samples) and read its replay buffer (SAC / TD3) when there is one."""
+    model.set_env(env)
+    model.set_random_seed(cfg.seed + start)
+    if cfg.off_policy and buffer is not None:
         try:
             model.load_replay_buffer(buffer)
         except (EOFError, OSError, ValueError, pickle.UnpicklingError) as exc:
-            # killed while the buffer was written: the policy is intact, the data not
             print(f"replay buffer {buffer} is unreadable ({exc}); resuming without it")
-    print(f"resuming from {resumed_from} at {model.num_timesteps} throws")
-    return model
 
 
 def make_callbacks(
-    cfg: TrainConfig, eval_env: VecEnv, out: Path, resumed_at: int | None, verbose: int
+    cfg: TrainConfig, eval_env: VecEnv, run: RunLog, resumed_at: int | None, verbose: int
 ) -> CallbackList:
     """The evaluation (with the earlier history up to ``resumed_at`` throws when resuming)
-    and checkpoint callbacks, in that order: a run killed between the two resumes from the
-    previous checkpoint and redoes that evaluation, so no evaluation is lost."""
+    and checkpoint callbacks. Checkpoints are saved between rollouts, so the evaluation at a
+    checkpoint's throw count is in the history it resumes with."""
     from stable_baselines3.common.callbacks import CallbackList
 
-    from baselines.rl.callbacks import CHECKPOINT_PREFIX, RunCheckpointCallback, ThrowEvalCallback
+    from baselines.rl.callbacks import RunCheckpointCallback, ThrowEvalCallback
 
     eval_cb = ThrowEvalCallback(
         eval_env,
+        run,
         n_eval_episodes=cfg.n_eval_baskets,
         eval_freq=max(1, cfg.eval_freq // cfg.n_envs),
-        log_path=str(out),
-        best_model_save_path=str(out),
         deterministic=True,
         verbose=verbose,
         warn=False,
     )
     if resumed_at is not None:
-        eval_cb.restore(out / "evaluations.npz", resumed_at)
+        eval_cb.restore(run.out / "evaluations.npz", resumed_at)
     ckpt_cb = RunCheckpointCallback(
-        max(1, cfg.checkpoint_freq // cfg.n_envs),
-        str(out / "checkpoints"),
-        name_prefix=CHECKPOINT_PREFIX,
-        save_replay_buffer=cfg.off_policy,
-        verbose=verbose,
+        cfg.checkpoint_freq, run, save_replay_buffer=cfg.off_policy, verbose=verbose
     )
     return CallbackList([eval_cb, ckpt_cb])
-
-
-# ---------------------------------------------------------------------- record
-def _versions() -> dict[str, str]:
-    import mujoco
-    import stable_baselines3
-    import torch
-
-    return {
-        "sb3": stable_baselines3.__version__,
-        "torch": torch.__version__,
-        "mujoco": mujoco.__version__,
-        "gymnasium": gym.__version__,
-        "numpy": np.__version__,
-        "python": platform.python_version(),
-        "machine": platform.machine(),
-    }
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if value is None or isinstance(value, bool | int | float | str):
-        return value
-    return str(value)
-
-
-def run_record(
-    cfg: TrainConfig,
-    out: Path,
-    total_timesteps: int,
-    wall: float,
-    previous_wall: float,
-    **facts: Any,
-) -> dict[str, Any]:
-    """The run's record (:func:`baselines.rl.agent.agent_record`) after ``wall`` seconds of
-    this run and ``previous_wall`` seconds of earlier parts."""
-    best = out / "best_model.zip"
-    return agent_record(
-        cfg.algo,
-        cfg.seed,
-        cfg.codec,
-        cfg.box,
-        box_made_by=cfg.box_made_by,
-        env_id=ENV_ID,
-        n_envs=cfg.n_envs,
-        total_timesteps=int(total_timesteps),
-        best_model_timesteps=zip_timesteps(best) if best.exists() else None,
-        hyperparams=_jsonable(cfg.hyperparams),
-        overrides={k: str(v) for k, v in cfg.overrides.items()},
-        eval_baskets={"n": cfg.n_eval_baskets, "seed": EVAL_SEED},
-        torch_threads=cfg.torch_threads,
-        wall_time_s_this_run=wall,
-        wall_time_s_total=previous_wall + wall,
-        **facts,
-        versions=_versions(),
-    )
-
-
-def _previous_wall(out: Path, resumed: bool) -> float:
-    """Seconds the earlier parts of a resumed run took (0 for a fresh run)."""
-    path = out / RUN_RECORD
-    if not resumed or not path.exists():
-        return 0.0
-    old = json.loads(path.read_text())
-    return float(old.get("wall_time_s_total") or old.get("wall_time_s_this_run") or 0.0)
 
 
 # ----------------------------------------------------------------------- train
@@ -257,20 +218,28 @@ def train(
 ) -> TrainResult:
     """Train a SB3 agent on ``BasketThrow-v0`` and save it under ``out``.
 
-    Writes ``out/final_model.zip``, ``out/best_model.zip`` (the best by the periodic
-    evaluation: PPO's deterministic policy may collapse now and then),
-    ``out/evaluations.npz`` (timesteps = env throws, results = rewards = -error (m) per
-    evaluation basket, successes), ``out/checkpoints/`` (model, and replay buffer for
-    SAC/TD3), ``out/tb/`` (TensorBoard), ``out/monitor/`` and the run's record
-    ``out/train_meta.json`` (at the start, and complete at the end).
+    Writes ``out/final_model.pt`` and ``out/best_model.pt`` (safe weights, to share and
+    load; best by the periodic evaluation: PPO's deterministic policy may collapse now and
+    then), the same as SB3 zips ``out/final_model.zip``, ``out/best_model.zip`` (to go on
+    training with SB3; trusted files only), ``out/evaluations.npz`` (timesteps = env
+    throws, results = rewards = -error (m) per evaluation basket, successes),
+    ``out/checkpoints/`` (model, and replay buffer for SAC/TD3), ``out/tb/``
+    (TensorBoard), ``out/monitor/segment_<k>_from_<throws>/`` (one per part of the run)
+    and the run's record ``out/train_meta.json`` (at the start, at every checkpoint and
+    new best model, and complete at the end). Every file is written atomically, and the
+    run holds the lock of ``out``.
+
+    The run ends at exactly ``total_timesteps`` rounded up to whole rollouts (PPO:
+    ``n_steps * n_envs`` throws, SAC / TD3: ``train_freq * n_envs``; 300,000 with PPO's
+    2 x 1024 becomes 301,056), resumed or not; the record keeps both numbers.
 
     Args:
         algo: ``"ppo"``, ``"sac"`` or ``"td3"``.
         total_timesteps: env throws in all (default: the YAML file's ``n_timesteps``).
         seed: seed of the agent and of the training envs (env i gets ``seed + i``; a
-            resumed run ``seed + i + throws done``). Same seed, same run (a resumed run
-            is not bitwise the uninterrupted one: the optimizer's and samplers' RNG
-            states are not in the checkpoint).
+            resumed run ``seed + i + throws done``, and the samplers ``seed + throws
+            done``). Same seed, same run (a resumed run is not bitwise the uninterrupted
+            one: the optimizer's and samplers' RNG states are not in the checkpoint).
         out: output folder.
         n_envs: parallel envs (default: the YAML file's ``n_envs``).
         narrow: act inside :class:`~baselines.rl.wrappers.LibraryBox` (default: whether
@@ -278,9 +247,12 @@ def train(
         hyperparams: another YAML file in RL Zoo's format.
         eval_freq: env throws between evaluations on the fixed baskets.
         n_eval_baskets: number of fixed evaluation baskets (:func:`eval_baskets`).
-        checkpoint_freq: env throws between checkpoints.
-        resume: continue from the latest complete checkpoint in ``out/checkpoints`` (with
-            its replay buffer and evaluation history) up to ``total_timesteps``.
+        checkpoint_freq: env throws between checkpoints (saved at the first rollout
+            boundary after each multiple).
+        resume: continue from the newest checkpoint in ``out/checkpoints`` that this run
+            wrote (with its replay buffer and evaluation history) up to
+            ``total_timesteps``. The run's folder is trusted as this run's: do not resume
+            in a folder from someone else.
         progress_bar: show SB3's progress bar.
         subproc: ``SubprocVecEnv`` (default when ``n_envs > 1``).
         overrides: algorithm keyword arguments replacing the YAML file's.
@@ -294,11 +266,10 @@ def train(
             shipped agents' runs did the same), and left so when ``train`` returns. 1
             (default): the small networks gain nothing from more, the env processes get
             the cores, and a run is reproducible bit for bit only at a fixed thread count.
+
+    Raises:
+        baselines.outputs.OutputLockedError: if another run holds ``out``.
     """
-    import torch
-
-    from baselines.rl.callbacks import checkpoint_timesteps, latest_checkpoint
-
     cfg = resolve_config(
         algo,
         total_timesteps,
@@ -314,28 +285,51 @@ def train(
         torch_threads=torch_threads,
     )
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    t_start = time.perf_counter()
-    resumed_from = latest_checkpoint(out) if resume else None
-    if resume and resumed_from is None:
-        print(f"--resume: no checkpoint under {out / 'checkpoints'}; starting afresh")
-    start = 0 if resumed_from is None else checkpoint_timesteps(resumed_from)
-    previous_wall = _previous_wall(out, resumed_from is not None)
-    facts = {
-        "resumed_from": None if resumed_from is None else str(resumed_from),
-        "command": command,
-    }
+    with output_lock(out):
+        return _train(cfg, out, resume, progress_bar, subproc, verbose, command)
 
-    env, eval_env = build_envs(cfg, out, start, subproc)
-    model = create_model(cfg, env, out, resumed_from, verbose)
+
+def _train(
+    cfg: TrainConfig,
+    out: Path,
+    resume: bool,
+    progress_bar: bool,
+    subproc: bool | None,
+    verbose: int,
+    command: str | None,
+) -> TrainResult:
+    """:func:`train` once its settings are resolved and it holds the lock of ``out``."""
+    import torch
+
+    t_start = time.perf_counter()
+    for folder in (out, out / "checkpoints"):
+        remove_temporaries(folder)  # of a killed earlier part
+    found = resume_model(cfg, out, verbose) if resume else None
+    if resume and found is None:
+        print(f"--resume: no checkpoint of this run under {out / 'checkpoints'}; starting afresh")
+    model, resumed_from, buffer = found if found is not None else (None, None, None)
+    start = 0 if model is None else int(model.num_timesteps)
+    run = RunLog(out, start, resumed_from, started=t_start)
+    env, eval_env = build_envs(cfg, run.monitor_dir, start, subproc)
+    if model is None:
+        model = create_model(cfg, env, out, verbose)
+    else:
+        continue_model(model, cfg, env, buffer, start)
+        print(f"resuming from {resumed_from} at {start} throws")
+    total = target_timesteps(cfg.total_timesteps, start, rollout_throws(model))
+    if total != cfg.total_timesteps:
+        print(
+            f"total_timesteps {cfg.total_timesteps} rounded up to {total}: whole rollouts of "
+            f"{rollout_throws(model)} throws"
+        )
     torch.set_num_threads(cfg.torch_threads)
-    record = run_record(cfg, out, cfg.total_timesteps, 0.0, previous_wall, complete=False, **facts)
-    write_record(record, out / RUN_RECORD)
-    callbacks = make_callbacks(cfg, eval_env, out, None if resumed_from is None else start, verbose)
-    remaining = cfg.total_timesteps - model.num_timesteps
-    if remaining > 0:
+    resumed = None if resumed_from is None else str(resumed_from)
+    run.begin(run_record(cfg, model, total, complete=False, command=command, resumed_from=resumed))
+    run.write(start)
+    callbacks = make_callbacks(cfg, eval_env, run, None if resumed_from is None else start, verbose)
+    if total > model.num_timesteps:
         model.learn(
-            remaining,
+            total - model.num_timesteps,
             callback=callbacks,
             # off-policy log_interval counts episodes (= throws), PPO's rollouts
             log_interval=1000 if cfg.off_policy else 1,
@@ -343,21 +337,23 @@ def train(
             reset_num_timesteps=resumed_from is None,
             progress_bar=progress_bar,
         )
-    model.save(out / "final_model.zip")
-    if not (out / "best_model.zip").exists():
-        shutil.copy(out / "final_model.zip", out / "best_model.zip")
-    wall = time.perf_counter() - t_start
     env.close()
     eval_env.close()
-    record = run_record(cfg, out, model.num_timesteps, wall, previous_wall, complete=True, **facts)
-    write_record(record, out / RUN_RECORD)
+    from baselines.rl.callbacks import save_model
+
+    save_model(model, out, "final_model", run)
+    if f"best_model{WEIGHTS_SUFFIX}" not in run.record["weights"]:  # never evaluated
+        save_model(model, out, "best_model", run)
+        run.record["best_model_timesteps"] = int(model.num_timesteps)
+    run.segment["complete"] = True
+    record = run.write(model.num_timesteps, complete=True, total_timesteps=model.num_timesteps)
     return TrainResult(
         out,
-        out / "final_model.zip",
-        out / "best_model.zip",
+        out / f"final_model{WEIGHTS_SUFFIX}",
+        out / f"best_model{WEIGHTS_SUFFIX}",
         out / "evaluations.npz",
         int(model.num_timesteps),
-        wall,
+        run.wall_time_s,
         resumed_from,
         record,
     )

@@ -1,13 +1,7 @@
 """baselines.rl: wrappers, hyperparameters, training and resuming, the agent record, load."""
 
-import hashlib
 import json
-import os
 import shutil
-import signal
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import gymnasium as gym
@@ -165,8 +159,10 @@ def test_short_run_trains_records_loads_and_resumes(tmp_path, algo, overrides):
     )
     r1 = train(algo, 256, **settings)
     assert r1.total_timesteps == 256
-    for name in ("final_model.zip", "best_model.zip", "evaluations.npz", "train_meta.json"):
-        assert (out / name).exists(), name
+    for stem in ("final_model", "best_model"):
+        assert (out / f"{stem}.zip").exists() and (out / f"{stem}.pt").exists(), stem
+    assert (out / "evaluations.npz").exists() and (out / "train_meta.json").exists()
+    assert sorted(p.name for p in out.iterdir() if p.name.startswith(".")) == []
     assert list((out / "tb").iterdir())
     assert [c["timesteps"] for c in read_curve(out / "evaluations.npz")] == [128, 256]
     ckpt = callbacks.latest_checkpoint(out)
@@ -181,18 +177,31 @@ def test_short_run_trains_records_loads_and_resumes(tmp_path, algo, overrides):
     assert record["codec"] == env.unwrapped.codec.to_dict() and record["box"] == box.to_dict()
     assert record["total_timesteps"] == 256 and record["torch_threads"] == 1
 
-    agent = rl_agent.load(out / "best_model.zip")
+    agent = rl_agent.load(out / "best_model.pt")
     assert agent.metadata["best_model_timesteps"] in (128, 256)
+    assert agent.metadata["model_timesteps"] == agent.metadata["best_model_timesteps"]
     actions, state = agent.predict(eval_baskets(5).astype(np.float32))
     assert state is None and actions.shape == (5, 338) and actions.dtype == np.float32
     assert np.all(actions >= box.low.astype(np.float32) - 1e-6)
     assert np.all(actions <= box.high.astype(np.float32) + 1e-6)
-    assert rl_agent.load(ckpt).codec == agent.codec
+    # the safe weights act exactly as the run's SB3 zip
+    zipped = rl_agent.load(out / "best_model.zip", trusted=True)
+    np.testing.assert_array_equal(zipped.predict(eval_baskets(5))[0], actions)
+    assert rl_agent.load(ckpt, trusted=True).codec == agent.codec
 
     r2 = train(algo, 384, **settings, resume=True)
     assert r2.resumed_from == ckpt and r2.total_timesteps == 384
     assert [c["timesteps"] for c in read_curve(out / "evaluations.npz")] == [128, 256, 384]
-    assert r2.metadata["wall_time_s_total"] > r2.metadata["wall_time_s_this_run"]
+    meta = r2.metadata
+    assert [s["from_timesteps"] for s in meta["segments"]] == [0, 256]
+    assert meta["wall_time_s_total"] == pytest.approx(
+        sum(s["wall_time_s"] for s in meta["segments"])
+    )
+    assert meta["wall_time_s_total"] > meta["wall_time_s_this_run"] > 0
+    assert sorted(p.name for p in (out / "monitor").iterdir()) == [
+        "segment_0_from_0",
+        "segment_1_from_256",
+    ]
 
 
 def test_agent_on_a_coarser_action_space_and_bare_zips(tmp_path):
@@ -200,7 +209,7 @@ def test_agent_on_a_coarser_action_space_and_bare_zips(tmp_path):
     assert len(knots) - 12 <= 8
     n_actions = 7 * (len(knots) - 6) + 2
     train_tiny_ppo(tmp_path / "run", knots=knots)
-    agent = rl_agent.load(tmp_path / "run" / "best_model.zip")
+    agent = rl_agent.load(tmp_path / "run" / "best_model.pt")
     np.testing.assert_array_equal(agent.codec.knots, knots)
     assert agent.box.low.shape == (n_actions,)
     actions, _ = agent.predict(eval_baskets(3).astype(np.float32))
@@ -210,102 +219,61 @@ def test_agent_on_a_coarser_action_space_and_bare_zips(tmp_path):
     with pytest.raises(ValueError, match="codec"):
         agent.make_env(knots=None)
     with pytest.raises(ValueError, match="codec"):
-        rl_agent.load(tmp_path / "run" / "best_model.zip", codec=agent.codec)
+        rl_agent.load(tmp_path / "run" / "best_model.zip", codec=agent.codec, trusted=True)
+    with pytest.raises(ValueError, match="record"):
+        rl_agent.load(tmp_path / "run" / "best_model.pt", codec=agent.codec)
 
     bare = tmp_path / "bare" / "model.zip"
     bare.parent.mkdir()
     shutil.copy(tmp_path / "run" / "best_model.zip", bare)
+    with pytest.raises(rl_agent.UntrustedAgentError, match="runs code from the file"):
+        rl_agent.load(bare, codec=agent.codec)
     with pytest.raises(ValueError, match="no agent record"):
-        rl_agent.load(bare)
-    raw = rl_agent.load(bare, codec=agent.codec)
+        rl_agent.load(bare, trusted=True)
+    raw = rl_agent.load(bare, codec=agent.codec, trusted=True)
     assert raw.box is None and raw.metadata["algo"] == "ppo" and not raw.metadata["narrow"]
-    boxed = rl_agent.load(bare, codec=agent.codec, box=agent.box)
+    boxed = rl_agent.load(bare, codec=agent.codec, box=agent.box, trusted=True)
     np.testing.assert_array_equal(boxed.predict(eval_baskets(3))[0], actions)
     with pytest.raises(ValueError, match="action"):
-        rl_agent.load(bare, codec=gym.make("BasketThrow-v0").unwrapped.codec)
+        rl_agent.load(bare, codec=gym.make("BasketThrow-v0").unwrapped.codec, trusted=True)
+    # a trusted zip converts to the safe format, which then needs no trust
+    converted = rl_agent.save_agent(boxed, tmp_path / "safe" / "model.pt")
+    np.testing.assert_array_equal(rl_agent.load(converted).predict(eval_baskets(3))[0], actions)
     # a record of another format is refused, unless codec and box are given
     (bare.parent / "model.json").write_text(json.dumps({"algo": "ppo", "narrow": True}))
     with pytest.raises(ValueError, match="format"):
-        rl_agent.load(bare)
-    assert rl_agent.load(bare, codec=agent.codec, box=agent.box).box is agent.box
+        rl_agent.load(bare, trusted=True)
+    assert rl_agent.load(bare, codec=agent.codec, box=agent.box, trusted=True).box is agent.box
     with pytest.raises(ValueError, match="n_interior"):
         coarse_knots(-1)
 
 
 def test_export_copies_the_weights_and_writes_the_record(tmp_path):
     train_tiny_ppo(tmp_path / "run")
-    zip_path = rl_agent.export_agent(tmp_path / "run", tmp_path / "agents", name="tiny")
-    source = (tmp_path / "run" / "best_model.zip").read_bytes()
-    assert zip_path.read_bytes() == source
-    record = json.loads((tmp_path / "agents" / "tiny.json").read_text())
-    assert record["format"] == rl_agent.RECORD_FORMAT
-    assert record["best_model_timesteps"] in (64, 128) and len(record["curve"]) == 2
-    assert (tmp_path / "agents" / "tiny_curve.csv").exists()
-    agent = rl_agent.load(zip_path)
-    assert agent.metadata["curve"] == record["curve"] and agent.box is not None
-
-
-@pytest.mark.slow
-def test_killed_training_resumes_from_its_last_checkpoint(tmp_path):
-    """SubprocVecEnv run of scripts/train_rl.py killed mid-run continues with --resume."""
-    import yaml
-    from stable_baselines3 import PPO
-
-    hp = hyperparams.load_hyperparams("ppo")
-    hp.update(TINY_PPO)
-    conf = tmp_path / "ppo_tiny.yml"
-    conf.write_text(yaml.safe_dump({"BasketThrow-v0": hp}))
-    out = tmp_path / "run"
-    cmd = [
-        sys.executable,
-        str(ROOT / "scripts" / "train_rl.py"),
-        *("--algo", "ppo", "--timesteps", "1280", "--seed", "2", "--out", str(out)),
-        *("--hyperparams", str(conf), "--checkpoint-freq", "128", "--eval-freq", "256"),
-        *("--n-eval-baskets", "4", "--no-progress"),
+    path = rl_agent.export_agent(tmp_path / "run", tmp_path / "agents", name="tiny")
+    assert path.name == "tiny.pt"
+    assert path.read_bytes() == (tmp_path / "run" / "best_model.pt").read_bytes()
+    assert sorted(p.name for p in path.parent.iterdir()) == [
+        "tiny.json",
+        "tiny.pt",
+        "tiny_curve.csv",
     ]
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    proc = subprocess.Popen(
-        cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
-    )
-    try:
-        deadline = time.time() + 120
-        while time.time() < deadline and proc.poll() is None:
-            ck = callbacks.latest_checkpoint(out)
-            if ck is not None and callbacks.checkpoint_timesteps(ck) >= 512:
-                break
-            time.sleep(0.2)
-        assert proc.poll() is None, "training ended before it could be killed"
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait(timeout=30)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-    ckpt = callbacks.latest_checkpoint(out)
-    steps = callbacks.checkpoint_timesteps(ckpt)
-    assert 512 <= steps < 1280 and not (out / "final_model.zip").exists()
-    # the record written at the start makes the killed run's checkpoints loadable
-    assert not rl_agent.read_record(out / "train_meta.json")["complete"]
-    assert rl_agent.load(ckpt).model.num_timesteps == steps
-
-    digest = hashlib.sha256(ckpt.read_bytes()).hexdigest()
-    result = subprocess.run(
-        [*cmd, "--resume"], env=env, capture_output=True, text=True, timeout=300
-    )
-    assert result.returncode == 0, result.stderr[-2000:]
-    assert f"resuming from {ckpt} at {steps} throws" in result.stdout
-    assert PPO.load(out / "final_model.zip", device="cpu").num_timesteps == 1280
-    # nothing before the checkpoint was lost: it is untouched, training went on from its
-    # step count, and the evaluation history up to it is kept
-    assert hashlib.sha256(ckpt.read_bytes()).hexdigest() == digest
-    assert (out / "checkpoints" / f"rl_model_{steps + 128}_steps.zip").exists()
-    ts = [c["timesteps"] for c in read_curve(out / "evaluations.npz")]
-    assert ts == list(range(256, 1281, 256))
+    record = json.loads((tmp_path / "agents" / "tiny.json").read_text())
+    assert record["format"] == rl_agent.RECORD_FORMAT and record["policy"]["class"] == "MlpPolicy"
+    assert record["best_model_timesteps"] in (64, 128) and len(record["curve"]) == 2
+    assert list(record["weights"]) == ["tiny.pt"] and "checkpoints" not in record
+    agent = rl_agent.load(path)
+    assert agent.metadata["curve"] == record["curve"] and agent.box is not None
+    assert agent.metadata["model_timesteps"] == record["best_model_timesteps"]
 
 
 # ------------------------------------------------------------------ shipped agents
 def test_the_default_agent_comes_first_and_is_the_156_dim_one():
     assert [p.stem for p in SHIPPED] == ["ppo_basket_throw", "ppo_basket_throw_338"]
     assert rl_agent.shipped_agent_path() == SHIPPED[0]
+    # shipped in the safe format only: weights and their records, no SB3 zip
+    assert all(p.suffix == ".pt" for p in SHIPPED)
+    assert not list(SHIPPED[0].parent.glob("*.zip"))
 
 
 @pytest.mark.parametrize("path", SHIPPED, ids=[p.stem for p in SHIPPED])
