@@ -119,17 +119,20 @@ def test_a_recorded_checkpoint_that_does_not_load_falls_back(run, capsys):
     assert result.total_timesteps == 256
 
 
-def _wait_for_checkpoint(proc, out: Path, at_least: int, timeout: float = 120) -> int:
-    """Wait until the run's record lists a checkpoint of ``at_least`` throws; return the
-    newest one's throws."""
+def _wait_for_checkpoint(
+    proc, out: Path, at_least: int, n_segments: int, timeout: float = 120
+) -> int:
+    """Wait until the run's record, written by its part ``n_segments``, lists a checkpoint
+    of ``at_least`` throws; return the newest one's throws."""
     deadline = time.time() + timeout
     while time.time() < deadline and proc.poll() is None:
         try:
-            listed = json.loads((out / RUN_RECORD).read_text()).get("checkpoints") or {}
+            record = json.loads((out / RUN_RECORD).read_text())
         except (OSError, ValueError):
-            listed = {}
+            record = {}
+        listed = record.get("checkpoints") or {}
         newest = max((e["timesteps"] for e in listed.values()), default=0)
-        if newest >= at_least:
+        if len(record.get("segments") or []) == n_segments and newest >= at_least:
             return newest
         time.sleep(0.05)
     raise AssertionError(f"no checkpoint of {at_least} throws before the run ended")
@@ -162,7 +165,7 @@ def test_a_run_killed_twice_finishes_like_an_uninterrupted_one(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     kill_points, procs = [], []
     try:
-        for extra, at_least in (([], 256), (["--resume", "--dummy"], 512)):
+        for part, (extra, at_least) in enumerate((([], 256), (["--resume", "--dummy"], 512))):
             proc = subprocess.Popen(
                 cmd + extra,
                 env=env,
@@ -171,7 +174,7 @@ def test_a_run_killed_twice_finishes_like_an_uninterrupted_one(tmp_path):
                 start_new_session=True,
             )
             procs.append(proc)
-            kill_points.append(_wait_for_checkpoint(proc, out, at_least))
+            kill_points.append(_wait_for_checkpoint(proc, out, at_least, part + 1))
             _kill(proc)
     finally:
         for proc in procs:
