@@ -50,6 +50,8 @@ __all__ = [
     "ThrowController",
     "execute",
     "load_model",
+    "release_steps",
+    "tracking_summary",
 ]
 
 DEFAULT_WN = 150.0
@@ -109,6 +111,28 @@ _FATAL_WARNINGS = (
 )
 """MuJoCo warnings that mean the simulation blew up (checking only these is cheaper)."""
 
+
+def release_steps(release_time: float, timestep: float) -> tuple[int, float]:
+    """The steps to the release at ``release_time`` (s): the number of whole steps of
+    ``timestep`` (s) and the remainder (s) of the partial last step (0 when none is needed)."""
+    n_full = int(np.floor(release_time / timestep))
+    partial = release_time - n_full * timestep
+    if partial <= 1e-9 * timestep:
+        partial = 0.0
+    return n_full, partial
+
+
+def tracking_summary(errors: np.ndarray, unstable: bool) -> tuple[float, float]:
+    """RMS and largest absolute tracking error (rad) of one throw's (n, 7) errors
+    q_ref - q, over the steps whose errors are finite; (0, 0) for an unstable throw."""
+    finite = errors[np.all(np.isfinite(errors), axis=1)]
+    if unstable or not finite.size:
+        return 0.0, 0.0
+    rmse = float(np.sqrt(np.mean(finite**2)))
+    max_err = float(np.abs(finite).max())
+    return (rmse if np.isfinite(rmse) else 0.0), (max_err if np.isfinite(max_err) else 0.0)
+
+
 Observer = Callable[[mujoco.MjData, float, bool], None]
 """Called as ``observer(data, t, released)`` with kinematics up to date (for rendering)."""
 
@@ -162,6 +186,12 @@ class ThrowController:
         self._held = copy.copy(model)
         self._set_hand(self._held, self._lumped_inertial())
         self._local = threading.local()
+
+    @property
+    def held_model(self) -> mujoco.MjModel:
+        """The model simulated up to the release (the ball's mass lumped into the hand);
+        read-only."""
+        return self._held
 
     # ------------------------------------------------------------- hand inertia
     def _lumped_inertial(self) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
@@ -274,10 +304,7 @@ class ThrowController:
             raise ValueError(f"until must be 'release' or 'end', got {until!r}")
         model, h = self._held, self.timestep
         t_r = movement.release_time
-        n_full = int(np.floor(t_r / h))
-        partial = t_r - n_full * h
-        if partial <= 1e-9 * h:
-            partial = 0.0
+        n_full, partial = release_steps(t_r, h)
         t_start = np.arange(n_full) * h
         t_mid = np.append(t_start + 0.5 * h, n_full * h + 0.5 * partial)
         ref_q = movement.position(np.append(t_start, n_full * h))
@@ -330,17 +357,13 @@ class ThrowController:
             unstable = self._unstable(data)
         if unstable:
             release_pos, release_vel = np.zeros(3), np.zeros(3)
-        finite = errors[np.all(np.isfinite(errors), axis=1)]
-        rmse = float(np.sqrt(np.mean(finite**2))) if finite.size else float("inf")
-        max_err = float(np.abs(finite).max()) if finite.size else float("inf")
-        if unstable:
-            rmse = max_err = float("nan")
+        rmse, max_err = tracking_summary(errors, bool(unstable))
         return ExecutionResult(
             release_position=release_pos,
             release_velocity=release_vel,
             release_time=float(t_r),
-            tracking_rmse=rmse if np.isfinite(rmse) else 0.0,
-            max_tracking_error=max_err if np.isfinite(max_err) else 0.0,
+            tracking_rmse=rmse,
+            max_tracking_error=max_err,
             torque_saturated=saturated,
             unstable=bool(unstable),
             n_steps=int(n_steps),

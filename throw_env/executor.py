@@ -1,0 +1,342 @@
+"""Many throws at once: :class:`ThrowController`'s law, stepped by ``mujoco.batch``.
+
+:class:`BatchExecutor` executes B joint-space movements side by side with exactly the law of
+:meth:`throw_env.control.ThrowController.execute` (up to the release): from rest at the
+movement's first posture, one zero-order-hold torque per 2 ms step,
+
+    tau_k = tau_ff(t_k + h/2) + Kp (q_ref(t_k) - q_k) + Kd (qd_ref(t_k) - qd_k),
+
+with the feed-forward ``tau_ff`` from ``mj_inverse`` of the reference at mid-step, the gains
+from the joint-space inertia at the start posture (ball held), the torque clamped by the
+actuators, a partial last step to reach t_r = s_r T exactly, and the release state (the
+``ball_site``'s position, its Jacobian times the joint velocities) at t_r. The PD law runs
+in numpy across the throws; MuJoCo steps them on ``n_threads`` threads. Throws of different
+lengths are ragged: a throw whose release is reached is not stepped any more.
+
+The result equals :meth:`ThrowController.execute` bit for bit, throw by throw, whatever the
+batch's composition and the number of threads: the batch steps each simulation as
+``mj_step`` would, each feed-forward point is one ``mj_inverse``, and every per-throw sum is
+taken over the same numbers in the same order. The simulated model is the arm alone
+(:func:`throw_env.dynamics.arm_model`: the scene's passive parts removed), whose dynamics
+equal the controller's held model bit for bit.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import mujoco
+import mujoco.batch
+import numpy as np
+
+from synthesis.bspline import SplineMovement
+from synthesis.lwr import SynthesisBatch
+from throw_env.control import (
+    _FATAL_WARNINGS,
+    DEFAULT_WN,
+    MAX_JOINT_SPEED,
+    N_ARM,
+    ExecutionResult,
+    ThrowController,
+    load_model,
+    release_steps,
+    tracking_summary,
+)
+from throw_env.dynamics import InverseDynamics, arm_model
+
+__all__ = ["BatchExecution", "BatchExecutor", "available_cores"]
+
+Movements = SynthesisBatch | Sequence[SplineMovement]
+
+
+def available_cores() -> int:
+    """CPU cores this process may run on."""
+    if hasattr(os, "sched_getaffinity"):
+        return max(1, len(os.sched_getaffinity(0)))
+    return max(1, os.cpu_count() or 1)
+
+
+@dataclass(frozen=True)
+class BatchExecution:
+    """Per-throw results of :meth:`BatchExecutor.execute`, each array of length B (SI units);
+    entry i is :class:`throw_env.control.ExecutionResult`'s field of throw i.
+
+    Attributes:
+        release_position: (B, 3) ball-centre world position at release (m).
+        release_velocity: (B, 3) ball-centre world velocity at release (m/s).
+        release_time: (B,) t_r = s_r T (s).
+        tracking_rmse: (B,) RMS of q_ref - q up to release (rad).
+        max_tracking_error: (B,) largest |q_ref - q| up to release (rad).
+        torque_saturated: (B,) whether a commanded torque exceeded its actuator limit.
+        unstable: (B,) whether the simulation diverged (its release state is then zeros).
+        n_steps: (B,) physics steps simulated (the partial release step counts as one).
+    """
+
+    release_position: np.ndarray
+    release_velocity: np.ndarray
+    release_time: np.ndarray
+    tracking_rmse: np.ndarray
+    max_tracking_error: np.ndarray
+    torque_saturated: np.ndarray
+    unstable: np.ndarray
+    n_steps: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.n_steps)
+
+    def result(self, index: int) -> ExecutionResult:
+        """Throw ``index`` as the controller's :class:`ExecutionResult`."""
+        return ExecutionResult(
+            release_position=self.release_position[index].copy(),
+            release_velocity=self.release_velocity[index].copy(),
+            release_time=float(self.release_time[index]),
+            tracking_rmse=float(self.tracking_rmse[index]),
+            max_tracking_error=float(self.max_tracking_error[index]),
+            torque_saturated=bool(self.torque_saturated[index]),
+            unstable=bool(self.unstable[index]),
+            n_steps=int(self.n_steps[index]),
+        )
+
+
+@dataclass
+class _Plan:
+    """One chunk's references, sorted by decreasing number of steps (index j)."""
+
+    order: np.ndarray  # (b,) throw index of sorted slot j
+    n_full: np.ndarray  # (b,) whole steps
+    partial: np.ndarray  # (b,) length of the partial last step (s), 0 if none
+    n_total: np.ndarray  # (b,) steps in all
+    ref_q: np.ndarray  # (K + 1, b, 7) q_ref at the step starts (rad)
+    drive: np.ndarray  # (K + 1, b, 7) tau_ff + Kp q_ref + Kd qd_ref (N m)
+    kp: np.ndarray  # (b, 7) N m/rad
+    kd: np.ndarray  # (b, 7) N m s/rad
+    release_time: np.ndarray  # (b,) s
+
+
+class BatchExecutor:
+    """Executes many movements at once with :class:`ThrowController`'s law (see the module).
+
+    Args:
+        model_path: the scene (default: the package's); loaded by
+            :func:`throw_env.control.load_model`.
+        wn: PD natural frequency (rad/s).
+        n_threads: threads that step the simulations and evaluate the feed-forward;
+            ``None`` for every available core.
+        chunk_size: throws simulated together at most (bounds the memory: about
+            50 kB per throw and second of release time).
+        compiled: evaluate the feed-forward in a compiled loop (numba); ``None``: when
+            numba is installed. The results do not depend on it.
+    """
+
+    def __init__(
+        self,
+        model_path: str | Path | None = None,
+        wn: float = DEFAULT_WN,
+        n_threads: int | None = 1,
+        chunk_size: int = 512,
+        compiled: bool | None = None,
+    ) -> None:
+        n_threads = available_cores() if n_threads is None else int(n_threads)
+        if n_threads < 1 or int(chunk_size) < 1:
+            raise ValueError(
+                f"n_threads and chunk_size must be positive, got {n_threads}, {chunk_size}"
+            )
+        self.controller = ThrowController(load_model(model_path), wn)
+        """The reference controller (same model, same gains); the single-throw law."""
+        self.model = arm_model(self.controller.held_model, model_path)
+        """The simulated model: the arm alone, or the held model if that is not exact."""
+        self.n_threads = n_threads
+        self.chunk_size = int(chunk_size)
+        self.timestep = self.controller.timestep
+        self._inverse = InverseDynamics(self.model, n_threads, compiled)
+        self._site = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "ball_site")
+        self._scratch = mujoco.MjData(self.model)
+        # the release Jacobian in the controller's layout, so that J qd sums alike
+        self._jac = np.zeros((3, self.controller.held_model.nv))
+        self._jac_arm = np.zeros((3, self.model.nv))
+        self._batch: mujoco.batch.Batch | None = None
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the feed-forward runs in the compiled loop."""
+        return self._inverse.compiled
+
+    def close(self) -> None:
+        """Stop the feed-forward threads."""
+        self._inverse.close()
+
+    # ---------------------------------------------------------------- execute
+    def execute(self, movements: Movements) -> BatchExecution:
+        """Execute B joint-space movements (7 DoF), each from rest at its first posture.
+
+        Args:
+            movements: a :class:`synthesis.lwr.SynthesisBatch` or a sequence of
+                :class:`synthesis.bspline.SplineMovement` (any knots).
+
+        Returns:
+            A :class:`BatchExecution`; never raises on an unstable simulation.
+        """
+        if isinstance(movements, SynthesisBatch):
+            movements = [movements.movement(i) for i in range(len(movements))]
+        movements = list(movements)
+        for m in movements:
+            if not isinstance(m, SplineMovement):
+                raise TypeError(f"movements must be SplineMovements, got {type(m).__name__}")
+            if m.n_dof != N_ARM:
+                raise ValueError(f"movements must have {N_ARM} joint dimensions, got {m.n_dof}")
+        parts = [
+            self._execute_chunk(movements[s : s + self.chunk_size])
+            for s in range(0, len(movements), self.chunk_size)
+        ]
+        if not parts:
+            parts = [self._empty()]
+        names = [f.name for f in fields(BatchExecution)]
+        return BatchExecution(*(np.concatenate([getattr(p, n) for p in parts]) for n in names))
+
+    @staticmethod
+    def _empty() -> BatchExecution:
+        none, flags = np.zeros(0), np.zeros(0, dtype=bool)
+        return BatchExecution(
+            np.zeros((0, 3)), np.zeros((0, 3)), none, none, none, flags, flags,
+            np.zeros(0, dtype=np.int64),
+        )  # fmt: skip
+
+    # ----------------------------------------------------------------- stages
+    def _plan(self, movements: list[SplineMovement]) -> _Plan:
+        """References, feed-forward and gains, exactly as the controller computes them."""
+        h, b = self.timestep, len(movements)
+        steps = [release_steps(m.release_time, h) for m in movements]
+        n_full = np.array([s[0] for s in steps])
+        partial = np.array([s[1] for s in steps])
+        n_total = n_full + (partial > 0)
+        refs, mids = [], []
+        for m, (nf, part) in zip(movements, steps, strict=True):
+            t_start = np.arange(nf) * h
+            t_ref = np.append(t_start, nf * h)
+            t_mid = np.append(t_start + 0.5 * h, nf * h + 0.5 * part)
+            both = np.concatenate([t_ref, t_mid])
+            pos, vel = m.position(both), m.velocity(both)
+            refs.append((pos[: nf + 1], vel[: nf + 1]))
+            mids.append((pos[nf + 1 :], vel[nf + 1 :], m.acceleration(t_mid)))
+        ff = self._inverse(*(np.concatenate([x[i] for x in mids]) for i in range(3)))
+        offsets = np.cumsum([0, *(n_full + 1)])
+        order = np.argsort(-n_total, kind="stable")
+        k_max = int(n_total.max())
+        ref_q = np.zeros((k_max + 1, b, N_ARM))
+        drive = np.zeros((k_max + 1, b, N_ARM))
+        kp, kd = np.empty((b, N_ARM)), np.empty((b, N_ARM))
+        for j, i in enumerate(order):
+            rq, rqd = refs[i]
+            kp[j], kd[j] = self.controller.gains(rq[0])
+            drive[: n_full[i] + 1, j] = ff[offsets[i] : offsets[i + 1]] + kp[j] * rq + kd[j] * rqd
+            ref_q[: n_full[i] + 1, j] = rq
+        return _Plan(
+            order=order,
+            n_full=n_full[order],
+            partial=partial[order],
+            n_total=n_total[order],
+            ref_q=ref_q,
+            drive=drive,
+            kp=kp,
+            kd=kd,
+            release_time=np.array([m.release_time for m in movements])[order],
+        )
+
+    def _simulations(self, b: int) -> mujoco.batch.Batch:
+        if self._batch is None or self._batch.nsim < b:
+            self._batch = mujoco.batch.Batch(self.model, b, nthread=self.n_threads)
+        return self._batch
+
+    def _execute_chunk(self, movements: list[SplineMovement]) -> BatchExecution:
+        plan = self._plan(movements)
+        b, k_max = len(movements), int(plan.n_total[0])
+        sims = self._simulations(b)
+        every = sims.nsim == b
+        sims.reset(ids=None if every else np.arange(b, dtype=np.int32), stage=0)
+        timestep = sims.expand("opt.timestep")
+        timestep[:] = self.timestep
+        qpos, qvel, ctrl = sims.qpos, sims.qvel, sims.ctrl
+        qpos[:b, :N_ARM] = plan.ref_q[0]
+        errors = np.empty((k_max, b, N_ARM))
+        taus = np.zeros((k_max, b, N_ARM))
+        active = (plan.n_total[None, :] > np.arange(k_max)[:, None]).sum(axis=1)
+        ends = {int(k): np.flatnonzero((plan.n_full == k) & (plan.partial > 0)) for k in
+                np.unique(plan.n_full[plan.partial > 0])}  # fmt: skip
+        kp, kd, drive, ref_q = plan.kp, plan.kd, plan.drive, plan.ref_q
+        views = {  # per number m of throws still running: their state, gains and ids
+            m: (
+                qpos[:m, :N_ARM],
+                qvel[:m, :N_ARM],
+                ctrl[:m, :N_ARM],
+                kp[:m],
+                kd[:m],
+                None if (every and m == b) else np.arange(m, dtype=np.int32),
+            )
+            for m in np.unique(active).tolist()
+        }
+        for k, m in enumerate(active.tolist()):
+            q, qd, u, kp_m, kd_m, ids = views[m]
+            np.subtract(ref_q[k, :m], q, out=errors[k, :m])
+            u[:] = np.subtract(drive[k, :m], kp_m * q + kd_m * qd, out=taus[k, :m])
+            if k in ends:
+                timestep[ends[k]] = plan.partial[ends[k]]
+            sims.step(ids=ids)
+        saturated = (np.abs(taus) > self.controller.torque_limits).any(axis=(0, 2))
+        return self._finish(plan, sims, errors, saturated)
+
+    def _finish(
+        self,
+        plan: _Plan,
+        sims: mujoco.batch.Batch,
+        errors: np.ndarray,
+        saturated: np.ndarray,
+    ) -> BatchExecution:
+        """Release states, instability and tracking, per throw as the controller does."""
+        b = len(plan.order)
+        qpos, qvel = sims.qpos[:b], sims.qvel[:b]
+        warned = np.zeros(b, dtype=bool)
+        for w in _FATAL_WARNINGS:
+            warned |= sims.warning[:b, int(w), 1] > 0
+        arm_q, arm_qd = qpos[:, :N_ARM], qvel[:, :N_ARM]
+        with np.errstate(invalid="ignore"):
+            unstable = (
+                warned
+                | ~np.isfinite(arm_q).all(axis=1)
+                | ~np.isfinite(arm_qd).all(axis=1)
+                | (np.abs(arm_qd).max(axis=1) > MAX_JOINT_SPEED)
+            )
+        pos, vel = np.zeros((b, 3)), np.zeros((b, 3))
+        rmse, max_err = np.zeros(b), np.zeros(b)
+        data, model, site = self._scratch, self.model, self._site
+        for j in range(b):
+            data.qpos[:] = qpos[j]
+            data.qvel[:] = qvel[j]
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_comPos(model, data)
+            mujoco.mj_jacSite(model, data, self._jac_arm, None, site)
+            self._jac[:, : model.nv] = self._jac_arm
+            p = data.site_xpos[site].copy()
+            v = self._jac[:, :N_ARM] @ data.qvel[:N_ARM]
+            if not (np.isfinite(p).all() and np.isfinite(v).all()):
+                unstable[j] = True
+            if not unstable[j]:
+                pos[j], vel[j] = p, v
+            n = int(plan.n_total[j])
+            rmse[j], max_err[j] = tracking_summary(
+                np.ascontiguousarray(errors[:n, j]), bool(unstable[j])
+            )
+        back = np.empty(b, dtype=np.int64)
+        back[plan.order] = np.arange(b)
+        return BatchExecution(
+            release_position=pos[back],
+            release_velocity=vel[back],
+            release_time=plan.release_time[back],
+            tracking_rmse=rmse[back],
+            max_tracking_error=max_err[back],
+            torque_saturated=saturated[back],
+            unstable=unstable[back],
+            n_steps=plan.n_total[back].astype(np.int64),
+        )
