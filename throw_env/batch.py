@@ -1,24 +1,24 @@
-"""Execute many (goal, movement) pairs in physics, fast, in worker processes.
+"""Execute many (goal, movement) pairs in physics, fast, on threads.
 
-``evaluate_movements`` runs exactly what ``BasketThrowEnv.step`` runs (the same controller
-and the same judge, :func:`throw_env.task.judge`) without the env's codec, and also returns the
-ideal-ballistic error of the commanded movements (the flight from the reference's own
+``evaluate_movements`` runs exactly what ``BasketThrowEnv.step`` runs (the controller's law
+in :class:`throw_env.executor.BatchExecutor`, equal to ``ThrowController.execute`` bit for bit,
+and the same judge, :func:`throw_env.task.judge`) without the env's codec, and also returns
+the ideal-ballistic error of the commanded movements (the flight from the reference's own
 release state, by forward kinematics), so physics and commanded errors can be compared.
-Deterministic: the number of workers does not change the results.
+Deterministic: the number of threads and the chunking do not change the results.
 """
 
 from __future__ import annotations
 
-import multiprocessing as mp
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
-import mujoco
 import numpy as np
 
 from synthesis.bspline import SplineMovement, validate_knots
+from synthesis.lwr import release_states
 from throw_env.ballistics import miss_distance
-from throw_env.control import DEFAULT_WN, ThrowController
+from throw_env.control import DEFAULT_WN
+from throw_env.executor import BatchExecutor
 from throw_env.task import MAX_ERROR, get_layout, judge
 
 __all__ = ["BatchResult", "evaluate_movements"]
@@ -51,49 +51,6 @@ class BatchResult:
     n_steps: np.ndarray
 
 
-_WORKER: dict = {}
-
-
-def _init_worker(wn: float) -> None:
-    from throw_env.arm import Arm
-
-    controller = ThrowController(wn=wn)
-    _WORKER["controller"] = controller
-    _WORKER["data"] = mujoco.MjData(controller.model)
-    _WORKER["arm"] = Arm()
-
-
-def _run_chunk(args: tuple) -> dict[str, np.ndarray]:
-    goals, coefficients, durations, phases, knots, max_error = args
-    ctl, data, arm = _WORKER["controller"], _WORKER["data"], _WORKER["arm"]
-    n = len(goals)
-    out = {k: np.zeros(n) for k in ("ideal_error_m", "tracking_rmse", "n_steps")}
-    out["torque_saturated"] = np.zeros(n, dtype=bool)
-    out["unstable"] = np.zeros(n, dtype=bool)
-    out["release_position"] = np.zeros((n, 3))
-    out["release_velocity"] = np.zeros((n, 3))
-    for i in range(n):
-        mv = SplineMovement(knots, coefficients[i], float(durations[i]), float(phases[i]))
-        res = ctl.execute(data, mv)
-        q_r, qd_r = mv.release_state()
-        p_ideal = arm.ball_position(q_r)
-        v_ideal = arm.ball_jacobian(q_r) @ qd_r
-        out["ideal_error_m"][i] = miss_distance(p_ideal, v_ideal, goals[i])[0]
-        out["release_position"][i] = res.release_position
-        out["release_velocity"][i] = res.release_velocity
-        out["tracking_rmse"][i] = res.tracking_rmse
-        out["torque_saturated"][i] = res.torque_saturated
-        out["unstable"][i] = res.unstable
-        out["n_steps"][i] = res.n_steps
-    outcome = judge(
-        out["release_position"], out["release_velocity"], goals, out["unstable"], max_error
-    )
-    out["error_m"] = outcome.error_m
-    out["is_success"] = outcome.is_success
-    out["reached"] = outcome.reached
-    return out
-
-
 def evaluate_movements(
     goals: np.ndarray,
     coefficients: np.ndarray,
@@ -103,7 +60,7 @@ def evaluate_movements(
     *,
     layout: str = "paper",
     n_workers: int = 2,
-    chunk_size: int = 256,
+    chunk_size: int = 512,
     wn: float | None = None,
     max_error: float | None = None,
 ) -> BatchResult:
@@ -117,8 +74,9 @@ def evaluate_movements(
         release_phases: (Q,) s_r.
         knots: the clamped quintic knot vector on [0, 1].
         layout: ``"paper"`` or ``"floor"`` (how (Q, 2) goals map to the world).
-        n_workers: processes (spawned); 1 runs in this process.
-        chunk_size: throws per task.
+        n_workers: threads that step the simulations (MuJoCo's) and evaluate the
+            feed-forward.
+        chunk_size: throws simulated together at most (bounds the memory).
         wn: PD natural frequency (rad/s); default :data:`throw_env.control.DEFAULT_WN`.
         max_error: error clip (m); default :data:`throw_env.task.MAX_ERROR`.
 
@@ -144,28 +102,46 @@ def evaluate_movements(
         raise ValueError(f"durations and release_phases must have shape ({q},)")
     if int(n_workers) < 1 or int(chunk_size) < 1:
         raise ValueError("n_workers and chunk_size must be positive integers")
-    tasks = [
-        (
-            world[s : s + chunk_size],
-            coefficients[s : s + chunk_size],
-            durations[s : s + chunk_size],
-            release_phases[s : s + chunk_size],
-            knots,
-            max_error,
-        )
-        for s in range(0, q, chunk_size)
+    if not (np.isfinite(coefficients).all() and np.isfinite(world).all()):
+        raise ValueError("coefficients and goals must be finite")
+    movements = [
+        SplineMovement.from_checked(knots, coefficients[i], float(durations[i]), float(phases))
+        for i, phases in enumerate(release_phases)
     ]
-    if n_workers == 1 or len(tasks) == 1:
-        _init_worker(wn)
-        parts = [_run_chunk(t) for t in tasks]
-    else:
-        with ProcessPoolExecutor(
-            int(n_workers),
-            mp_context=mp.get_context("spawn"),
-            initializer=_init_worker,
-            initargs=(wn,),
-        ) as pool:
-            parts = list(pool.map(_run_chunk, tasks))
-    merged = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
-    merged["n_steps"] = merged["n_steps"].astype(np.int64)
-    return BatchResult(**merged)
+    executor = BatchExecutor(wn=wn, n_threads=int(n_workers), chunk_size=int(chunk_size))
+    try:
+        run = executor.execute(movements)
+    finally:
+        executor.close()
+    outcome = judge(run.release_position, run.release_velocity, world, run.unstable, max_error)
+    return BatchResult(
+        error_m=outcome.error_m,
+        ideal_error_m=_ideal_errors(knots, coefficients, durations, release_phases, world),
+        is_success=outcome.is_success,
+        reached=outcome.reached,
+        release_position=run.release_position,
+        release_velocity=run.release_velocity,
+        tracking_rmse=run.tracking_rmse,
+        torque_saturated=run.torque_saturated,
+        unstable=run.unstable,
+        n_steps=run.n_steps,
+    )
+
+
+def _ideal_errors(
+    knots: np.ndarray,
+    coefficients: np.ndarray,
+    durations: np.ndarray,
+    release_phases: np.ndarray,
+    world: np.ndarray,
+) -> np.ndarray:
+    """Errors (m), unclipped, of the flights from the commanded release states."""
+    from throw_env.arm import Arm
+
+    if not len(world):
+        return np.zeros(0)
+    arm = Arm()
+    q, qd = release_states(knots, coefficients, durations, release_phases)
+    pos = np.array([arm.ball_position(x) for x in q])
+    vel = np.array([arm.ball_jacobian(x) @ v for x, v in zip(q, qd, strict=True)])
+    return np.asarray(miss_distance(pos, vel, world)[0], dtype=float)
