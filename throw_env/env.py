@@ -14,7 +14,8 @@ from gymnasium import spaces
 
 from throw_env.arm import JOINT_NAMES
 from throw_env.codec import DURATION_RANGE, RELEASE_PHASE_RANGE, SplineActionCodec
-from throw_env.control import DEFAULT_WN, ExecutionResult, ThrowController, load_model
+from throw_env.control import DEFAULT_WN, ExecutionResult, load_model
+from throw_env.executor import BatchExecutor
 from throw_env.knots import DEFAULT_KNOTS
 from throw_env.render import RENDER_MODES, ThrowRenderer
 from throw_env.task import MAX_ERROR, Outcome, get_layout, judge
@@ -167,7 +168,9 @@ class BasketThrowEnv(gym.Env):
 
         self.model = load_model()
         self.data = mujoco.MjData(self.model)
-        self.controller = ThrowController(self.model, wn)
+        self.executor = BatchExecutor(wn=wn)
+        """Executes the throws (:class:`throw_env.executor.BatchExecutor`, one at a time)."""
+        self.controller = self.executor.controller
         jids = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES]
         self.codec = SplineActionCodec(
             DEFAULT_KNOTS if knots is None else knots,
@@ -237,9 +240,11 @@ class BasketThrowEnv(gym.Env):
         """Execute the whole throw the action encodes; always terminated=True."""
         movement = self.codec.decode(action)
         goal = self.basket_position
-        options = {} if self._renderer is None else self._renderer.execute_options(movement, goal)
-        result = self.controller.execute(self.data, movement, **options)
-        if self._renderer is not None:
+        if self._renderer is None:
+            result = self.executor.execute([movement]).result(0)
+        else:
+            options = self._renderer.execute_options(movement, goal)
+            result = self.controller.execute(self.data, movement, **options)
             self._renderer.finish(self.data)
         outcome = judge(
             result.release_position, result.release_velocity, goal, result.unstable, self.max_error
