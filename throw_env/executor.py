@@ -31,8 +31,9 @@ from pathlib import Path
 import mujoco
 import mujoco.batch
 import numpy as np
+from scipy.interpolate import BSpline
 
-from synthesis.bspline import SplineMovement
+from synthesis.bspline import DEGREE, SplineMovement
 from synthesis.lwr import SynthesisBatch
 from throw_env.control import (
     _FATAL_WARNINGS,
@@ -114,6 +115,21 @@ class _Plan:
     kp: np.ndarray  # (b, 7) N m/rad
     kd: np.ndarray  # (b, 7) N m s/rad
     release_time: np.ndarray  # (b,) s
+
+
+def _reference(
+    movement: SplineMovement, t: np.ndarray, start: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Positions (rad) and velocities (rad/s) at times ``t`` (s), accelerations (rad/s^2) at
+    ``t[start:]``: the values of ``movement.position`` etc., computed alike in fewer calls."""
+    duration = movement.duration
+    spline = BSpline(movement.knots, movement.coefficients, DEGREE, extrapolate=False)
+    phase = np.clip(t, 0.0, duration) / duration
+    return (
+        spline(phase, 0) / duration**0,
+        spline(phase, 1) / duration**1,
+        spline(phase[start:], 2) / duration**2,
+    )
 
 
 class BatchExecutor:
@@ -217,10 +233,9 @@ class BatchExecutor:
             t_start = np.arange(nf) * h
             t_ref = np.append(t_start, nf * h)
             t_mid = np.append(t_start + 0.5 * h, nf * h + 0.5 * part)
-            both = np.concatenate([t_ref, t_mid])
-            pos, vel = m.position(both), m.velocity(both)
+            pos, vel, acc = _reference(m, np.concatenate([t_ref, t_mid]), nf + 1)
             refs.append((pos[: nf + 1], vel[: nf + 1]))
-            mids.append((pos[nf + 1 :], vel[nf + 1 :], m.acceleration(t_mid)))
+            mids.append((pos[nf + 1 :], vel[nf + 1 :], acc))
         ff = self._inverse(*(np.concatenate([x[i] for x in mids]) for i in range(3)))
         offsets = np.cumsum([0, *(n_full + 1)])
         order = np.argsort(-n_total, kind="stable")
