@@ -22,11 +22,26 @@ from throw_env.executor import BatchExecutor
 from throw_env.knots import DEFAULT_KNOTS
 from throw_env.task import MAX_ERROR, Layout, get_layout, judge
 
-__all__ = ["BasketThrowVectorEnv"]
+__all__ = ["BasketThrowVectorEnv", "throw_infos"]
 
 _INFO_FLOATS = ("error_m", "release_time", "tracking_rmse")
 _INFO_FLAGS = ("is_success", "crossing_reached", "torque_saturated", "unstable")
 _INFO_VECTORS = ("release_position", "release_velocity", "crossing_point", "basket")
+
+
+def throw_infos(final_info: dict[str, Any]) -> list[dict[str, Any]]:
+    """The step's ``info["final_info"]`` as one dict per sub-env, with the types of
+    ``BasketThrowEnv.step``'s info (Python floats and bools, (3,) float64 arrays)."""
+    n = len(final_info["error_m"])
+    out: list[dict[str, Any]] = [{} for _ in range(n)]
+    for key in (*_INFO_FLOATS, *_INFO_FLAGS, *_INFO_VECTORS):
+        values = final_info[key]
+        for i in range(n):
+            if key in _INFO_VECTORS:
+                out[i][key] = values[i].copy()
+            else:
+                out[i][key] = bool(values[i]) if key in _INFO_FLAGS else float(values[i])
+    return out
 
 
 class BasketThrowVectorEnv(gym.vector.VectorEnv):
