@@ -9,9 +9,16 @@ kernels when numba is installed, and with the numpy engine for comparison), and 
 brute-force sparse solve of Eq. 6 (what the paper did in Matlab) for the ratio. The
 compiled kernels are compiled (or loaded from numba's cache) before timing.
 
---env: ``BasketThrow-v0`` throws per second on one core (reset + step of LWR-synthesized
-actions), the same number of bare ``mj_step`` calls on the env's own model (the physical
-limit), their ratio, and the 13041-throw physics evaluation on all cores.
+--env: the physical limit, a bare loop of ``mj_step`` in C (``mujoco.batch``, one thread)
+over the same throws (LWR-synthesized for random baskets), each from its own start posture
+for its own number of steps, on the env's model (ball held) and on the arm alone (the model
+the executor steps, equal to it bit for bit); the single env (reset + step) on one core; the
+batched executor on one thread; each as milliseconds per throw and as a ratio to the
+limit; the feed-forward per point (``mj_inverse`` in the compiled and the Python loop, and
+batched forward passes M qdd + bias - passive with their difference to ``mj_inverse``); the
+native vector env's throws per second on all cores; the 13041-throw grid through
+``evaluate_movements`` on all cores. The load average is printed before and after: on a
+machine shared with other work the figures are slower than the machine's own.
 """
 
 from __future__ import annotations
@@ -28,9 +35,11 @@ from pathlib import Path
 import numpy as np
 import scipy
 
+from synthesis._reference import brute_force_lwr
 from synthesis.engine import compiled_kernels
-from synthesis.lwr import LWRSynthesizer, brute_force_lwr
-from throw_env.demos import PAPER_AREA, make_library
+from synthesis.lwr import LWRSynthesizer
+from throw_env.demos import make_library
+from throw_env.task import PAPER_AREA
 
 
 def machine() -> dict:
@@ -99,61 +108,155 @@ def synthesis_benchmark(repeats: int = 5) -> dict:
     return results
 
 
-def env_benchmark(n_throws: int = 300) -> dict:
-    """Env cost per throw against a bare ``mj_step`` loop, and the 13041-throw evaluation."""
-    import gymnasium as gym
+def interleaved_best(runs: dict[str, Callable[[], object]], repeats: int) -> dict[str, float]:
+    """Fastest wall time (s) of each function over ``repeats`` rounds that call them in
+    turn, so that a change of the machine's load affects them alike."""
+    times: dict[str, list[float]] = {name: [] for name in runs}
+    for _ in range(repeats):
+        for name, fn in runs.items():
+            start = time.perf_counter()
+            fn()
+            times[name].append(time.perf_counter() - start)
+    return {name: min(t) for name, t in times.items()}
+
+
+def _bare_loop(model: object, starts: np.ndarray, n_steps: np.ndarray) -> Callable[[], None]:
+    """``mj_step`` in C (one simulation, one thread) from each start posture (rad) at rest for
+    its number of steps, controls zero: the physical limit."""
+    import mujoco.batch
+
+    sims = mujoco.batch.Batch(model, 1, nthread=1)
+    ids = np.zeros(1, dtype=np.int32)
+
+    def run() -> None:
+        for q0, n in zip(starts, n_steps, strict=True):
+            sims.reset(stage=0)
+            sims.qpos[0, : len(q0)] = q0
+            sims.step(ids=ids, nstep=int(n))
+
+    return run
+
+
+def _feedforward_costs(executor: object, movements: list, repeats: int) -> dict:
+    """Microseconds per reference point of the two feed-forward evaluations, and their
+    largest difference (N m)."""
     import mujoco
+    import mujoco.batch
+
+    from throw_env.dynamics import InverseDynamics
+
+    t = [np.linspace(0.0, m.release_time, 184) for m in movements]
+    q = np.concatenate([m.position(x) for m, x in zip(movements, t, strict=True)])
+    qd = np.concatenate([m.velocity(x) for m, x in zip(movements, t, strict=True)])
+    qdd = np.concatenate([m.acceleration(x) for m, x in zip(movements, t, strict=True)])
+    n, model = len(q), executor.model
+    out = {}
+    for name, compiled in (("compiled", True), ("python", False)):
+        try:
+            inverse = InverseDynamics(model, compiled=compiled)
+        except ImportError:
+            continue
+        reference = inverse(q, qd, qdd)
+        out[f"ff_mj_inverse_{name}_us_per_point"] = (
+            best_of(lambda f=inverse: f(q, qd, qdd), repeats) / n * 1e6
+        )
+    sims = mujoco.batch.Batch(model, n, nthread=1)
+    mass, bias, passive = sims.bind("M"), sims.bind("qfrc_bias"), sims.bind("qfrc_passive")
+    rows = np.repeat(np.arange(model.nv), model.M_rownnz)
+    cols = model.M_colind
+
+    def forward() -> np.ndarray:
+        sims.qpos[:], sims.qvel[:] = q, qd
+        sims.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
+        full = np.zeros((n, model.nv, model.nv))
+        full[:, rows, cols] = mass
+        full[:, cols, rows] = mass
+        return np.einsum("pij,pj->pi", full, qdd) + bias - passive
+
+    out["ff_batched_forward_us_per_point"] = best_of(forward, repeats) / n * 1e6
+    out["ff_batched_forward_minus_mj_inverse_max_nm"] = float(np.abs(forward() - reference).max())
+    return out
+
+
+def env_benchmark(n_throws: int = 300, repeats: int = 3, num_envs: int = 64) -> dict:
+    """The limit, the env, the executor, the vector env and the grid; see the module."""
+    import gymnasium as gym
 
     import throw_env  # noqa: F401  (registers the env)
     from throw_env.batch import evaluate_movements
-    from throw_env.control import load_model
+    from throw_env.executor import BatchExecutor, available_cores
 
+    cores = available_cores()
+    results: dict[str, float] = {"load_average_before": os.getloadavg()[0], "cores": cores}
     library = make_library(grid=0.5, space="joint")
     lwr = LWRSynthesizer().fit(library)
+    goals = np.random.default_rng(0).uniform(PAPER_AREA.low, PAPER_AREA.high, (n_throws, 2))
+    batch = lwr.synthesize_batch(goals)
+    movements = [batch.movement(i) for i in range(n_throws)]
     env = gym.make("BasketThrow-v0").unwrapped
-    goals = np.random.default_rng(0).uniform([1.2, 0.1], [5.2, 2.1], size=(n_throws, 2))
-    actions = [env.encode(lwr.synthesize(goal)) for goal in goals]
+    actions, _ = env.codec.encode_batch(batch, clip=True)
+
+    executor = BatchExecutor(n_threads=1)
+    n_steps = executor.execute(movements).n_steps  # compiles (or loads) the loop first
+    starts = np.array([m.position(0.0) for m in movements])
 
     def run_env() -> None:
         for goal, action in zip(goals, actions, strict=True):
-            env.reset(options={"basket": tuple(goal)})
+            env.reset(options={"basket": goal})
             env.step(action)
 
     run_env()
-    env_s = best_of(run_env, 3)
-    batch = lwr.synthesize_batch(goals)
-    n_steps = int(
-        evaluate_movements(
-            goals,
-            batch.coefficients,
-            batch.durations,
-            batch.release_phases,
-            batch.knots,
-            n_workers=1,
-        ).n_steps.sum()
+    best = interleaved_best(
+        {
+            "limit": _bare_loop(executor.controller.held_model, starts, n_steps),
+            "arm": _bare_loop(executor.model, starts, n_steps),
+            "executor": lambda: executor.execute(movements),
+            "env": run_env,
+        },
+        repeats,
     )
-    model = load_model()
-    data = mujoco.MjData(model)
+    limit_s = best["limit"]
+    results.update(
+        {
+            "steps_per_throw": float(n_steps.mean()),
+            "limit_ms_per_throw": limit_s / n_throws * 1e3,
+            "limit_us_per_step": limit_s / n_steps.sum() * 1e6,
+            "arm_alone_limit_ms_per_throw": best["arm"] / n_throws * 1e3,
+            "env_ms_per_throw_one_core": best["env"] / n_throws * 1e3,
+            "env_throws_per_s_one_core": n_throws / best["env"],
+            "env_over_limit": best["env"] / limit_s,
+            "executor_ms_per_throw_one_thread": best["executor"] / n_throws * 1e3,
+            "executor_over_limit": best["executor"] / limit_s,
+            "executor_over_arm_alone_limit": best["executor"] / best["arm"],
+        }
+    )
+    results.update(_feedforward_costs(executor, movements[:32], repeats))
+    executor.close()
 
-    def bare() -> None:
-        mujoco.mj_resetData(model, data)
-        for _ in range(n_steps):
-            mujoco.mj_step(model, data)
+    for size in sorted({16, num_envs}):
+        vec = gym.make_vec("BasketThrow-v0", num_envs=size)
+        vec.reset(seed=0)
+        rounds = max(1, n_throws // size)
+        stacked = [np.resize(actions, (size, actions.shape[1])) for _ in range(rounds)]
 
-    bare_s = best_of(bare, 3)
+        def run_vector(v: object = vec, batches: list = stacked) -> None:
+            for a in batches:
+                v.step(a)
+
+        run_vector()
+        throws = rounds * size
+        results[f"vector_env_{size}_throws_per_s_all_cores"] = throws / best_of(run_vector, repeats)
+        vec.close()
+
     grid = PAPER_AREA.test_grid()
     full = lwr.synthesize_batch(grid)
     start = time.perf_counter()
-    evaluate_movements(grid, full.coefficients, full.durations, full.release_phases, full.knots)
-    grid_s = time.perf_counter() - start
-    return {
-        "env_throws_per_s_one_core": n_throws / env_s,
-        "env_ms_per_throw": env_s / n_throws * 1e3,
-        "steps_per_throw": n_steps / n_throws,
-        "bare_mj_step_ms_per_throw": bare_s / n_throws * 1e3,
-        "env_over_bare_mj_step": env_s / bare_s,
-        "physics_13041_throws_s": grid_s,
-    }
+    evaluate_movements(
+        grid, full.coefficients, full.durations, full.release_phases, full.knots, n_workers=cores
+    )
+    results[f"physics_{len(grid)}_throws_s"] = time.perf_counter() - start
+    results["load_average_after"] = os.getloadavg()[0]
+    return results
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -169,14 +272,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.synthesis:
         report["synthesis"] = synthesis_benchmark(args.repeats)
     if args.env:
-        report["env"] = env_benchmark()
+        report["env"] = env_benchmark(repeats=args.repeats)
     print(f"machine: {report['machine']}")
     for section, figures in report.items():
         if section == "machine":
             continue
         print(f"[{section}]")
         for name, value in figures.items():
-            print(f"  {name:36s} {value:12.3f}")
+            print(f"  {name:44s} {value:12.4g}")
     args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / "benchmark.json"
     path.write_text(json.dumps(report, indent=2))
