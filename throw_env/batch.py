@@ -15,7 +15,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from synthesis.bspline import SplineMovement, validate_knots
-from synthesis.lwr import release_states
 from throw_env.ballistics import miss_distance
 from throw_env.control import DEFAULT_WN
 from throw_env.executor import BatchExecutor
@@ -116,7 +115,7 @@ def evaluate_movements(
     outcome = judge(run.release_position, run.release_velocity, world, run.unstable, max_error)
     return BatchResult(
         error_m=outcome.error_m,
-        ideal_error_m=_ideal_errors(knots, coefficients, durations, release_phases, world),
+        ideal_error_m=_ideal_errors(movements, world),
         is_success=outcome.is_success,
         reached=outcome.reached,
         release_position=run.release_position,
@@ -128,20 +127,16 @@ def evaluate_movements(
     )
 
 
-def _ideal_errors(
-    knots: np.ndarray,
-    coefficients: np.ndarray,
-    durations: np.ndarray,
-    release_phases: np.ndarray,
-    world: np.ndarray,
-) -> np.ndarray:
+def _ideal_errors(movements: list[SplineMovement], world: np.ndarray) -> np.ndarray:
     """Errors (m), unclipped, of the flights from the commanded release states."""
     from throw_env.arm import Arm
 
-    if not len(world):
+    if not movements:
         return np.zeros(0)
     arm = Arm()
-    q, qd = release_states(knots, coefficients, durations, release_phases)
-    pos = np.array([arm.ball_position(x) for x in q])
-    vel = np.array([arm.ball_jacobian(x) @ v for x, v in zip(q, qd, strict=True)])
+    pos, vel = np.empty((len(movements), 3)), np.empty((len(movements), 3))
+    for i, movement in enumerate(movements):
+        q_r, qd_r = movement.release_state()
+        pos[i] = arm.ball_position(q_r)
+        vel[i] = arm.ball_jacobian(q_r) @ qd_r
     return np.asarray(miss_distance(pos, vel, world)[0], dtype=float)
