@@ -135,6 +135,9 @@ def _reference(
 class BatchExecutor:
     """Executes many movements at once with :class:`ThrowController`'s law (see the module).
 
+    An executor runs its own threads; it must not be called from several threads at once
+    (make one per thread).
+
     Args:
         model_path: the scene (default: the package's); loaded by
             :func:`throw_env.control.load_model`.
