@@ -16,10 +16,8 @@ from __future__ import annotations
 
 import ctypes
 import glob
-import itertools
 import os
 import threading
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -118,22 +116,17 @@ def _compiled_kernel() -> tuple[Any, Any] | None:
 
 class InverseDynamics:
     """Joint torques (N m) realizing (q, qd, qdd) at many points, by ``mj_inverse`` on one
-    model; the first ``n`` degrees of freedom are set (the rest stay at rest).
+    model; the first ``n`` degrees of freedom are set (the rest stay at rest). Each thread
+    that calls it gets its own ``MjData``.
 
     Args:
         model: the model (e.g. :func:`arm_model`'s); read only.
-        n_threads: threads that share the points (each with its own ``MjData``).
-        compiled: use the compiled loop (``None``: when numba is installed). The result
-            does not depend on it nor on ``n_threads``: each point is one ``mj_inverse``.
+        compiled: use the compiled loop (``None``: when numba is installed). The result does
+            not depend on it: each point is one ``mj_inverse`` call.
     """
 
-    def __init__(
-        self, model: mujoco.MjModel, n_threads: int = 1, compiled: bool | None = None
-    ) -> None:
-        if int(n_threads) < 1:
-            raise ValueError(f"n_threads must be a positive integer, got {n_threads}")
+    def __init__(self, model: mujoco.MjModel, compiled: bool | None = None) -> None:
         self.model = model
-        self.n_threads = int(n_threads)
         kernel = _compiled_kernel() if compiled is not False else None
         if compiled and kernel is None:
             raise ImportError(
@@ -141,47 +134,11 @@ class InverseDynamics:
             )
         self._kernel = kernel
         self._local = threading.local()
-        self._pool = (
-            ThreadPoolExecutor(self.n_threads, thread_name_prefix="inverse")
-            if self.n_threads > 1
-            else None
-        )
 
     @property
     def compiled(self) -> bool:
         """Whether the compiled loop runs."""
         return self._kernel is not None
-
-    def _data(self) -> mujoco.MjData:
-        data = getattr(self._local, "data", None)
-        if data is None:
-            data = self._local.data = mujoco.MjData(self.model)
-        return data
-
-    def _run(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, out: np.ndarray) -> None:
-        data, n = self._data(), q.shape[1]
-        if self._kernel is not None:
-            kernel, pointer = self._kernel
-            kernel(
-                pointer,
-                self.model._address,
-                data._address,
-                data.qpos[:n],
-                data.qvel[:n],
-                data.qacc[:n],
-                data.qfrc_inverse[:n],
-                q,
-                qd,
-                qdd,
-                out,
-            )
-            return
-        qpos, qvel, qacc, force = data.qpos[:n], data.qvel[:n], data.qacc[:n], data.qfrc_inverse
-        model, inverse = self.model, mujoco.mj_inverse
-        for a, b, c, row in zip(q, qd, qdd, out, strict=True):
-            qpos[:], qvel[:], qacc[:] = a, b, c
-            inverse(model, data)
-            row[:] = force[:n]
 
     def __call__(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Torques (P, n) (N m) at P points (P, n) of positions (rad), velocities (rad/s) and
@@ -191,22 +148,19 @@ class InverseDynamics:
             raise ValueError(f"q, qd and qdd must have one shape (P, n <= nv), got {q.shape}")
         if not (np.isfinite(q).all() and np.isfinite(qd).all() and np.isfinite(qdd).all()):
             raise ValueError("inverse dynamics of non-finite states")
-        out = np.empty_like(q)
-        p = len(q)
-        slices = np.linspace(0, p, min(self.n_threads, max(1, p // 64)) + 1).astype(int)
-        if self._pool is None or len(slices) == 2:
-            self._run(q, qd, qdd, out)
+        data = getattr(self._local, "data", None)
+        if data is None:
+            data = self._local.data = mujoco.MjData(self.model)
+        out, n = np.empty_like(q), q.shape[1]
+        qpos, qvel, qacc, force = data.qpos[:n], data.qvel[:n], data.qacc[:n], data.qfrc_inverse
+        if self._kernel is not None:
+            kernel, pointer = self._kernel
+            address = self.model._address, data._address
+            kernel(pointer, *address, qpos, qvel, qacc, force[:n], q, qd, qdd, out)
             return out
-        futures = [
-            self._pool.submit(self._run, q[a:b], qd[a:b], qdd[a:b], out[a:b])
-            for a, b in itertools.pairwise(slices)
-        ]
-        for future in futures:
-            future.result()
+        model, inverse = self.model, mujoco.mj_inverse
+        for a, b, c, row in zip(q, qd, qdd, out, strict=True):
+            qpos[:], qvel[:], qacc[:] = a, b, c
+            inverse(model, data)
+            row[:] = force[:n]
         return out
-
-    def close(self) -> None:
-        """Stop the threads."""
-        if self._pool is not None:
-            self._pool.shutdown()
-            self._pool = None

@@ -187,7 +187,7 @@ class BatchExecutor:
         self.n_threads = n_threads
         self.chunk_size = int(chunk_size)
         self.timestep = self.controller.timestep
-        self._inverse = InverseDynamics(self.model, 1, compiled)
+        self._inverse = InverseDynamics(self.model, compiled)
         self._site = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "ball_site")
         nv_held = self.controller.held_model.nv
         self._workers = [
@@ -206,7 +206,6 @@ class BatchExecutor:
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
-        self._inverse.close()
 
     # ---------------------------------------------------------------- execute
     def execute(self, movements: Movements) -> BatchExecution:

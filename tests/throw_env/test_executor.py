@@ -126,11 +126,10 @@ def test_feed_forward_is_mj_inverse_of_the_held_model(movements) -> None:
     want = controller._inverse_dynamics(q, qd, qdd)
     np.testing.assert_array_equal(InverseDynamics(arm, compiled=False)(q, qd, qdd), want)
     try:
-        compiled = InverseDynamics(arm, n_threads=2, compiled=True)
+        compiled = InverseDynamics(arm, compiled=True)
     except ImportError:
         pytest.skip("numba is not installed")
     np.testing.assert_array_equal(compiled(q, qd, qdd), want)
-    compiled.close()
     with pytest.raises(ValueError, match="non-finite"):
         InverseDynamics(arm, compiled=False)(q * np.nan, qd, qdd)
 
