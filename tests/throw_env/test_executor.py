@@ -95,9 +95,10 @@ def test_inputs(executor, lwr_05) -> None:
         BatchExecutor(n_threads=0)
 
 
-def test_an_unstable_throw_is_flagged_like_the_controller(tmp_path, movements) -> None:
+def test_an_unstable_throw_is_flagged_like_the_controller(tmp_path, monkeypatch, movements) -> None:
     """Actuators without torque limits and a PD loop far above its stability limit: both
     executions diverge, flag the throw and zero its release state alike."""
+    monkeypatch.chdir(tmp_path)  # MuJoCo logs its warnings to MUJOCO_LOG.TXT here
     for name in ("scene.xml", "arm.xml"):
         shutil.copy(DEFAULT_MODEL_PATH.parent / name, tmp_path / name)
     arm_xml = tmp_path / "arm.xml"
