@@ -54,7 +54,10 @@ class BasketThrowVectorEnv(gym.vector.VectorEnv):
     core, the controller's law vectorized across the throws) and judges them with the same
     judge, so sub-env i returns exactly what a single env seeded the same way returns, bit
     for bit. ``gym.make_vec("BasketThrow-v0", num_envs=N)`` (after ``import throw_env``)
-    returns this class: it is the registered ``vector_entry_point``.
+    returns this class: it is the registered ``vector_entry_point``. Gymnasium refuses
+    ``vector_kwargs`` for a vector entry point: pass none (the autoreset mode is already
+    same-step); ``vectorization_mode="sync"`` or ``"async"`` gives Gymnasium's own vector
+    envs of single envs instead.
 
     ## Autoreset: every step is N whole throws
     Episodes last one step, so after every step each sub-env is reset in the same step
