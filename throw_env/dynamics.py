@@ -8,8 +8,8 @@ but MuJoCo still computes them every step. :func:`arm_model` compiles the scene 
 them (no ball, basket, geoms, lights or cameras) and with the held model's hand; a probe
 checks that it steps and inverts exactly like the held model (bit for bit), else the held
 model itself is used. :class:`InverseDynamics` runs ``mj_inverse`` over many points: in a
-compiled loop (numba, the optional extra ``fast``) that calls MuJoCo's C function, on
-threads, or in a Python loop without numba; both give the same bits.
+compiled loop (numba, the optional extra ``fast``) that calls MuJoCo's C function without
+holding the GIL, or in a Python loop without numba; both give the same bits.
 """
 
 from __future__ import annotations
@@ -62,7 +62,7 @@ def arm_model(held: mujoco.MjModel, model_path: str | Path | None = None) -> muj
 def same_arm_dynamics(arm: mujoco.MjModel, held: mujoco.MjModel, n_probes: int = 64) -> bool:
     """Whether one step and one inverse dynamics of ``arm`` equal those of ``held`` bit for
     bit on the arm's degrees of freedom, from random states (postures within and slightly
-    beyond the joint limits, velocities up to 10 rad/s, torques within the actuator limits)."""
+    beyond the joint limits, velocities of about 10 rad/s, torques within the actuator limits)."""
     nv, nu = arm.nv, arm.nu
     if nu != held.nu or held.nv < nv or arm.nq != nv:
         return False
