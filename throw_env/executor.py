@@ -10,10 +10,9 @@ with the feed-forward ``tau_ff`` from ``mj_inverse`` of the reference at mid-ste
 from the joint-space inertia at the start posture (ball held), the torque clamped by the
 actuators, a partial last step to reach t_r = s_r T exactly, and the release state (the
 ``ball_site``'s position, its Jacobian times the joint velocities) at t_r. The PD law runs
-in numpy across the throws, and MuJoCo steps them (``mujoco.batch``). With ``n_threads``
-threads the throws are dealt into that many groups of similar lengths, each simulated by its
-own thread and batch, so that the threads never wait for each other within a throw. Throws
-of different lengths are ragged: a throw whose release is reached is not stepped any more.
+in numpy across the throws, and MuJoCo steps them on ``n_threads`` threads
+(``mujoco.batch``; the feed-forward too is shared among the threads). Throws of different
+lengths are ragged: a throw whose release is reached is not stepped any more.
 
 The result equals :meth:`ThrowController.execute` bit for bit, throw by throw, whatever the
 batch's composition and the number of threads: the batch steps each simulation as
@@ -25,6 +24,7 @@ equal the controller's held model bit for bit.
 
 from __future__ import annotations
 
+import itertools
 import os
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -139,16 +139,6 @@ def _reference(
     )
 
 
-@dataclass
-class _Worker:
-    """One thread's simulations and scratch state."""
-
-    data: mujoco.MjData  # for the release kinematics
-    jac_arm: np.ndarray  # (3, nv) of the simulated model
-    jac: np.ndarray  # (3, nv) of the held model: the controller's layout, so J qd sums alike
-    sims: mujoco.batch.Batch | None = None
-
-
 class BatchExecutor:
     """Executes many movements at once with :class:`ThrowController`'s law (see the module).
 
@@ -159,10 +149,10 @@ class BatchExecutor:
         model_path: the scene (default: the package's); loaded by
             :func:`throw_env.control.load_model`.
         wn: PD natural frequency (rad/s).
-        n_threads: threads, each simulating its share of the throws; ``None`` for every
-            available core.
-        chunk_size: throws one thread simulates together at most (bounds the memory:
-            about 0.1 MB per throw and second of release time).
+        n_threads: threads that step the simulations and evaluate the feed-forward;
+            ``None`` for every available core.
+        chunk_size: throws simulated together at most (bounds the memory: about 0.1 MB
+            per throw and second of release time).
         compiled: evaluate the feed-forward in a compiled loop (numba); ``None``: when
             numba is installed. The results do not depend on it.
     """
@@ -189,12 +179,12 @@ class BatchExecutor:
         self.timestep = self.controller.timestep
         self._inverse = InverseDynamics(self.model, compiled)
         self._site = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "ball_site")
-        nv_held = self.controller.held_model.nv
-        self._workers = [
-            _Worker(mujoco.MjData(self.model), np.zeros((3, self.model.nv)), np.zeros((3, nv_held)))
-            for _ in range(n_threads)
-        ]
-        self._pool = ThreadPoolExecutor(n_threads, "executor") if n_threads > 1 else None
+        self._data = mujoco.MjData(self.model)  # for the release kinematics
+        self._jac_arm = np.zeros((3, self.model.nv))
+        # the release Jacobian in the controller's layout, so that J qd sums alike
+        self._jac = np.zeros((3, self.controller.held_model.nv))
+        self._sims: mujoco.batch.Batch | None = None
+        self._pool = ThreadPoolExecutor(n_threads, "feedforward") if n_threads > 1 else None
 
     @property
     def compiled(self) -> bool:
@@ -226,36 +216,13 @@ class BatchExecutor:
                 raise TypeError(f"movements must be SplineMovements, got {type(m).__name__}")
             if m.n_dof != N_ARM:
                 raise ValueError(f"movements must have {N_ARM} joint dimensions, got {m.n_dof}")
-        if not movements:
+        parts = [
+            self._execute_chunk(movements[s : s + self.chunk_size])
+            for s in range(0, len(movements), self.chunk_size)
+        ]
+        if not parts:
             return self._empty()
-        h = self.timestep
-        lengths = [release_steps(m.release_time, h) for m in movements]
-        n_total = np.array([n + (p > 0) for n, p in lengths])
-        order = np.argsort(-n_total, kind="stable")
-        groups = [order[w :: self.n_threads] for w in range(min(self.n_threads, len(order)))]
-
-        def run(w: int) -> BatchExecution:
-            index, size = groups[w], self.chunk_size
-            parts = [
-                self._execute_chunk([movements[i] for i in index[s : s + size]], self._workers[w])
-                for s in range(0, len(index), size)
-            ]
-            columns = zip(*map(_columns, parts), strict=True)
-            return BatchExecution(*(np.concatenate(x) for x in columns))
-
-        if len(groups) == 1:
-            results = [run(0)]
-        else:
-            if self._pool is None:
-                raise RuntimeError("the executor is closed")
-            results = list(self._pool.map(run, range(len(groups))))
-        columns = []
-        for values in zip(*map(_columns, results), strict=True):
-            out = np.empty((len(movements), *values[0].shape[1:]), dtype=values[0].dtype)
-            for index, part in zip(groups, values, strict=True):
-                out[index] = part
-            columns.append(out)
-        return BatchExecution(*columns)
+        return BatchExecution(*(np.concatenate(x) for x in zip(*map(_columns, parts), strict=True)))
 
     @staticmethod
     def _empty() -> BatchExecution:
@@ -281,7 +248,7 @@ class BatchExecutor:
             pos, vel, acc = _reference(m, np.concatenate([t_ref, t_mid]), nf + 1)
             refs.append((pos[: nf + 1], vel[: nf + 1]))
             mids.append((pos[nf + 1 :], vel[nf + 1 :], acc))
-        ff = self._inverse(*(np.concatenate([x[i] for x in mids]) for i in range(3)))
+        ff = self._feedforward(*(np.concatenate([x[i] for x in mids]) for i in range(3)))
         offsets = np.cumsum([0, *(n_full + 1)])
         order = np.argsort(-n_total, kind="stable")
         k_max = int(n_total.max())
@@ -305,12 +272,21 @@ class BatchExecutor:
             release_time=np.array([m.release_time for m in movements])[order],
         )
 
-    def _execute_chunk(self, movements: list[SplineMovement], worker: _Worker) -> BatchExecution:
+    def _feedforward(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """``mj_inverse`` at every point, the points shared among the threads."""
+        if self._pool is None or len(q) < 256:
+            return self._inverse(q, qd, qdd)
+        bounds = np.linspace(0, len(q), self.n_threads + 1).astype(int).tolist()
+        slices = [slice(a, b) for a, b in itertools.pairwise(bounds)]
+        parts = self._pool.map(lambda s: self._inverse(q[s], qd[s], qdd[s]), slices)
+        return np.concatenate(list(parts))
+
+    def _execute_chunk(self, movements: list[SplineMovement]) -> BatchExecution:
         plan = self._plan(movements)
         b, k_max = len(movements), int(plan.n_total[0])
-        if worker.sims is None or worker.sims.nsim < b:
-            worker.sims = mujoco.batch.Batch(self.model, b, nthread=1)
-        sims = worker.sims
+        if self._sims is None or self._sims.nsim < b:
+            self._sims = mujoco.batch.Batch(self.model, b, nthread=self.n_threads)
+        sims = self._sims
         every = sims.nsim == b
         sims.reset(ids=None if every else np.arange(b, dtype=np.int32), stage=0)
         timestep = sims.expand("opt.timestep")
@@ -342,13 +318,13 @@ class BatchExecutor:
                 timestep[ends[k]] = plan.partial[ends[k]]
             sims.step(ids=ids)
         saturated = (np.abs(taus) > self.controller.torque_limits).any(axis=(0, 2))
-        return self._finish(plan, worker, ref_q[:k_max] - qs, saturated)
+        return self._finish(plan, sims, ref_q[:k_max] - qs, saturated)
 
     def _finish(
-        self, plan: _Plan, worker: _Worker, errors: np.ndarray, saturated: np.ndarray
+        self, plan: _Plan, sims: mujoco.batch.Batch, errors: np.ndarray, saturated: np.ndarray
     ) -> BatchExecution:
         """Release states, instability and tracking, per throw as the controller does."""
-        b, sims = len(plan.order), worker.sims
+        b = len(plan.order)
         qpos, qvel = sims.qpos[:b], sims.qvel[:b]
         warned = np.zeros(b, dtype=bool)
         for w in _FATAL_WARNINGS:
@@ -363,16 +339,16 @@ class BatchExecutor:
             )
         pos, vel = np.zeros((b, 3)), np.zeros((b, 3))
         rmse, max_err = np.zeros(b), np.zeros(b)
-        data, model, site = worker.data, self.model, self._site
+        data, model, site = self._data, self.model, self._site
         for j in range(b):
             data.qpos[:] = qpos[j]
             data.qvel[:] = qvel[j]
             mujoco.mj_kinematics(model, data)
             mujoco.mj_comPos(model, data)
-            mujoco.mj_jacSite(model, data, worker.jac_arm, None, site)
-            worker.jac[:, : model.nv] = worker.jac_arm
+            mujoco.mj_jacSite(model, data, self._jac_arm, None, site)
+            self._jac[:, : model.nv] = self._jac_arm
             p = data.site_xpos[site].copy()
-            v = worker.jac[:, :N_ARM] @ data.qvel[:N_ARM]
+            v = self._jac[:, :N_ARM] @ data.qvel[:N_ARM]
             if not (np.isfinite(p).all() and np.isfinite(v).all()):
                 unstable[j] = True
             if not unstable[j]:
