@@ -17,7 +17,8 @@ from gymnasium.envs.registration import EnvSpec
 from synthesis.bspline import SplineMovement
 from throw_env.arm import JOINT_NAMES
 from throw_env.codec import DURATION_RANGE, RELEASE_PHASE_RANGE, SplineActionCodec
-from throw_env.control import DEFAULT_WN, ExecutionResult, ThrowController, load_model
+from throw_env.control import DEFAULT_WN, ExecutionResult, load_model
+from throw_env.executor import BatchExecutor
 from throw_env.knots import DEFAULT_KNOTS
 from throw_env.render import RENDER_MODES, ThrowRenderer
 from throw_env.task import MAX_ERROR, Outcome, get_layout, judge
@@ -171,7 +172,9 @@ class BasketThrowEnv(gym.Env):
 
         self.model = load_model()
         self.data = mujoco.MjData(self.model)
-        self.controller = ThrowController(self.model, wn)
+        self.executor = BatchExecutor(wn=wn)
+        """Executes the throws (:class:`throw_env.executor.BatchExecutor`, one at a time)."""
+        self.controller = self.executor.controller
         jids = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES]
         self.codec = SplineActionCodec(
             DEFAULT_KNOTS if knots is None else knots,
@@ -256,7 +259,7 @@ class BasketThrowEnv(gym.Env):
         """Execute the whole throw the action encodes; always terminated=True."""
         movement = self.codec.decode(action)
         goal = self.basket_position
-        result = self.controller.execute(self.data, movement)
+        result = self.executor.execute([movement]).result(0)
         outcome = judge(
             result.release_position, result.release_velocity, goal, result.unstable, self.max_error
         )
