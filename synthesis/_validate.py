@@ -1,4 +1,10 @@
-"""Input checks shared by the package: finite float arrays of stated shapes, fitted models."""
+"""Input checks shared by the package: arrays of real numbers, finite float arrays of stated
+shapes, fitted models.
+
+The exception contract: a value of the wrong *type* (a string, bytes, a dict, None, complex
+numbers, a tensor that cannot be converted) raises ``TypeError``; a value of the right type
+that is wrong (shape, NaN, out of range) raises ``ValueError``.
+"""
 
 from __future__ import annotations
 
@@ -32,11 +38,54 @@ def _matches(shape: tuple[int, ...], accepted: tuple[Dim, ...]) -> bool:
     )
 
 
+def _described(value: Any) -> str:
+    """What ``value`` is, for an error message: its type, and its dtype for arrays."""
+    dtype = getattr(value, "dtype", None)
+    kind = type(value).__name__
+    return f"{kind} of dtype {dtype}" if dtype is not None else kind
+
+
+def numeric_array(value: Any, name: str, expected: str = "an array of real numbers") -> np.ndarray:
+    """``value`` as a float64 array of any shape, if it holds real numbers.
+
+    Booleans, integers and floats are accepted (an array of float64 is returned as is, not
+    copied); so is anything :func:`numpy.asarray` turns into them (lists, a CPU tensor).
+
+    Args:
+        value: the argument.
+        name: the argument's name, as the error messages call it.
+        expected: what the argument must be, for the error messages.
+
+    Raises:
+        TypeError: naming ``name``, if ``value`` is not real numbers: strings, bytes, complex
+            numbers, dicts, None, datetimes, objects, or something :func:`numpy.asarray`
+            cannot convert (e.g. a torch tensor that requires grad: its message says how).
+        ValueError: naming ``name``, for a ragged nested sequence.
+    """
+    if type(value) is np.ndarray and value.dtype == np.float64:
+        return value
+    try:
+        raw = np.asarray(value)
+    except ValueError as exc:  # a ragged nested sequence: the right type, a bad shape
+        raise ValueError(f"{name} must be {expected}: {exc}") from None
+    except (TypeError, RuntimeError) as exc:  # e.g. a tensor that requires grad
+        raise TypeError(f"{name} must be {expected}, got {_described(value)}: {exc}") from None
+    kind = raw.dtype.kind
+    if kind in "biuf":
+        return raw.astype(np.float64, copy=False)
+    if kind == "O" and not any(item is None for item in raw.flat):
+        try:  # e.g. Python integers beyond int64 (numpy would turn None into NaN)
+            return raw.astype(np.float64)
+        except (TypeError, ValueError):
+            pass
+    raise TypeError(f"{name} must be {expected}, got {_described(value)}")
+
+
 def finite_array(value: Any, name: str, *shapes: tuple[Dim, ...]) -> np.ndarray:
     """``value`` as a float array, after checking that it has one of ``shapes`` and is finite.
 
     Args:
-        value: anything :func:`numpy.asarray` converts to floats (an array of floats is
+        value: real numbers in any form :func:`numeric_array` accepts (an array of floats is
             returned as is, not copied).
         name: the argument's name, as the error messages call it.
         shapes: the accepted shapes, each a tuple of :data:`Dim` (``()`` is a scalar); none
@@ -46,14 +95,13 @@ def finite_array(value: Any, name: str, *shapes: tuple[Dim, ...]) -> np.ndarray:
         The float array.
 
     Raises:
-        ValueError: naming ``name`` and the accepted shapes, if ``value`` is not numeric, has
+        TypeError: naming ``name``, if ``value`` is not real numbers (see
+            :func:`numeric_array`).
+        ValueError: naming ``name`` and the accepted shapes, if ``value`` is ragged, has
             another shape, or holds NaN or infinite values.
     """
     accepted = f" of shape {format_shapes(shapes)}" if shapes else ""
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a finite float array{accepted}: {exc}") from None
+    array = numeric_array(value, name, f"a finite float array{accepted}")
     if shapes and not any(_matches(array.shape, shape) for shape in shapes):
         raise ValueError(f"{name} must be a finite float array{accepted}, got shape {array.shape}")
     finite = np.isfinite(array)

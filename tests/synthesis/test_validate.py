@@ -28,7 +28,6 @@ def test_accepted_arrays_come_back_as_float_arrays():
         ),
         (np.ones((4, 2, 1)), (("Q", 2),), r"^x .* of shape \(Q, 2\), got shape \(4, 2, 1\)$"),
         (np.ones(2), ((),), r"^x .* of shape \(\), got shape \(2,\)$"),
-        ("abc", ((2,),), r"^x must be a finite float array of shape \(2,\): could not convert"),
         (
             [[1.0, 2.0], [np.inf, np.nan]],
             (("Q", 2),),
@@ -40,6 +39,41 @@ def test_accepted_arrays_come_back_as_float_arrays():
 def test_messages_name_the_argument_and_the_accepted_shapes(value, shapes, message):
     with pytest.raises(ValueError, match=message):
         finite_array(value, "x", *shapes)
+
+
+@pytest.mark.parametrize(
+    ("value", "got"),
+    [
+        ("abc", "str"),
+        (b"ab", "bytes"),
+        ({"x": 3}, "dict"),
+        (None, "NoneType"),
+        ([1 + 2j, 3.0], "list"),
+        (np.array([1 + 1j, 2.0]), "ndarray of dtype complex128"),
+        (np.array(["1.5", "2"]), "ndarray of dtype <U3"),
+        (np.datetime64("2020-01-01"), "datetime64"),
+        ([object(), 1.0], "list"),
+    ],
+)
+def test_values_that_are_not_real_numbers_raise_type_error(value, got):
+    message = rf"^x must be a finite float array of shape \(2,\), got {got}"
+    with pytest.raises(TypeError, match=message):
+        finite_array(value, "x", (2,))
+
+
+def test_real_numbers_of_any_form_are_converted_exactly():
+    assert finite_array([True, 2], "x", (2,)).tolist() == [1.0, 2.0]
+    assert finite_array([2**70, 1], "x", (2,))[0] == float(2**70)  # beyond int64: objects
+    assert finite_array(np.float32([0.1, 2]), "x", (2,))[0] == np.float64(np.float32(0.1))
+    with pytest.raises(ValueError, match="inhomogeneous"):
+        finite_array([[1.0, 2.0], [3.0]], "x")
+
+
+def test_a_tensor_that_requires_grad_raises_type_error_with_the_fix():
+    torch = pytest.importorskip("torch")
+    with pytest.raises(TypeError, match=r"^goal .* got Tensor of dtype torch.float32: .*detach"):
+        finite_array(torch.ones(2, requires_grad=True), "goal", (2,))
+    assert finite_array(torch.ones(2), "goal", (2,)).tolist() == [1.0, 1.0]
 
 
 def test_goals_are_checked_by_the_shared_helper():
