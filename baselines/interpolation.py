@@ -34,7 +34,13 @@ class _ExampleFitSynthesizer:
         self._shape: tuple[int, int] | None = None
 
     def fit(self, library: MovementLibrary) -> Self:
-        """Fit every example on the common knots and build the interpolant; return self."""
+        """Fit every example on the common knots and build the interpolant; return self.
+
+        Raises:
+            TypeError: if ``library`` is not a :class:`MovementLibrary`.
+            ValueError: for a degenerate set of examples (fewer than two, two with the same
+                goal, or sampled too coarsely for the knots: see :mod:`synthesis.checks`).
+        """
         self._shape = None
         knots = self.knots = library_knots(library, self._given_knots, self.knot_options)
         self.goal_dim = library.goal_dim

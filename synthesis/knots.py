@@ -6,7 +6,9 @@ phase s_ij of the largest error over all samples of all examples becomes a new
 interior knot, unless it is closer than ``min_gap`` to an existing knot, in
 which case the largest error among the admissible phases is taken. The loop
 stops when the largest error is below ``tol`` or ``max_knots`` interior knots
-are placed.
+are placed. Every knot vector tried is checked first: if some example's samples do
+not determine its fit on it (the examples are sampled too coarsely for the knots), the
+selection stops with a ``ValueError`` naming the example (:mod:`synthesis.checks`).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from scipy.interpolate import BSpline
 
 from synthesis._gram import StackedDesign
 from synthesis.bspline import DEGREE, basis_count, clamped_knots, validate_knots
+from synthesis.checks import check_examples, coarse_sampling_error, undetermined_fit
 from synthesis.library import MovementLibrary
 
 END_ORDERS = (0, 1, 2)
@@ -47,6 +50,9 @@ class _StackedSamples:
     """All samples of some examples, stacked, with the per-example end conditions."""
 
     def __init__(self, library: MovementLibrary, examples: np.ndarray) -> None:
+        if not isinstance(library, MovementLibrary):
+            raise TypeError(f"expected a MovementLibrary, got {type(library).__name__}")
+        self.library, self.examples = library, examples
         self.n_examples = len(examples)
         self.counts = np.array([len(library.trajectories[i]) for i in examples])
         self.owner = np.repeat(np.arange(self.n_examples), self.counts)
@@ -71,14 +77,40 @@ class _StackedSamples:
         self.segments = self.segments.kept_after_insertion(interval).merged(fresh)
         self.knots = knots
 
+    def check(self, gram: np.ndarray | None = None) -> None:
+        """Refuse the current knots if some example's samples do not determine its fit.
+
+        Args:
+            gram: the (K, N, N) Gram matrices of the current knots, if already assembled.
+
+        Raises:
+            ValueError: naming the first such example (see :mod:`synthesis.checks`).
+        """
+        n_basis = basis_count(self.knots)
+        n_end = len(END_ORDERS)
+        if gram is None:
+            gram, _ = self.segments.assemble(self.n_examples, n_basis)
+        inner = np.arange(n_end, n_basis - n_end)
+        found = undetermined_fit(gram[:, inner][:, :, inner])
+        if found is not None:
+            example, column = found
+            example = int(self.examples[example])
+            raise coarse_sampling_error(self.library, example, self.knots, n_end + column)
+
     def fit(self) -> ExampleFits:
-        """Fit every example on the current knots with pinned end conditions."""
+        """Fit every example on the current knots with pinned end conditions.
+
+        Raises:
+            ValueError: if the knots have too few basis functions for the end conditions,
+                or some example's samples do not determine its fit on them.
+        """
         knots = self.knots
         n_basis = basis_count(knots)
         n_end = len(END_ORDERS)
         if n_basis < 2 * n_end:
             raise ValueError("the knot vector has too few basis functions for the end constraints")
         gram, rhs = self.segments.assemble(self.n_examples, n_basis)
+        self.check(gram)
         # End coefficients follow from the end conditions alone (a clamped quintic's value and
         # first two derivatives at an end involve only the three outermost coefficients).
         ends = np.r_[np.arange(n_end), np.arange(n_basis - n_end, n_basis)]
@@ -125,7 +157,12 @@ def _end_derivative(t: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def fit_examples(library: MovementLibrary, knots: np.ndarray) -> ExampleFits:
-    """Fit every example of ``library`` on ``knots`` with pinned end conditions."""
+    """Fit every example of ``library`` on ``knots`` with pinned end conditions.
+
+    Raises:
+        TypeError: if ``library`` is not a :class:`MovementLibrary`.
+        ValueError: for invalid knots, or examples sampled too coarsely for them.
+    """
     samples = _StackedSamples(library, np.arange(library.n_examples))
     samples.set_knots(validate_knots(knots))
     return samples.fit()
@@ -149,6 +186,11 @@ def select_common_knots(
 
     Returns:
         The clamped quintic knot vector on [0, 1].
+
+    Raises:
+        TypeError: if ``library`` is not a :class:`MovementLibrary`.
+        ValueError: for invalid options, or when the knots that ``tol`` needs outgrow the
+            examples' samples (some example's fit is no longer determined by them).
     """
     if not tol > 0 or not min_gap > 0 or max_knots < 0:
         raise ValueError("tol and min_gap must be positive and max_knots non-negative")
@@ -172,18 +214,47 @@ def select_common_knots(
         n_interior += 1
 
 
-def library_knots(
-    library: MovementLibrary, knots: np.ndarray | None, knot_options: dict
-) -> np.ndarray:
-    """The knots a synthesizer fits ``library`` on: ``knots`` if given (already validated),
-    else the library's common knots from :func:`select_common_knots` with ``knot_options``.
+def check_sampling(library: MovementLibrary, knots: np.ndarray) -> None:
+    """Refuse ``knots`` if some example's samples do not determine its fit on them.
 
     Raises:
         TypeError: if ``library`` is not a :class:`MovementLibrary`.
+        ValueError: for invalid knots, or naming the first example sampled too coarsely
+            for them (its samples, sample rate and the knot interval left without samples).
     """
-    if not isinstance(library, MovementLibrary):
-        raise TypeError(f"fit expects a MovementLibrary, got {type(library).__name__}")
-    return select_common_knots(library, **knot_options) if knots is None else knots
+    samples = _StackedSamples(library, np.arange(library.n_examples))
+    samples.set_knots(validate_knots(knots))
+    samples.check()
 
 
-__all__ = ["ExampleFits", "fit_examples", "library_knots", "select_common_knots"]
+def library_knots(
+    library: MovementLibrary, knots: np.ndarray | None, knot_options: dict
+) -> np.ndarray:
+    """The knots a synthesizer fits ``library`` on, after checking the library is fit for
+    synthesis: the one gate of every synthesizer's ``fit``.
+
+    Args:
+        library: the examples (checked by :func:`synthesis.checks.check_examples`).
+        knots: a fixed knot vector (already validated; checked by :func:`check_sampling`),
+            or None for the library's common knots (:func:`select_common_knots`).
+        knot_options: keyword arguments of :func:`select_common_knots`.
+
+    Raises:
+        TypeError: if ``library`` is not a :class:`MovementLibrary`.
+        ValueError: for fewer than two examples, duplicated goals, or examples sampled
+            too coarsely for the knots.
+    """
+    check_examples(library)
+    if knots is None:
+        return select_common_knots(library, **knot_options)
+    check_sampling(library, knots)
+    return knots
+
+
+__all__ = [
+    "ExampleFits",
+    "check_sampling",
+    "fit_examples",
+    "library_knots",
+    "select_common_knots",
+]

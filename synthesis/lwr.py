@@ -191,7 +191,8 @@ class LWRSynthesizer:
 
         Raises:
             TypeError: if ``library`` is not a :class:`MovementLibrary`.
-            ValueError: if two examples share a goal or there are fewer than two.
+            ValueError: for a degenerate set of examples (fewer than two, two with the same
+                goal, or sampled too coarsely for the knots: see :mod:`synthesis.checks`).
         """
         self._fitted = False
         knots = self.knots = library_knots(library, self._given_knots, self.knot_options)
