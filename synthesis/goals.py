@@ -72,11 +72,15 @@ class GoalDomain:
         """
         goals = np.asarray(goals, dtype=float)
         local = self.to_local(goals) if local is None else local
-        inside = np.all(local @ self._normals_t <= self._bounds, axis=1)
+        inside = self.contains_local(local)
         if self.rank < goals.shape[1]:
             off_span = np.linalg.norm(goals - self.origin - local @ self.basis, axis=1)
             inside &= off_span <= self.tol
         return inside
+
+    def contains_local(self, local: np.ndarray) -> np.ndarray:
+        """(Q,) bool: points given in the span's coordinates (Q, r) (m) lie in the hull."""
+        return np.all(local @ self._normals_t <= self._bounds, axis=1)
 
     def require_inside(self, goals: np.ndarray, local: np.ndarray | None = None) -> None:
         """Raise ValueError naming the first goal outside the examples' hull."""
@@ -86,4 +90,16 @@ class GoalDomain:
             raise ValueError(
                 f"{int(outside.sum())} goal(s) lie outside the convex hull of the library's "
                 f"goals (first: {first.tolist()}); synthesis does not extrapolate"
+            )
+
+    def require_inside_local(self, local: np.ndarray) -> None:
+        """Raise ValueError naming the first point (span coordinates (Q, r), m) outside the
+        examples' hull."""
+        outside = ~self.contains_local(local)
+        if np.any(outside):
+            first = np.asarray(local)[np.argmax(outside)]
+            raise ValueError(
+                f"{int(outside.sum())} point(s) lie outside the convex hull of the library's "
+                f"goals (first, in the span's coordinates: {first.tolist()}); synthesis does "
+                f"not extrapolate"
             )

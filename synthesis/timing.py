@@ -69,7 +69,10 @@ class TimingModel:
             domain: the goals' domain, if already built (a synthesizer shares its own).
 
         Raises:
-            ValueError: if an argument is not a finite array of its shape.
+            TypeError: if an argument is not an array of real numbers.
+            ValueError: if an argument is not a finite array of its shape, the goals are all
+                one point, or (without ``knot_spacing``) most goals are duplicates, so that
+                their median spacing is zero.
         """
         self._spline = None
         goals = finite_array(goals, "goals", ("K", "m"))
@@ -79,6 +82,11 @@ class TimingModel:
         local = domain.to_local(goals)
         if self.knot_spacing is None:
             spacing = float(np.median(cKDTree(local).query(local, k=2)[0][:, 1])) / self.density
+            if not spacing > 0:
+                raise ValueError(
+                    "the examples' goals are mostly duplicates: their median nearest-neighbour "
+                    "spacing is 0 m; remove the duplicates or give knot_spacing (m)"
+                )
         else:
             spacing = float(self.knot_spacing)
         knots = []
@@ -109,21 +117,28 @@ class TimingModel:
 
         Raises:
             NotFittedError: (a RuntimeError) before :meth:`fit`.
-            ValueError: if the goals are not a finite (m,) or (Q, m) array.
+            TypeError: if the goals are not real numbers.
+            ValueError: if the goals are not a finite (m,) or (Q, m) array, or lie outside
+                the convex hull of the examples' goals (the model does not extrapolate).
         """
         self._require_fitted("predict")
         q, _ = check_goals(goals, self.domain.origin.shape[0])
-        return self._predict_local(self.domain.to_local(q))
+        local = self.domain.to_local(q)
+        self.domain.require_inside(q, local)
+        return self._predict_local(local)
 
     def predict_local(self, local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Like :meth:`predict` for goals already in the domain's span coordinates (Q, r) (m).
 
         Raises:
             NotFittedError: (a RuntimeError) before :meth:`fit`.
-            ValueError: if ``local`` is not a finite (Q, r) array.
+            TypeError: if ``local`` is not real numbers.
+            ValueError: if ``local`` is not a finite (Q, r) array, or a point lies outside
+                the convex hull of the examples' goals.
         """
         self._require_fitted("predict_local")
         local = finite_array(local, "local", ("Q", self.domain.rank))
+        self.domain.require_inside_local(local)
         return self._predict_local(local)
 
     def _predict_local(self, local: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
