@@ -8,25 +8,46 @@ the D dimensions mean (``space`` and ``dof_names``).
 
 from __future__ import annotations
 
-import io
 import json
 import os
+import stat
 import tempfile
-import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from synthesis._npz import ArchiveError, Member, read_arrays
 from synthesis._validate import finite_array
 
 SCHEMA_VERSION = 1
 SPACES = ("cartesian", "joint")
+MAX_LIBRARY_BYTES = 1 << 28
+"""Default limit (256 MiB) of :meth:`MovementLibrary.load` on a file's size and on its
+arrays' total uncompressed size (the paper's 45 joint-space examples at 500 Hz take 2 MB)."""
+
+_FLOAT, _INT, _TEXT = "f", "iu", "U"
+_FIELDS = {
+    "schema_version": Member(_INT, 0),
+    "space": Member(_TEXT, 0),
+    "dof_names": Member(_TEXT, 1),
+    "goals": Member(_FLOAT, 2),
+    "durations": Member(_FLOAT, 1),
+    "release_phases": Member(_FLOAT, 1),
+    "n_samples": Member(_INT, 1),
+    "times": Member(_FLOAT, 1),
+    "trajectories": Member(_FLOAT, 2),
+    "meta_json": Member(_TEXT, 0),
+    "velocities": Member(_FLOAT, 2),
+}
+"""The members of a library file: dtype kinds and dimensions (all but velocities required)."""
+_REQUIRED = tuple(key for key in _FIELDS if key not in ("schema_version", "velocities"))
 
 
 class LibraryFormatError(ValueError):
-    """A library file is unreadable, truncated, of the wrong schema, or holds invalid data."""
+    """A library file is unreadable, truncated, too large, of the wrong schema, or holds
+    invalid data (a ValueError)."""
 
 
 @dataclass(frozen=True)
@@ -64,8 +85,11 @@ class MovementLibrary:
     def __post_init__(self) -> None:
         goals = finite_array(self.goals, "goals", ("K", "m"))
         n_examples = goals.shape[0]
-        if n_examples < 1:
-            raise ValueError("a library needs at least one example")
+        if n_examples < 1 or goals.shape[1] < 1:
+            raise ValueError(
+                f"a library needs at least one example and goals of at least one coordinate, "
+                f"got goals of shape {goals.shape}"
+            )
         durations = finite_array(self.durations, "durations", (n_examples,))
         phases = finite_array(self.release_phases, "release_phases", (n_examples,))
         if np.any(durations <= 0):
@@ -78,6 +102,8 @@ class MovementLibrary:
             raise ValueError(f"expected {n_examples} trajectories, got {len(self.trajectories)}")
         first = finite_array(self.trajectories[0], "trajectories[0]", ("n_0", "D"))
         n_dof = first.shape[1]
+        if n_dof < 1:
+            raise ValueError("trajectories need at least one dimension (D >= 1)")
         trajectories = [first] + [
             finite_array(p, f"trajectories[{i}]", (f"n_{i}", n_dof))
             for i, p in enumerate(self.trajectories[1:], start=1)
@@ -189,52 +215,69 @@ class MovementLibrary:
         return path
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> MovementLibrary:
-        """Read a library written by :meth:`save`.
+    def load(cls, path: str | os.PathLike, max_bytes: int = MAX_LIBRARY_BYTES) -> MovementLibrary:
+        """Read a library written by :meth:`save`, whatever the file holds.
+
+        The file is read as untrusted bytes: its size, the archive's declared member sizes
+        and every array's dtype and shape are checked from their headers before anything is
+        allocated or decompressed (see :mod:`synthesis._npz`); no pickle is ever loaded.
+
+        Args:
+            path: the ``.npz`` file.
+            max_bytes: the largest file, and the largest total of uncompressed arrays, read
+                (bytes).
 
         Raises:
-            LibraryFormatError: naming the file and the field, if the file is missing,
-                truncated, of another schema version, or holds invalid data.
+            TypeError: if ``path`` is not a path.
+            LibraryFormatError: (a ValueError) naming the file and the problem, for a file
+                that is missing, not a regular file, larger than ``max_bytes``, not an
+                ``.npz`` archive, of another schema version, or holding arrays of other
+                dtypes, shapes or sizes than a library's, or invalid data.
         """
         path = Path(path)
         try:
-            raw = path.read_bytes()
-            with np.load(io.BytesIO(raw), allow_pickle=False) as data:
-                fields = {key: data[key] for key in data.files}
-        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+            return cls._from_fields(read_arrays(_read_file(path, max_bytes), _FIELDS, max_bytes))
+        except (ArchiveError, LibraryFormatError) as exc:
+            raise LibraryFormatError(f"{path}: {exc}") from None
+        except OSError as exc:
             raise LibraryFormatError(f"{path}: not a readable library file ({exc})") from None
-        try:
-            version = int(fields["schema_version"])
-        except (KeyError, TypeError, ValueError):
-            raise LibraryFormatError(f"{path}: field 'schema_version' missing or invalid") from None
+        except MemoryError:
+            raise
+        except Exception as exc:  # anything the bytes provoke is a malformed file
+            raise LibraryFormatError(
+                f"{path}: not a readable library file ({type(exc).__name__}: {exc})"
+            ) from None
+
+    @classmethod
+    def _from_fields(cls, fields: dict[str, np.ndarray]) -> MovementLibrary:
+        """The library of the arrays of a file (dtypes and dimensions already checked)."""
+        if "schema_version" not in fields:
+            raise LibraryFormatError("field 'schema_version' is missing")
+        version = int(fields["schema_version"])
         if version != SCHEMA_VERSION:
             raise LibraryFormatError(
-                f"{path}: field 'schema_version' is {version}, this version reads {SCHEMA_VERSION}"
+                f"field 'schema_version' is {version}, this version reads {SCHEMA_VERSION}"
             )
-        required = (
-            "space",
-            "dof_names",
-            "goals",
-            "durations",
-            "release_phases",
-            "n_samples",
-            "times",
-            "trajectories",
-            "meta_json",
-        )
-        for key in required:
+        for key in _REQUIRED:
             if key not in fields:
-                raise LibraryFormatError(f"{path}: field {key!r} is missing")
+                raise LibraryFormatError(f"field {key!r} is missing")
         counts = fields["n_samples"]
-        if counts.ndim != 1 or np.any(counts < 2) or counts.sum() != len(fields["times"]):
-            raise LibraryFormatError(f"{path}: field 'n_samples' does not match 'times'")
+        total = len(fields["times"])
+        if np.any(counts < 2) or np.any(counts > total) or int(counts.sum()) != total:
+            raise LibraryFormatError("field 'n_samples' does not match 'times'")
         splits = np.cumsum(counts)[:-1]
 
         def split(key: str) -> list[np.ndarray]:
-            if len(fields[key]) != counts.sum():
-                raise LibraryFormatError(f"{path}: field {key!r} has the wrong number of samples")
+            if len(fields[key]) != total:
+                raise LibraryFormatError(f"field {key!r} has the wrong number of samples")
             return np.split(fields[key], splits)
 
+        try:
+            meta = json.loads(str(fields["meta_json"]))
+        except (ValueError, RecursionError) as exc:
+            raise LibraryFormatError(f"field 'meta_json' is not JSON ({exc})") from None
+        if not isinstance(meta, dict):
+            raise LibraryFormatError(f"field 'meta_json' is not a JSON object: {meta!r:.80}")
         try:
             return cls(
                 goals=fields["goals"],
@@ -243,14 +286,29 @@ class MovementLibrary:
                 release_phases=fields["release_phases"],
                 space=str(fields["space"]),
                 dof_names=[str(name) for name in fields["dof_names"]],
-                meta=json.loads(str(fields["meta_json"])),
+                meta=meta,
                 times=split("times"),
                 velocities=split("velocities") if "velocities" in fields else None,
             )
-        except (ValueError, TypeError) as exc:
+        except (ValueError, TypeError, RecursionError) as exc:
             if isinstance(exc, LibraryFormatError):
                 raise
-            raise LibraryFormatError(f"{path}: invalid data: {exc}") from None
+            raise LibraryFormatError(f"invalid data: {exc}") from None
+
+
+def _read_file(path: Path, max_bytes: int) -> bytes:
+    """The bytes of the regular file ``path``, refusing more than ``max_bytes``."""
+    if not stat.S_ISREG(path.stat().st_mode):
+        raise LibraryFormatError("not a regular file")
+    with path.open("rb") as handle:
+        size = os.fstat(handle.fileno()).st_size
+        if size <= max_bytes:
+            raw = handle.read(size + 1)  # one more byte tells whether the file grew
+    if size > max_bytes or len(raw) > size:
+        raise LibraryFormatError(
+            f"the file is larger than the limit of {max_bytes} bytes (see load's max_bytes)"
+        )
+    return raw
 
 
 def finite_difference(t: np.ndarray, p: np.ndarray) -> np.ndarray:
