@@ -38,11 +38,11 @@ def _matches(shape: tuple[int, ...], accepted: tuple[Dim, ...]) -> bool:
     )
 
 
-def _described(value: Any) -> str:
-    """What ``value`` is, for an error message: its type, and its dtype for arrays."""
-    dtype = getattr(value, "dtype", None)
+def _described(value: Any, dtype: object = None) -> str:
+    """What ``value`` is, for an error message: its type, and its (or ``dtype``) dtype."""
+    dtype = getattr(value, "dtype", dtype)
     kind = type(value).__name__
-    return f"{kind} of dtype {dtype}" if dtype is not None else kind
+    return f"{kind} of dtype {dtype}" if dtype is not None and dtype != object else kind
 
 
 def numeric_array(value: Any, name: str, expected: str = "an array of real numbers") -> np.ndarray:
@@ -78,7 +78,7 @@ def numeric_array(value: Any, name: str, expected: str = "an array of real numbe
             return raw.astype(np.float64)
         except (TypeError, ValueError):
             pass
-    raise TypeError(f"{name} must be {expected}, got {_described(value)}")
+    raise TypeError(f"{name} must be {expected}, got {_described(value, raw.dtype)}")
 
 
 def finite_array(value: Any, name: str, *shapes: tuple[Dim, ...]) -> np.ndarray:

@@ -44,11 +44,11 @@ def test_messages_name_the_argument_and_the_accepted_shapes(value, shapes, messa
 @pytest.mark.parametrize(
     ("value", "got"),
     [
-        ("abc", "str"),
-        (b"ab", "bytes"),
+        ("abc", "str of dtype <U3"),
+        (b"ab", "bytes of dtype |S2"),
         ({"x": 3}, "dict"),
         (None, "NoneType"),
-        ([1 + 2j, 3.0], "list"),
+        ([1 + 2j, 3.0], "list of dtype complex128"),
         (np.array([1 + 1j, 2.0]), "ndarray of dtype complex128"),
         (np.array(["1.5", "2"]), "ndarray of dtype <U3"),
         (np.datetime64("2020-01-01"), "datetime64"),
