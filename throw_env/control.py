@@ -83,8 +83,9 @@ class ExecutionResult:
         release_velocity: (3,) ball-centre world velocity at release (m/s).
         release_time: t_r = s_r T (s).
         tracking_rmse: RMS over the steps up to release and the 7 joints of
-            q_ref - q (rad).
-        max_tracking_error: largest |q_ref - q| over those steps and joints (rad).
+            q_ref - q (rad); NaN if unstable.
+        max_tracking_error: largest |q_ref - q| over those steps and joints (rad); NaN if
+            unstable.
         torque_saturated: whether any commanded torque exceeded its actuator limit.
         unstable: NaN/inf state, MuJoCo warnings or a joint speed above
             :data:`MAX_JOINT_SPEED`; the release state is then meaningless (set to zeros).
@@ -339,8 +340,8 @@ class ThrowController:
             release_position=release_pos,
             release_velocity=release_vel,
             release_time=float(t_r),
-            tracking_rmse=rmse if np.isfinite(rmse) else 0.0,
-            max_tracking_error=max_err if np.isfinite(max_err) else 0.0,
+            tracking_rmse=rmse,
+            max_tracking_error=max_err,
             torque_saturated=saturated,
             unstable=bool(unstable),
             n_steps=int(n_steps),
