@@ -16,6 +16,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from synthesis._validate import numeric_array
+
 G = 9.81
 """Gravitational acceleration (m/s^2)."""
 
@@ -40,12 +42,9 @@ class Crossing(NamedTuple):
 
 
 def finite_vectors(name: str, value: object, width: int = 3) -> np.ndarray:
-    """``value`` as a finite float array whose last axis has length ``width``; ValueError
-    naming ``name`` otherwise."""
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a numeric array of {width}-vectors: {exc}") from None
+    """``value`` as a finite float array whose last axis has length ``width``; TypeError
+    naming ``name`` if it is not real numbers, ValueError for another shape or NaN/inf."""
+    array = numeric_array(value, name, f"a numeric array of {width}-vectors")
     if array.ndim < 1 or array.shape[-1] != width:
         raise ValueError(f"{name} must have shape (..., {width}), got {array.shape}")
     if not np.all(np.isfinite(array)):
@@ -54,11 +53,8 @@ def finite_vectors(name: str, value: object, width: int = 3) -> np.ndarray:
 
 
 def _scalars(name: str, value: object) -> np.ndarray:
-    """``value`` as a finite float array (any shape)."""
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be numeric: {exc}") from None
+    """``value`` as a finite float array (any shape); TypeError if it is not real numbers."""
+    array = numeric_array(value, name, "numeric")
     if not np.all(np.isfinite(array)):
         raise ValueError(f"{name} holds NaN or infinite values")
     return array

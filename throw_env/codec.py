@@ -22,6 +22,7 @@ import numpy as np
 from gymnasium import spaces
 from scipy.interpolate import BSpline
 
+from synthesis._validate import numeric_array
 from synthesis.bspline import DEGREE, SplineMovement, basis_count, validate_knots
 from synthesis.lwr import SynthesisBatch
 
@@ -153,14 +154,13 @@ class SplineActionCodec:
         """``actions`` as float64 (D,) (or (Q, D) if ``batched``) clipped to [-1, 1].
 
         Raises:
-            ValueError: on a non-numeric or wrongly shaped action, NaN/inf, or values
-                outside [-1, 1] by more than :data:`ACTION_TOLERANCE`.
+            TypeError: if ``actions`` is not real numbers (complex, strings, objects, a
+                tensor that requires grad).
+            ValueError: on a ragged or wrongly shaped action, NaN/inf, or values outside
+                [-1, 1] by more than :data:`ACTION_TOLERANCE`.
         """
         shape = ("Q", self.size) if batched else (self.size,)
-        try:
-            a = np.asarray(actions, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(f"action must be a numeric array of shape {shape}") from None
+        a = numeric_array(actions, "action", f"a numeric array of shape {shape}")
         if a.ndim != len(shape) or a.shape[-1] != self.size:
             raise ValueError(f"action must have shape {shape}, got {a.shape}")
         if not np.all(np.isfinite(a)):

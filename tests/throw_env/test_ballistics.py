@@ -72,12 +72,18 @@ def test_release_velocity_matches_formula() -> None:
         ([0, 0, 1], [2, 0, 1], 0.0, "entry_angle"),
         ([0, 0, 1], [2, 0, 1], np.pi / 2, "entry_angle"),
         ([0, 0, 1], [2, 0, 1], np.inf, "entry_angle"),
-        ("abc", [2, 0, 1], BETA, "numeric"),
     ],
 )
 def test_release_velocity_rejects_bad_input(release, target, angle, match) -> None:
     with pytest.raises(ValueError, match=match):
         release_velocity(release, target, angle)
+
+
+def test_release_velocity_rejects_what_is_not_numbers() -> None:
+    with pytest.raises(TypeError, match="release_pos must be a numeric array of 3-vectors"):
+        release_velocity("abc", [2, 0, 1], BETA)
+    with pytest.raises(TypeError, match="target .* complex"):
+        release_velocity([0, 0, 1], [2, 0, 1j], BETA)
 
 
 def _parabola(p0: np.ndarray, v0: np.ndarray, t: np.ndarray) -> np.ndarray:

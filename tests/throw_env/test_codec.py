@@ -87,7 +87,7 @@ def test_bad_actions_are_refused(codec) -> None:
         codec.decode(a[:-1])
     with pytest.raises(ValueError, match=r"\[-1, 1\]"):
         codec.decode(a + 1.01)
-    with pytest.raises(ValueError, match="numeric"):
+    with pytest.raises(TypeError, match="numeric"):
         codec.decode(["a"] * codec.size)
     # within the documented tolerance: clipped, decoded as the bound
     assert codec.decode(a + 1.0 + 5e-7).duration == 1.6
