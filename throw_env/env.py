@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -12,6 +13,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from synthesis._validate import finite_array
 from throw_env.arm import JOINT_NAMES
 from throw_env.codec import DURATION_RANGE, RELEASE_PHASE_RANGE, SplineActionCodec
 from throw_env.control import DEFAULT_WN, ExecutionResult, ThrowController, load_model
@@ -19,7 +21,14 @@ from throw_env.knots import DEFAULT_KNOTS
 from throw_env.render import RENDER_MODES, ThrowRenderer
 from throw_env.task import MAX_ERROR, Outcome, get_layout, judge
 
-__all__ = ["BasketThrowEnv"]
+__all__ = ["BASKET_TOLERANCE", "MAX_WN", "BasketThrowEnv"]
+
+BASKET_TOLERANCE = 1e-6
+"""A basket of ``reset(options=...)`` may lie this far outside the area (m, rounding); it is
+then moved onto the area's edge."""
+MAX_WN = 1e6
+"""Largest accepted PD natural frequency (rad/s); far beyond any useful gain at 2 ms steps
+(the loop is unstable near 350 rad/s), and well below where the gains overflow."""
 
 
 class BasketThrowEnv(gym.Env):
@@ -50,6 +59,9 @@ class BasketThrowEnv(gym.Env):
     (:class:`throw_env.codec.SplineActionCodec`): ``codec.encode(movement)``,
     ``codec.decode(action)`` and their batched forms. Actions may exceed [-1, 1] by
     ``throw_env.codec.ACTION_TOLERANCE`` (1e-6, float rounding) and are then clipped.
+    Any array of real numbers is accepted (float32 or float64, a list, a CPU tensor);
+    complex numbers, strings and other non-numbers raise ``TypeError`` (so does a torch
+    tensor that requires grad: pass ``action.detach().cpu().numpy()``).
 
     ## Observation Space
     ``Box(low, high, (2,), float32)``: the basket's rim centre (m).
@@ -60,6 +72,7 @@ class BasketThrowEnv(gym.Env):
     | ``floor`` | x in [1.2, 5.2] m    | y in [-1, 1] m; the basket stands on the floor, rim at z = 0.15 m |
 
     The areas, radii and the judge are :mod:`throw_env.task`'s (``PAPER``, ``FLOOR``).
+    Every observation lies in ``observation_space`` (float32 rounding included).
 
     ## Rewards
     ``reward = -error_m``: the horizontal distance (m) between the basket's rim centre and
@@ -70,7 +83,11 @@ class BasketThrowEnv(gym.Env):
 
     ## Starting State
     ``reset`` places the basket uniformly at random in the layout's area (from
-    ``self.np_random``), or at ``options={"basket": (a, b)}`` (observation coordinates).
+    ``self.np_random``), or at ``options={"basket": (a, b)}`` (observation coordinates,
+    m). A basket up to 1e-6 m outside the area is accepted and moved onto its edge;
+    further out raises ``ValueError``. ``options`` other than a dict, or a basket that is
+    not two real numbers, raise ``TypeError``; keys other than ``"basket"`` raise
+    ``ValueError``.
     In ``step`` the arm starts at rest at the movement's first posture, holding the ball.
 
     ## Physics
@@ -93,12 +110,15 @@ class BasketThrowEnv(gym.Env):
     | release_time       | s_r T (s)                                                |
     | crossing_point     | (3,) where the ball comes down through the rim plane (m) (the apex if never) |
     | crossing_reached   | whether it comes down through the rim plane at all       |
-    | tracking_rmse      | RMS joint tracking error up to release (rad)             |
+    | tracking_rmse      | RMS joint tracking error up to release (rad); NaN if unstable |
     | torque_saturated   | whether a commanded torque exceeded its limit            |
     | unstable           | the simulation diverged (NaN, MuJoCo warning, > 500 rad/s) |
     | basket             | (3,) the basket's rim centre (m)                         |
 
-    A NaN, infinite, out-of-box or wrongly shaped action raises ``ValueError``.
+    A NaN, infinite, out-of-box or wrongly shaped action raises ``ValueError``; an action
+    that is not real numbers raises ``TypeError``. An unstable simulation is reported, never
+    raised: ``error_m = max_error``, ``is_success=False``, ``unstable=True``, the release
+    state and crossing point zeros and ``tracking_rmse`` NaN.
 
     ## Arguments
     ``gym.make("BasketThrow-v0", **kwargs)`` (after ``import throw_env``) or
@@ -110,7 +130,7 @@ class BasketThrowEnv(gym.Env):
     | knots                 | ``DEFAULT_KNOTS`` | any clamped quintic knot vector on [0, 1]   |
     | duration_range        | (0.3, 1.6)        | bounds of T (s)                             |
     | release_phase_range   | (0.3, 0.8)        | bounds of s_r                               |
-    | wn                    | 150.0             | PD natural frequency (rad/s)                |
+    | wn                    | 150.0             | PD natural frequency (rad/s), in (0, 1e6]   |
     | max_error             | 10.0              | error clip and unstable score (m)           |
     | render_mode           | None              | ``"rgb_array"`` (last frame of the throw) or ``"rgb_array_list"`` (all frames, 50 fps) |
     | width, height         | 640, 480          | rendered image size (pixels)                |
@@ -148,6 +168,8 @@ class BasketThrowEnv(gym.Env):
             )
         if not (math.isfinite(max_error) and max_error > 0):
             raise ValueError(f"max_error must be a positive length (m), got {max_error}")
+        if not (math.isfinite(wn) and 0 < wn <= MAX_WN):
+            raise ValueError(f"wn must be a frequency in (0, {MAX_WN:g}] (rad/s), got {wn}")
         self._kwargs = dict(
             layout=layout,
             knots=None if knots is None else np.array(knots),
@@ -213,25 +235,52 @@ class BasketThrowEnv(gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        """Place the basket (random, or ``options["basket"]``) and return its position."""
+        """Place the basket (random, or ``options["basket"]``) and return its position.
+
+        Args:
+            seed: seeds ``self.np_random`` (a non-negative integer), or None.
+            options: None, or a dict whose only key ``"basket"`` holds (a, b), the basket's
+                position in observation coordinates (m), or None (random).
+
+        Raises:
+            TypeError: if ``seed`` is not an integer, ``options`` not a dict, or the basket
+                not two real numbers.
+            ValueError: for a negative seed, unknown option keys, or a basket that is not
+                finite, not of shape (2,), or more than 1e-6 m outside the area.
+        """
+        basket = self._basket_option(options)
+        if isinstance(seed, np.integer):
+            seed = int(seed)
+        if seed is not None and (not isinstance(seed, int) or isinstance(seed, bool)):
+            raise TypeError(f"seed must be a non-negative integer or None, got {seed!r}")
+        if seed is not None and seed < 0:
+            raise ValueError(f"seed must be a non-negative integer or None, got {seed}")
         super().reset(seed=seed)
-        if options is not None and options.get("basket") is not None:
-            basket = np.asarray(options["basket"], dtype=np.float64)
-            if basket.shape != (2,) or not np.all(np.isfinite(basket)):
-                raise ValueError(
-                    f"options['basket'] must be 2 finite numbers (m), got {options['basket']!r}"
-                )
-            area = self.task.area
-            if not self.task.area.contains(basket, tol=1e-6):
-                raise ValueError(
-                    f"options['basket'] {basket.tolist()} lies outside the area "
-                    f"{list(area.low)} .. {list(area.high)} (m)"
-                )
-        else:
-            basket = self.task.area.sample(self.np_random)
-        self._basket = basket
+        self._basket = self.task.area.sample(self.np_random) if basket is None else basket
         self._pose_start()
         return self._obs(), {"basket": self.basket_position}
+
+    def _basket_option(self, options: Any) -> np.ndarray | None:
+        """The basket of ``reset``'s options (float64 (2,), m, inside the area), or None."""
+        if options is None:
+            return None
+        if not isinstance(options, Mapping):
+            raise TypeError(f"options must be a dict or None, got {type(options).__name__}")
+        unknown = sorted(str(key) for key in options if key != "basket")
+        if unknown:
+            raise ValueError(f"unknown options {unknown}: reset reads only 'basket'")
+        if options.get("basket") is None:
+            return None
+        basket = finite_array(options["basket"], "options['basket']", (2,))
+        area = self.task.area
+        if not area.contains(basket, tol=BASKET_TOLERANCE):
+            raise ValueError(
+                f"options['basket'] {basket.tolist()} lies outside the area "
+                f"{list(area.low)} .. {list(area.high)} (m)"
+            )
+        # Onto the area's edge: the observation (its float32 rounding, which is monotone)
+        # then lies in observation_space.
+        return np.clip(basket, area.low, area.high)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Execute the whole throw the action encodes; always terminated=True."""
