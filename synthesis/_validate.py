@@ -42,7 +42,8 @@ def _described(value: Any, dtype: object = None) -> str:
     """What ``value`` is, for an error message: its type, and its (or ``dtype``) dtype."""
     dtype = getattr(value, "dtype", dtype)
     kind = type(value).__name__
-    return f"{kind} of dtype {dtype}" if dtype is not None and dtype != object else kind
+    shown = dtype is not None and getattr(dtype, "kind", None) != "O"
+    return f"{kind} of dtype {dtype}" if shown else kind
 
 
 def numeric_array(value: Any, name: str, expected: str = "an array of real numbers") -> np.ndarray:

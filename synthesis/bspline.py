@@ -15,7 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.interpolate import BSpline
 
-from synthesis._validate import finite_array
+from synthesis._validate import finite_array, numeric_array
 
 DEGREE = 5
 """Spline degree used throughout (the paper's "fifth order" splines)."""
@@ -97,6 +97,16 @@ def check_times(t: float | np.ndarray, duration: float) -> np.ndarray:
     return np.clip(t, 0.0, duration)
 
 
+def _real(value: object, name: str) -> float:
+    """``value`` as a Python float, if it is one real number (TypeError, ValueError else)."""
+    if type(value) is float:
+        return value
+    array = numeric_array(value, name, "a real number")
+    if array.shape != ():
+        raise ValueError(f"{name} must be a real number, got shape {array.shape}")
+    return float(array)
+
+
 @dataclass(frozen=True, eq=False)
 class SplineMovement:
     """A movement ``M(t) = sum_k b_k B_k(t / T)`` with a release at ``t = s_r T``.
@@ -109,6 +119,8 @@ class SplineMovement:
         release_phase: s_r in (0, 1), the normalized time at which the ball leaves the hand.
 
     Raises:
+        TypeError: if the knots, coefficients, duration or release phase are not real
+            numbers.
         ValueError: if the knots are not a clamped quintic vector on [0, 1], the
             coefficients not a finite (N, D) array, the duration not positive or the release
             phase not inside (0, 1).
@@ -127,7 +139,7 @@ class SplineMovement:
         self._set_timing(self.duration, self.release_phase)
 
     def _set_timing(self, duration: float, phase: float) -> None:
-        duration, phase = float(duration), float(phase)
+        duration, phase = _real(duration, "duration"), _real(phase, "release_phase")
         if not np.isfinite(duration) or duration <= 0.0:
             raise ValueError(f"duration must be a positive number of seconds, got {duration}")
         if not 0.0 < phase < 1.0:

@@ -50,8 +50,6 @@ class _StackedSamples:
     """All samples of some examples, stacked, with the per-example end conditions."""
 
     def __init__(self, library: MovementLibrary, examples: np.ndarray) -> None:
-        if not isinstance(library, MovementLibrary):
-            raise TypeError(f"expected a MovementLibrary, got {type(library).__name__}")
         self.library, self.examples = library, examples
         self.n_examples = len(examples)
         self.counts = np.array([len(library.trajectories[i]) for i in examples])
@@ -136,6 +134,11 @@ class _StackedSamples:
         )
 
 
+def _require_library(library: object) -> None:
+    if not isinstance(library, MovementLibrary):
+        raise TypeError(f"expected a MovementLibrary, got {type(library).__name__}")
+
+
 def _end_conditions(library: MovementLibrary, i: int) -> np.ndarray:
     """(6, D) position, d/ds and d2/ds2 of example ``i`` at s = 0, then at s = 1."""
     t, p = library.times[i], library.trajectories[i]
@@ -163,6 +166,7 @@ def fit_examples(library: MovementLibrary, knots: np.ndarray) -> ExampleFits:
         TypeError: if ``library`` is not a :class:`MovementLibrary`.
         ValueError: for invalid knots, or examples sampled too coarsely for them.
     """
+    _require_library(library)
     samples = _StackedSamples(library, np.arange(library.n_examples))
     samples.set_knots(validate_knots(knots))
     return samples.fit()
@@ -192,6 +196,7 @@ def select_common_knots(
         ValueError: for invalid options, or when the knots that ``tol`` needs outgrow the
             examples' samples (some example's fit is no longer determined by them).
     """
+    _require_library(library)
     if not tol > 0 or not min_gap > 0 or max_knots < 0:
         raise ValueError("tol and min_gap must be positive and max_knots non-negative")
     samples = _StackedSamples(library, np.arange(library.n_examples))
@@ -222,6 +227,7 @@ def check_sampling(library: MovementLibrary, knots: np.ndarray) -> None:
         ValueError: for invalid knots, or naming the first example sampled too coarsely
             for them (its samples, sample rate and the knot interval left without samples).
     """
+    _require_library(library)
     samples = _StackedSamples(library, np.arange(library.n_examples))
     samples.set_knots(validate_knots(knots))
     samples.check()

@@ -94,8 +94,8 @@ class SplineActionCodec:
     ) -> None:
         self.knots = validate_knots(knots).copy()
         self.knots.flags.writeable = False
-        lower = np.array(joint_lower, dtype=float).ravel()
-        upper = np.array(joint_upper, dtype=float).ravel()
+        lower = np.array(numeric_array(joint_lower, "joint_lower"), dtype=float).ravel()
+        upper = np.array(numeric_array(joint_upper, "joint_upper"), dtype=float).ravel()
         if lower.shape != upper.shape or lower.size == 0:
             raise ValueError("joint_lower and joint_upper must be (n_dof,) arrays of one size")
         if not (
@@ -318,8 +318,8 @@ class ActionBox:
     high: np.ndarray
 
     def __post_init__(self) -> None:
-        low = np.array(self.low, dtype=np.float64).ravel()
-        high = np.array(self.high, dtype=np.float64).ravel()
+        low = np.array(numeric_array(self.low, "low"), dtype=np.float64).ravel()
+        high = np.array(numeric_array(self.high, "high"), dtype=np.float64).ravel()
         if low.shape != high.shape or low.size == 0:
             raise ValueError(
                 f"low and high must be (D,) arrays of one size, got {low.shape}, {high.shape}"
@@ -345,7 +345,7 @@ class ActionBox:
             raise ValueError(
                 f"min_half_width must lie in (0, 1] (action units), got {min_half_width}"
             )
-        a = np.asarray(actions, dtype=np.float64)
+        a = numeric_array(actions, "actions")
         if a.ndim != 2 or len(a) == 0:
             raise ValueError(f"actions must have shape (K, D) with K >= 1, got {a.shape}")
         lo, hi = a.min(axis=0), a.max(axis=0)
@@ -355,14 +355,14 @@ class ActionBox:
 
     def to_env(self, action: np.ndarray) -> np.ndarray:
         """The env's action (float32, (..., D)) for actions (..., D) of the box's [-1, 1]."""
-        a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        a = np.clip(numeric_array(action, "action"), -1.0, 1.0)
         return np.clip(self.low + 0.5 * (a + 1.0) * (self.high - self.low), -1.0, 1.0).astype(
             np.float32
         )
 
     def from_env(self, env_action: np.ndarray) -> np.ndarray:
         """The box's action (float64, (..., D)) of env actions (..., D) inside the box."""
-        e = np.asarray(env_action, dtype=np.float64)
+        e = numeric_array(env_action, "env_action")
         return 2.0 * (e - self.low) / (self.high - self.low) - 1.0
 
     def to_dict(self) -> dict[str, list[float]]:

@@ -23,6 +23,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from synthesis._validate import numeric_array
 from throw_env.ballistics import finite_vectors, miss_and_crossing
 
 __all__ = [
@@ -198,7 +199,7 @@ class Layout:
 
     def goal_xyz(self, goals: np.ndarray) -> np.ndarray:
         """World positions (..., 3) (m) of the rim centre for goals (..., 2) (m)."""
-        g = np.asarray(goals, dtype=float)
+        g = numeric_array(goals, "goals", "a numeric array of shape (..., 2)")
         if g.ndim < 1 or g.shape[-1] != 2:
             raise ValueError(f"goals must have shape (..., 2), got {g.shape}")
         out = np.zeros((*g.shape[:-1], 3))
@@ -277,9 +278,9 @@ def judge(
     max_error = float(max_error)
     if not (max_error > 0):
         raise ValueError(f"max_error must be a positive length (m), got {max_error}")
-    unstable = np.asarray(unstable, dtype=bool)
-    pos = np.where(unstable[..., None], 0.0, np.asarray(release_pos, dtype=float))
-    vel = np.where(unstable[..., None], 0.0, np.asarray(release_vel, dtype=float))
+    unstable = numeric_array(unstable, "unstable", "booleans").astype(bool)
+    pos = np.where(unstable[..., None], 0.0, numeric_array(release_pos, "release_pos"))
+    vel = np.where(unstable[..., None], 0.0, numeric_array(release_vel, "release_vel"))
     raw, crossing = miss_and_crossing(pos, vel, basket)
     error = np.where(unstable, max_error, np.minimum(raw, max_error))
     point = np.where(unstable[..., None], 0.0, crossing.point)

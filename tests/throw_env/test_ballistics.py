@@ -82,7 +82,7 @@ def test_release_velocity_rejects_bad_input(release, target, angle, match) -> No
 def test_release_velocity_rejects_what_is_not_numbers() -> None:
     with pytest.raises(TypeError, match="release_pos must be a numeric array of 3-vectors"):
         release_velocity("abc", [2, 0, 1], BETA)
-    with pytest.raises(TypeError, match="target .* complex"):
+    with pytest.raises(TypeError, match=r"target .* complex"):
         release_velocity([0, 0, 1], [2, 0, 1j], BETA)
 
 
