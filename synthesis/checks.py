@@ -10,13 +10,18 @@ coefficient interpolation and nearest example) goes through
   extent (:func:`check_examples`);
 - examples sampled too coarsely for the knot vector: the least-squares fit of some
   example on the knots (Section III-A, ends pinned) is singular or nearly so, because
-  some basis function has no samples of its own (:func:`undetermined_fit`, applied to the
-  knots given and to every knot vector the common-knot selection tries).
+  some basis functions have (almost) no samples of their own. Such a fit matches its
+  samples and swings far off between them (metres, on a throw sampled at 100-200 Hz). Two
+  tests find it (:func:`undetermined_fit`): every knot vector the common-knot selection
+  tries must have Cholesky pivots above :data:`PIVOT_TOLERANCE` (a fast test of
+  singularity), and the knots a synthesizer is fitted on must give normal equations whose
+  smallest eigenvalue, scaled by their diagonal, is above :data:`CONDITION_TOLERANCE`.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import eig_banded
 from scipy.spatial import cKDTree
 
 from synthesis._banded import dense_to_lower_band
@@ -24,6 +29,7 @@ from synthesis.bspline import DEGREE, basis_count
 from synthesis.library import MovementLibrary
 
 __all__ = [
+    "CONDITION_TOLERANCE",
     "GOAL_TOLERANCE",
     "MIN_EXAMPLES",
     "PIVOT_TOLERANCE",
@@ -38,9 +44,15 @@ MIN_EXAMPLES = 2
 GOAL_TOLERANCE = 1e-9
 """Two goals closer than this times the goals' extent (m) count as the same goal."""
 PIVOT_TOLERANCE = 1e-6
-"""An example's fit counts as undetermined when a Cholesky pivot of its normal equations
-falls below this share of the matching diagonal entry (well-sampled examples stay above
-0.1; singular fits reach 0 or below)."""
+"""A knot vector the selection tries is refused when a Cholesky pivot of some example's
+normal equations falls below this share of the matching diagonal entry (singular fits
+reach 0 or below)."""
+CONDITION_TOLERANCE = 1e-3
+"""The knots a synthesizer is fitted on are refused when the smallest eigenvalue of some
+example's normal equations, scaled to a unit diagonal, falls below this. Well-sampled
+throws stay above 0.012 (the designed libraries at 250-500 Hz, on their own knots or the
+env's); fits below 1e-4 were off by more than 1 cm between their samples in fuzzing, and
+none above 1e-3."""
 
 _REMEDY = (
     "sample the examples more densely, or fit on fewer knots (a coarser fixed knot vector, "
@@ -108,26 +120,50 @@ def weakest_pivots(band: np.ndarray) -> np.ndarray:
     return ratios
 
 
-def undetermined_fit(grams: np.ndarray) -> tuple[int, int] | None:
-    """The first of K least-squares fits whose normal equations (K, M, M) are singular.
+def undetermined_fit(grams: np.ndarray, thorough: bool = True) -> tuple[int, int] | None:
+    """The first of K least-squares fits whose normal equations (K, M, M) are (nearly)
+    singular.
 
-    A fit counts as determined when every Cholesky pivot of its (banded, bandwidth 5) Gram
-    matrix is above :data:`PIVOT_TOLERANCE` times the matching diagonal entry.
+    Args:
+        grams: the fits' Gram matrices (banded, bandwidth 5).
+        thorough: test the smallest eigenvalue of each Gram matrix scaled to a unit
+            diagonal against :data:`CONDITION_TOLERANCE`; otherwise only the Cholesky
+            pivots against :data:`PIVOT_TOLERANCE` (about ten times faster).
 
     Returns:
-        (k, j): the fit and the first column (unknown) it leaves (nearly) undetermined;
-        None if every fit is determined.
+        (k, j): the fit and an unknown it leaves (nearly) undetermined (the first small
+        pivot, or the largest entry of the smallest eigenvector); None if every fit is
+        determined.
     """
     size = grams.shape[-1]
     if size == 0:
         return None
-    ratios = weakest_pivots(dense_to_lower_band(grams, min(DEGREE, size - 1)))
-    bad = ~(ratios > PIVOT_TOLERANCE)  # (M, K); NaN counts as bad
-    fits = np.flatnonzero(bad.any(axis=0))
-    if not fits.size:
-        return None
-    k = int(fits[0])
-    return k, int(np.argmax(bad[:, k]))
+    if not thorough:
+        ratios = weakest_pivots(dense_to_lower_band(grams, min(DEGREE, size - 1)))
+        bad = ~(ratios > PIVOT_TOLERANCE)  # (M, K); NaN counts as bad
+        fits = np.flatnonzero(bad.any(axis=0))
+        return (int(fits[0]), int(np.argmax(bad[:, fits[0]]))) if fits.size else None
+    scale = np.sqrt(np.einsum("kii->ki", grams))
+    band = dense_to_lower_band(grams, min(DEGREE, size - 1))
+    for k in range(len(grams)):
+        if not np.all(scale[k] > 0):  # a basis function without any sample
+            return k, int(np.argmin(scale[k]))
+        # The banded LAPACK solver, one fit at a time: the dense batched one is many times
+        # slower when other processes compete for the BLAS threads.
+        scaled = band[k] / scale[k] / _shifted(scale[k], band.shape[1])
+        value, vector = eig_banded(scaled, lower=True, select="i", select_range=(0, 0))
+        if not value[0] > CONDITION_TOLERANCE:
+            return k, int(np.argmax(np.abs(vector[:, 0])))
+    return None
+
+
+def _shifted(values: np.ndarray, width: int) -> np.ndarray:
+    """(width, M) rows ``values[j + d]`` (padded with ones): the row index of each entry of
+    a lower band."""
+    out = np.ones((width, len(values)))
+    for d in range(width):
+        out[d, : len(values) - d] = values[d:]
+    return out
 
 
 def coarse_sampling_error(

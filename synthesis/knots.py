@@ -75,11 +75,13 @@ class _StackedSamples:
         self.segments = self.segments.kept_after_insertion(interval).merged(fresh)
         self.knots = knots
 
-    def check(self, gram: np.ndarray | None = None) -> None:
+    def check(self, gram: np.ndarray | None = None, thorough: bool = True) -> None:
         """Refuse the current knots if some example's samples do not determine its fit.
 
         Args:
             gram: the (K, N, N) Gram matrices of the current knots, if already assembled.
+            thorough: the eigenvalue test, not only the fast pivot test (see
+                :func:`synthesis.checks.undetermined_fit`).
 
         Raises:
             ValueError: naming the first such example (see :mod:`synthesis.checks`).
@@ -89,14 +91,17 @@ class _StackedSamples:
         if gram is None:
             gram, _ = self.segments.assemble(self.n_examples, n_basis)
         inner = np.arange(n_end, n_basis - n_end)
-        found = undetermined_fit(gram[:, inner][:, :, inner])
+        found = undetermined_fit(gram[:, inner][:, :, inner], thorough)
         if found is not None:
             example, column = found
             example = int(self.examples[example])
             raise coarse_sampling_error(self.library, example, self.knots, n_end + column)
 
-    def fit(self) -> ExampleFits:
+    def fit(self, thorough: bool = True) -> ExampleFits:
         """Fit every example on the current knots with pinned end conditions.
+
+        Args:
+            thorough: check the fits with the eigenvalue test, not only the pivot test.
 
         Raises:
             ValueError: if the knots have too few basis functions for the end conditions,
@@ -108,7 +113,7 @@ class _StackedSamples:
         if n_basis < 2 * n_end:
             raise ValueError("the knot vector has too few basis functions for the end constraints")
         gram, rhs = self.segments.assemble(self.n_examples, n_basis)
-        self.check(gram)
+        self.check(gram, thorough)
         # End coefficients follow from the end conditions alone (a clamped quintic's value and
         # first two derivatives at an end involve only the three outermost coefficients).
         ends = np.r_[np.arange(n_end), np.arange(n_basis - n_end, n_basis)]
@@ -203,9 +208,10 @@ def select_common_knots(
     samples.set_knots(clamped_knots())
     n_interior = 0
     while True:
-        fits = samples.fit()
+        fits = samples.fit(thorough=False)
         knots = fits.knots
         if fits.max_errors.max() <= tol or n_interior >= max_knots:
+            samples.check()
             return knots
         existing = np.unique(knots)
         right = np.clip(np.searchsorted(existing, samples.phases), 1, len(existing) - 1)
@@ -214,6 +220,7 @@ def select_common_knots(
         errors[gap < min_gap] = -1.0
         best = int(np.argmax(errors))
         if errors[best] <= tol:
+            samples.check()
             return knots  # the remaining large errors sit too close to existing knots
         samples.insert_knot(float(samples.phases[best]))
         n_interior += 1

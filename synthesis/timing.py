@@ -71,8 +71,11 @@ class TimingModel:
         Raises:
             TypeError: if an argument is not an array of real numbers.
             ValueError: if an argument is not a finite array of its shape, the goals are all
-                one point, or (without ``knot_spacing``) most goals are duplicates, so that
-                their median spacing is zero.
+                one point, too few or too special to determine the smoothing penalty's null
+                space (functions linear along each axis of the goals' span: 2^r of them for an
+                r-dimensional span, so e.g. 3 goals of a 2-D span are too few), or (without
+                ``knot_spacing``) most goals are duplicates, so that their median spacing is
+                zero.
         """
         self._spline = None
         goals = finite_array(goals, "goals", ("K", "m"))
@@ -80,6 +83,7 @@ class TimingModel:
         release_phases = finite_array(release_phases, "release_phases", (len(goals),))
         domain = domain or GoalDomain(goals)
         local = domain.to_local(goals)
+        _require_multilinear_fit(local, domain)
         if self.knot_spacing is None:
             spacing = float(np.median(cKDTree(local).query(local, k=2)[0][:, 1])) / self.density
             if not spacing > 0:
@@ -106,7 +110,10 @@ class TimingModel:
         gram = (design.T @ design).toarray()
         scale = np.trace(gram) / gram.shape[0]
         lhs = gram + self.smoothing * scale * (penalty.T @ penalty).toarray()
-        coef = np.linalg.solve(lhs, design.T @ targets)
+        try:
+            coef = np.linalg.solve(lhs, design.T @ targets)
+        except np.linalg.LinAlgError:
+            raise ValueError("the timing model's least-squares system is singular") from None
         self.domain = domain
         self._spline = NdBSpline(knots, coef.reshape(*shape, 2), SPLINE_DEGREE, extrapolate=True)
         self.basis_shape = shape
@@ -148,6 +155,24 @@ class TimingModel:
     def _require_fitted(self, method: str) -> None:
         how = "fit it on the examples' timing (fit(goals, durations, release_phases))"
         require_fitted(self._spline is not None, self, how, method)
+
+
+def _require_multilinear_fit(local: np.ndarray, domain: GoalDomain) -> None:
+    """Refuse goals (span coordinates (K, r)) on which some function linear along each axis
+    (1, u, v, u v, ... : what the second-difference penalty leaves free) vanishes."""
+    unit = (local - domain.lower) / np.maximum(domain.upper - domain.lower, 1e-300) * 2.0 - 1.0
+    rank = unit.shape[1]
+    columns = [
+        np.prod(unit[:, [a for a in range(rank) if m >> a & 1]], axis=1) for m in range(2**rank)
+    ]
+    found = np.linalg.matrix_rank(np.column_stack(columns), tol=1e-9 * len(local))
+    if found < 2**rank:
+        raise ValueError(
+            f"the timing model needs goals that determine a function linear along each of the "
+            f"{rank} axes of their span (at least {2**rank} goals, not all on one such "
+            f"function's zero set); the {len(local)} examples' goals determine {found} of its "
+            f"{2**rank} coefficients: add examples"
+        )
 
 
 def _second_difference_penalty(knots: tuple[np.ndarray, ...]) -> sp.csr_array:

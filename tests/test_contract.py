@@ -189,6 +189,17 @@ def test_the_timing_model_refuses_to_extrapolate(w) -> None:
         TimingModel().fit(goals, np.ones(9), np.full(9, 0.5))
 
 
+def test_lwr_needs_goals_that_determine_its_timing_model() -> None:
+    goals = np.array([[1.5, 0.5], [4.0, 0.3], [3.0, 1.9]])  # 3 goals of a 2-D span
+    message = r"timing model needs goals .*at least 4 goals"
+    with pytest.raises(ValueError, match=message):
+        TimingModel().fit(goals, np.ones(3), np.full(3, 0.5))
+    with pytest.raises(ValueError, match=message):
+        LWRSynthesizer().fit(_library(goals))
+    on_a_line = np.array([[1.5, 0.5], [3.0, 0.5], [4.5, 0.5]])
+    assert LWRSynthesizer().fit(_library(on_a_line)).synthesize(np.array([2.0, 0.5]))
+
+
 def test_spline_movements() -> None:
     knots, coefficients = clamped_knots(), np.zeros((6, 2))
     with pytest.raises(TypeError, match="duration"):
