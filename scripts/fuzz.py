@@ -51,8 +51,9 @@ SYNTHESIZERS: dict[str, Callable[..., object]] = {
     "CoefficientInterpolator": CoefficientInterpolator,
     "NearestExample": NearestExample,
 }
-SPARSE_SUPPORT = "too few examples carry weight"
-"""The documented refusal of locally linear LWR where fewer than r + 1 examples carry weight."""
+SPARSE_SUPPORT = ("no example carries weight", "too few examples carry weight")
+"""The documented refusals of LWR at goals inside the hull that no example's kernel reaches
+(scattered libraries; Eq. 8's radii leave holes), or fewer than r + 1 (locally linear)."""
 LOW, HIGH = np.array([1.2, 0.1]), np.array([5.2, 2.1])
 DTYPES = ["<f8", ">f8", "<f4", "<i8", "|u1", "|b1", "<c16", "<U5", "|S3", "<M8[s]", "|O", "|V8"]
 Check = Callable[[object], "str | None"]
@@ -67,14 +68,19 @@ class Tally:
         self.refused: Counter[str] = Counter()
         self.failures: list[str] = []
 
-    def run(self, label: str, call: Callable[[], object], check: Check, refusal: str) -> None:
+    def run(
+        self, label: str, call: Callable[[], object], check: Check, refusal: str | tuple
+    ) -> None:
         """One try. ``refusal``: "may" (refusing is fine), "must" (accepting fails),
-        "never" (refusing fails), or a text that a refusal must contain to be fine."""
+        "never" (refusing fails), or texts one of which a refusal must contain."""
         self.tried += 1
         try:
             result = call()
         except self.expected as exc:
-            fine = refusal in ("may", "must") or (refusal != "never" and refusal in str(exc))
+            texts = (refusal,) if isinstance(refusal, str) else refusal
+            fine = refusal in ("may", "must") or (
+                refusal != "never" and any(text in str(exc) for text in texts)
+            )
             fine &= not isinstance(exc, np.linalg.LinAlgError)  # "Singular matrix" explains nothing
             if fine:
                 self.refused[type(exc).__name__] += 1
@@ -270,10 +276,7 @@ def resets(rng: np.random.Generator, env: BasketThrowEnv) -> tuple[str, dict, st
         "basket": ({"options": {"basket": basket}}, "must" if outside else "never"),
         "edge": ({"options": {"basket": near}}, "outside the area"),
         "nan": ({"options": {"basket": [np.nan, 1.0]}}, "must"),
-        "types": (
-            {"options": {"basket": pick(rng, ["a", {"x": 3}, (1, 2, 3), 1j])}},
-            "must",
-        ),
+        "types": ({"options": {"basket": pick(rng, ["a", {"x": 3}, (1, 2, 3), 1j])}}, "must"),
         "options": ({"options": pick(rng, odd)}, "may"),
         "seed": ({"seed": pick(rng, [1, -1, 2.5, "7", np.int64(3), None, True])}, "may"),
     }
@@ -299,12 +302,8 @@ def fuzz_env(rng: np.random.Generator, n: int) -> list[Tally]:
         inside = env.observation_space.contains(out[0])
         return None if inside else f"observation {out[0]} outside observation_space"
 
-    errors = (TypeError, ValueError)
-    in_box, hostile = (
-        Tally("env.step (in-box actions)", errors),
-        Tally("env.step (hostile)", errors),
-    )
-    reset = Tally("env.reset", errors)
+    names = ["env.step (in-box actions)", "env.step (hostile)", "env.reset"]
+    in_box, hostile, reset = (Tally(name, (TypeError, ValueError)) for name in names)
     for _ in range(n):
         env.reset(seed=int(rng.integers(2**31)))
         good, a, bad, b = actions(rng, size)
@@ -356,11 +355,9 @@ def fuzz_synthesizers(rng: np.random.Generator, n: int) -> list[Tally]:
         tally = Tally(f"{name}.{method}", (TypeError, ValueError))
         for _ in range(n):
             which = int(rng.integers(2))
-            (lib, run), kind = (
-                fitted[which],
-                str(rng.choice(["inside", "outside", "nan", "shape", "type"])),
-            )
-            sparse = name == "LWRSynthesizer(linear)" and which == 1
+            lib, run = fitted[which]
+            kind = str(rng.choice(["inside", "outside", "nan", "shape", "type"]))
+            sparse = name.startswith("LWRSynthesizer") and which == 1
             mode = {"inside": SPARSE_SUPPORT if sparse else "never", "outside": "convex hull"}
             goals = goals_of(rng, kind, lib.goals)
             tally.run(kind, lambda r=run, g=goals: r(g), synthesis_check, mode.get(kind, "must"))
@@ -376,20 +373,17 @@ def fuzz_fits(rng: np.random.Generator, n: int) -> list[Tally]:
         goals = rng.uniform(LOW, HIGH, (k, 2))
         duplicated = k > 1 and rng.random() < 0.2
         goals[-1] = goals[0] if duplicated else goals[-1]
-        lib, name, fixed = (
-            library(goals, rate),
-            str(rng.choice(list(SYNTHESIZERS))),
-            rng.random() < 0.3,
-        )
-        make = SYNTHESIZERS[name]
+        lib, name, fixed = library(goals, rate), str(rng.choice(list(SYNTHESIZERS))), rng.random()
+        make, fixed = SYNTHESIZERS[name], fixed < 0.3
 
         def check(synth: object, lib: MovementLibrary = lib) -> str | None:
             """Synthesis at the goals' centroid works, and every example's fit on the
             knots stays within 1 cm of the true movement between its samples."""
             try:
                 problem = synthesis_check(synth.synthesize_batch(lib.goals.mean(axis=0)[None]))
-            except ValueError as exc:  # only locally linear LWR may refuse (sparse support)
-                problem = None if SPARSE_SUPPORT in str(exc) else f"centroid refused: {exc}"
+            except ValueError as exc:  # only LWR may refuse, where its kernels leave holes
+                sparse = any(text in str(exc) for text in SPARSE_SUPPORT)
+                problem = None if sparse else f"centroid refused: {exc}"
             fits = fit_examples(lib, synth.knots)
             worst = max(float(np.abs(BSpline(synth.knots, c, 5)(s) - shape(s, g)).max())
                         for c, g in zip(fits.coefficients, lib.goals, strict=True))  # fmt: skip

@@ -205,9 +205,9 @@ _MAKERS = {
     "coefficients": CoefficientInterpolator,
     "nearest": NearestExample,
 }
-_SPARSE_SUPPORT = "too few examples carry weight"
-"""Locally linear LWR needs r + 1 examples with weight at a goal; on scattered goals some
-goals inside the hull have fewer, and are refused with this message."""
+_SPARSE_SUPPORT = ("no example carries weight", "too few examples carry weight")
+"""LWR needs an example whose kernel reaches the goal (locally linear LWR: r + 1 of them);
+on scattered goals, Eq. 8's radii leave holes inside the hull, refused with these."""
 
 
 @pytest.fixture(scope="module")
@@ -257,7 +257,8 @@ def test_goals_inside_the_hull_are_accepted_and_outside_refused(fitted, kind, na
     try:
         result = run(inside)
     except ValueError as exc:
-        assert name == "lwr-linear" and kind == "scattered" and _SPARSE_SUPPORT in str(exc)
+        assert name.startswith("lwr") and kind == "scattered"
+        assert any(text in str(exc) for text in _SPARSE_SUPPORT)
     else:
         durations, phases = (
             result if name == "timing" else (result.durations, result.release_phases)
