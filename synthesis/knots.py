@@ -6,9 +6,10 @@ phase s_ij of the largest error over all samples of all examples becomes a new
 interior knot, unless it is closer than ``min_gap`` to an existing knot, in
 which case the largest error among the admissible phases is taken. The loop
 stops when the largest error is below ``tol`` or ``max_knots`` interior knots
-are placed. Every knot vector tried is checked first: if some example's samples do
-not determine its fit on it (the examples are sampled too coarsely for the knots), the
-selection stops with a ``ValueError`` naming the example (:mod:`synthesis.checks`).
+are placed. Every knot vector tried is checked first (a fast pivot test), the one
+returned thoroughly (an eigenvalue test): if some example's samples do not determine its
+fit on it (the examples are sampled too coarsely for the knots), the selection stops with
+a ``ValueError`` naming the example (:mod:`synthesis.checks`).
 """
 
 from __future__ import annotations
