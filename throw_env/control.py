@@ -85,8 +85,9 @@ class ExecutionResult:
         release_velocity: (3,) ball-centre world velocity at release (m/s).
         release_time: t_r = s_r T (s).
         tracking_rmse: RMS over the steps up to release and the 7 joints of
-            q_ref - q (rad).
-        max_tracking_error: largest |q_ref - q| over those steps and joints (rad).
+            q_ref - q (rad); NaN if unstable.
+        max_tracking_error: largest |q_ref - q| over those steps and joints (rad); NaN if
+            unstable.
         torque_saturated: whether any commanded torque exceeded its actuator limit.
         unstable: NaN/inf state, MuJoCo warnings or a joint speed above
             :data:`MAX_JOINT_SPEED`; the release state is then meaningless (set to zeros).
@@ -124,13 +125,14 @@ def release_steps(release_time: float, timestep: float) -> tuple[int, float]:
 
 def tracking_summary(errors: np.ndarray, unstable: bool) -> tuple[float, float]:
     """RMS and largest absolute tracking error (rad) of one throw's (n, 7) errors
-    q_ref - q, over the steps whose errors are finite; (0, 0) for an unstable throw."""
+    q_ref - q, over the steps whose errors are finite; NaN for an unstable throw (its
+    tracking means nothing), inf if no step was finite."""
+    if unstable:
+        return float("nan"), float("nan")
     finite = errors[np.all(np.isfinite(errors), axis=1)]
-    if unstable or not finite.size:
-        return 0.0, 0.0
-    rmse = float(np.sqrt(np.mean(finite**2)))
-    max_err = float(np.abs(finite).max())
-    return (rmse if np.isfinite(rmse) else 0.0), (max_err if np.isfinite(max_err) else 0.0)
+    if not finite.size:
+        return float("inf"), float("inf")
+    return float(np.sqrt(np.mean(finite**2))), float(np.abs(finite).max())
 
 
 Observer = Callable[[mujoco.MjData, float, bool], None]
