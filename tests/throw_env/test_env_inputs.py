@@ -8,6 +8,7 @@ import pytest
 from throw_env.codec import ACTION_TOLERANCE
 from throw_env.control import ThrowController, load_model
 from throw_env.env import BASKET_TOLERANCE, BasketThrowEnv
+from throw_env.executor import BatchExecutor
 
 
 @pytest.fixture(scope="module")
@@ -116,7 +117,10 @@ def test_an_unstable_simulation_is_reported_not_raised(env, tmp_path, monkeypatc
     model.actuator_forcelimited[:] = 0
     model.actuator_ctrllimited[:] = 0
     unstable_env = BasketThrowEnv()
-    unstable_env.controller = ThrowController(model, wn=1000.0)
+    executor = BatchExecutor(wn=1000.0)
+    executor.model.actuator_forcelimited[:] = 0
+    executor.model.actuator_ctrllimited[:] = 0
+    unstable_env.executor = executor
     obs, _ = unstable_env.reset(seed=5)
     action = np.zeros(unstable_env.action_space.shape, np.float32)
     next_obs, reward, terminated, truncated, info = unstable_env.step(action)
@@ -127,7 +131,7 @@ def test_an_unstable_simulation_is_reported_not_raised(env, tmp_path, monkeypatc
     assert terminated and not truncated
     assert unstable_env.observation_space.contains(next_obs)
     np.testing.assert_array_equal(next_obs, obs)
-    result = unstable_env.controller.execute(
+    result = ThrowController(model, wn=1000.0).execute(
         mujoco.MjData(model), unstable_env.codec.decode(action)
     )
     assert result.unstable and np.isnan(result.tracking_rmse)

@@ -46,8 +46,12 @@ def movements(lwr_05, libraries) -> list[SplineMovement]:
 
 
 def _same(a, b) -> bool:
+    """Field by field, bit for bit (NaN equal to NaN: an unstable throw's tracking)."""
     return all(
-        np.array_equal(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a)
+        np.array_equal(getattr(a, f.name), getattr(b, f.name), equal_nan=True)
+        if np.asarray(getattr(a, f.name)).dtype.kind == "f"
+        else np.array_equal(getattr(a, f.name), getattr(b, f.name))
+        for f in dataclasses.fields(a)
     )
 
 
