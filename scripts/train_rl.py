@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import shlex
 import sys
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -34,8 +35,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 def main(argv: list[str] | None = None) -> int:
     """Parse arguments, train under the lock of --out; return the exit code."""
+    started = time.perf_counter()
     from baselines.rl.hyperparams import ALGOS
     from baselines.rl.train import N_EVAL_BASKETS
+    from baselines.rl.wrappers import VEC_ENVS
 
     p = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -72,7 +75,13 @@ def main(argv: list[str] | None = None) -> int:
         "--resume", action="store_true", help="continue from the last checkpoint under --out"
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--dummy", action="store_true", help="DummyVecEnv instead of SubprocVecEnv")
+    p.add_argument(
+        "--vec-env",
+        choices=VEC_ENVS,
+        default="vector",
+        help="the training VecEnv: the native vector env (default: n_envs throws per step on "
+        "every core), SB3's SubprocVecEnv or DummyVecEnv (the same seed trains the same agent)",
+    )
     p.add_argument("--verbose", type=int, default=0)
     p.add_argument(
         "--torch-threads",
@@ -95,11 +104,13 @@ def main(argv: list[str] | None = None) -> int:
     command = "python scripts/train_rl.py " + " ".join(
         shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:])
     )
-    return run_locked(args.out, lambda: run(args, command))
+    return run_locked(args.out, lambda: run(args, command, started))
 
 
-def run(args: argparse.Namespace, command: str) -> int:
-    """Train with the parsed ``args``, write curve.csv and report; return the exit code."""
+def run(args: argparse.Namespace, command: str, started: float | None = None) -> int:
+    """Train with the parsed ``args``, write curve.csv and report; return the exit code.
+    ``started``: ``time.perf_counter()`` at the start (the run's wall and set-up times count
+    from there)."""
     from baselines.rl.curves import write_curve
     from baselines.rl.train import coarse_knots, train
 
@@ -116,11 +127,12 @@ def run(args: argparse.Namespace, command: str) -> int:
         checkpoint_freq=args.checkpoint_freq,
         resume=args.resume,
         progress_bar=not args.no_progress,
-        subproc=False if args.dummy else None,
+        vec_env=args.vec_env,
         verbose=args.verbose,
         command=command,
         knots=None if args.interior_knots is None else coarse_knots(args.interior_knots),
         torch_threads=args.torch_threads,
+        started=started,
     )
     curve = write_curve(result.evaluations_path, args.out / "curve.csv")
     last = curve[-1] if curve else None

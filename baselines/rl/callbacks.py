@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 import re
+import warnings
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -156,6 +157,13 @@ class ThrowEvalCallback(EvalCallback):
             # evaluation; it writes it to a temporary name here, moved into place after.
             self.log_path = str(out / ".evaluations.partial")
             self.evaluations_path = out / "evaluations.npz"
+
+    def _init_callback(self) -> None:
+        # the evaluation env is one single env on the fixed baskets whatever the training
+        # VecEnv is (the native vector env by default): SB3's type check does not apply
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", "Training and eval env are not of the same type")
+            super()._init_callback()
 
     def _on_training_start(self) -> None:
         super()._on_training_start()

@@ -9,7 +9,8 @@ With ``narrow`` (the default of the packaged hyperparameters) the agent acts ins
 throws span plus a margin: prior knowledge taken from the examples, reported separately.
 
 Training follows RL Zoo's conventions: one YAML file per algorithm
-(:mod:`baselines.rl.hyperparams`), ``SubprocVecEnv`` over the cores, an ``EvalCallback`` on
+(:mod:`baselines.rl.hyperparams`), the envs simulated on every core (the native vector
+env: ``n_envs`` throws per step; SB3's ``SubprocVecEnv`` on request), an ``EvalCallback`` on
 a fixed set of baskets (:func:`eval_baskets`; ``eval/success_rate``,
 ``eval/mean_error_cm``, best model kept), checkpoints, TensorBoard logs, a progress bar,
 and ``resume=True`` from the latest checkpoint the run wrote. The run's record
@@ -49,7 +50,7 @@ from baselines.rl.config import (
 from baselines.rl.hyperparams import algo_class, algo_kwargs
 from baselines.rl.runlog import RunLog, run_record
 from baselines.rl.weights import WEIGHTS_SUFFIX
-from baselines.rl.wrappers import make_env
+from baselines.rl.wrappers import VEC_ENVS, make_env
 
 if TYPE_CHECKING:
     from stable_baselines3.common.base_class import BaseAlgorithm
@@ -72,18 +73,19 @@ __all__ = [
 
 # ------------------------------------------------------------------ envs, model
 def build_envs(
-    cfg: TrainConfig, monitor_dir: Path, start: int, subproc: bool | None
+    cfg: TrainConfig, monitor_dir: Path, start: int, vec_env: str = "vector"
 ) -> tuple[VecEnv, VecEnv]:
-    """(training VecEnv, evaluation VecEnv on the fixed baskets).
+    """(training VecEnv of the kind ``vec_env``, evaluation VecEnv on the fixed baskets).
 
     Training env i is seeded ``seed + start + i``: a run resumed after ``start`` throws
-    draws new baskets. Its Monitor logs go to ``monitor_dir`` (one folder per part).
+    draws new baskets. Its Monitor logs go to ``monitor_dir`` (one folder per part). The
+    evaluation env is one single env (``DummyVecEnv``) cycling through the fixed baskets.
     """
     env = make_env(
         cfg.n_envs,
         cfg.seed + start,
         box=cfg.box,
-        subproc=subproc,
+        vec_env=vec_env,
         monitor_dir=str(monitor_dir),
         env_kwargs=cfg.env_kwargs,
     )
@@ -91,7 +93,7 @@ def build_envs(
         1,
         EVAL_SEED,
         box=cfg.box,
-        subproc=False,
+        vec_env="dummy",
         baskets=eval_baskets(cfg.n_eval_baskets),
         env_kwargs=cfg.env_kwargs,
     )
@@ -209,12 +211,13 @@ def train(
     checkpoint_freq: int = 20_000,
     resume: bool = False,
     progress_bar: bool = True,
-    subproc: bool | None = None,
+    vec_env: str = "vector",
     overrides: dict[str, Any] | None = None,
     verbose: int = 0,
     command: str | None = None,
     knots: np.ndarray | None = None,
     torch_threads: int = 1,
+    started: float | None = None,
 ) -> TrainResult:
     """Train a SB3 agent on ``BasketThrow-v0`` and save it under ``out``.
 
@@ -254,7 +257,10 @@ def train(
             ``total_timesteps``. The run's folder is trusted as this run's: do not resume
             in a folder from someone else.
         progress_bar: show SB3's progress bar.
-        subproc: ``SubprocVecEnv`` (default when ``n_envs > 1``).
+        vec_env: the training VecEnv (:func:`~baselines.rl.wrappers.make_env`):
+            ``"vector"`` (default: the native vector env, ``n_envs`` throws per step on
+            every core), ``"subproc"`` (SB3's ``SubprocVecEnv``, one process per env) or
+            ``"dummy"`` (``DummyVecEnv``); the same seed trains the same agent on each.
         overrides: algorithm keyword arguments replacing the YAML file's.
         verbose: SB3 verbosity.
         command: the command line to record.
@@ -264,12 +270,18 @@ def train(
         torch_threads: torch's intra-op threads in this (the learner's) process, set with
             ``torch.set_num_threads`` after the model is built and before learning (the
             shipped agents' runs did the same), and left so when ``train`` returns. 1
-            (default): the small networks gain nothing from more, the env processes get
+            (default): the small networks gain nothing from more, the env's threads get
             the cores, and a run is reproducible bit for bit only at a fixed thread count.
+        started: ``time.perf_counter()`` when this part of the run began (default: now);
+            its wall time and set-up time (``setup_s`` of the record's segment: seconds
+            until learning starts) count from there.
 
     Raises:
         baselines.outputs.OutputLockedError: if another run holds ``out``.
+        ValueError: for an unknown ``vec_env`` (or bad settings, :func:`resolve_config`).
     """
+    if vec_env not in VEC_ENVS:
+        raise ValueError(f"vec_env must be one of {VEC_ENVS}, got {vec_env!r}")
     cfg = resolve_config(
         algo,
         total_timesteps,
@@ -286,7 +298,7 @@ def train(
     )
     out = Path(out)
     with output_lock(out):
-        return _train(cfg, out, resume, progress_bar, subproc, verbose, command)
+        return _train(cfg, out, resume, progress_bar, vec_env, verbose, command, started)
 
 
 def _train(
@@ -294,14 +306,15 @@ def _train(
     out: Path,
     resume: bool,
     progress_bar: bool,
-    subproc: bool | None,
+    vec_env: str,
     verbose: int,
     command: str | None,
+    started: float | None,
 ) -> TrainResult:
     """:func:`train` once its settings are resolved and it holds the lock of ``out``."""
     import torch
 
-    t_start = time.perf_counter()
+    t_start = time.perf_counter() if started is None else float(started)
     for folder in (out, out / "checkpoints"):
         remove_temporaries(folder)  # of a killed earlier part
     found = resume_model(cfg, out, verbose) if resume else None
@@ -310,7 +323,7 @@ def _train(
     model, resumed_from, buffer = found if found is not None else (None, None, None)
     start = 0 if model is None else int(model.num_timesteps)
     run = RunLog(out, start, resumed_from, started=t_start)
-    env, eval_env = build_envs(cfg, run.monitor_dir, start, subproc)
+    env, eval_env = build_envs(cfg, run.monitor_dir, start, vec_env)
     if model is None:
         model = create_model(cfg, env, out, verbose)
     else:
@@ -324,9 +337,11 @@ def _train(
         )
     torch.set_num_threads(cfg.torch_threads)
     resumed = None if resumed_from is None else str(resumed_from)
-    run.begin(run_record(cfg, model, total, complete=False, command=command, resumed_from=resumed))
-    run.write(start)
+    facts = {"command": command, "resumed_from": resumed, "vec_env": vec_env}
+    run.begin(run_record(cfg, model, total, complete=False, **facts))
     callbacks = make_callbacks(cfg, eval_env, run, None if resumed_from is None else start, verbose)
+    run.segment["setup_s"] = run.wall_time_s
+    run.write(start)
     if total > model.num_timesteps:
         model.learn(
             total - model.num_timesteps,

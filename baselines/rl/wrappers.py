@@ -5,7 +5,9 @@
 - :class:`LibraryBox`: an ``ActionWrapper`` whose actions in [-1, 1] map through such a
   box onto the env's own action (RL Zoo can name it in ``env_wrapper``);
 - :class:`FixedBaskets`: reset cycles through a fixed list of baskets (evaluation);
-- :func:`make_env`: SB3's ``make_vec_env`` with these wrappers, seeded.
+- :func:`make_env`: the training VecEnv, seeded: the native vector env with the box
+  mapping applied to the action batch (default), or SB3's ``make_vec_env`` with these
+  wrappers (:mod:`baselines.rl.vecenv`).
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ __all__ = [
     "DEFAULT_MARGIN",
     "DEFAULT_MIN_HALF_WIDTH",
     "ENV_ID",
+    "VEC_ENVS",
     "FixedBaskets",
     "LibraryBox",
     "library_box",
@@ -39,6 +42,9 @@ examples' range on each side."""
 DEFAULT_MIN_HALF_WIDTH = 0.002
 """Absolute margin of :func:`library_box` in the env's normalized action units (0.1 % of a
 joint's range): coefficients that are equal in every example can still move a little."""
+VEC_ENVS = ("vector", "subproc", "dummy")
+"""The kinds of training VecEnv (:func:`make_env`): the native vector env (default), SB3's
+``SubprocVecEnv`` (one process per sub-env) and ``DummyVecEnv`` (one throw at a time)."""
 DEFAULT_GRID = 0.5
 """Grid spacing (m) of the joint-space example library the box is taken from (45 examples)."""
 
@@ -182,33 +188,51 @@ def make_env(
     seed: int = 0,
     *,
     box: ActionBox | None = None,
-    subproc: bool | None = None,
+    vec_env: str = "vector",
     baskets: np.ndarray | None = None,
     monitor_dir: str | None = None,
     env_kwargs: dict[str, Any] | None = None,
+    n_threads: int | None = None,
 ) -> VecEnv:
     """A SB3 ``VecEnv`` of ``n_envs`` copies of ``BasketThrow-v0``, env i seeded ``seed + i``.
 
+    The kinds (:data:`VEC_ENVS`) give the same observations, rewards
+    and dones for the same seed, and their sub-envs receive the same actions:
+
+    - ``"vector"`` (default): the native vector env (``throw_env.sb3_vec``), every step N
+      throws at once on ``n_threads`` threads, actions mapped through ``box`` as a batch
+      (:class:`~baselines.rl.vecenv.VecActionBox`), ``VecMonitor`` logging
+      ``monitor_dir/monitor.csv``;
+    - ``"subproc"``: SB3's ``SubprocVecEnv``, one process per env (needs an
+      ``if __name__ == "__main__":`` guard in scripts); ``"dummy"``: ``DummyVecEnv``, one
+      throw at a time in this process; each env wrapped in :class:`LibraryBox` and
+      ``Monitor`` (``monitor_dir/<i>.monitor.csv``).
+
     Args:
-        n_envs: number of envs (processes when ``subproc``).
+        n_envs: number of envs (throws per step).
         seed: base seed of the envs' basket draws.
-        box: act inside this sub-box (:class:`LibraryBox`); None: the env's own box.
-        subproc: ``SubprocVecEnv`` (default when ``n_envs > 1``; needs an
-            ``if __name__ == "__main__":`` guard in scripts) or ``DummyVecEnv``.
-        baskets: a fixed list (K, 2) of baskets (m) to cycle through (:class:`FixedBaskets`).
-        monitor_dir: where SB3's ``Monitor`` writes its CSVs (None: not written).
+        box: act inside this sub-box; None: the env's own box.
+        vec_env: ``"vector"``, ``"subproc"`` or ``"dummy"``.
+        baskets: a fixed list (K, 2) of baskets (m) to cycle through (:class:`FixedBaskets`;
+            ``"subproc"`` and ``"dummy"`` only).
+        monitor_dir: where the Monitor logs go (None: not written); every log row holds
+            the throw's ``is_success`` and ``error_m``.
         env_kwargs: keyword arguments of ``BasketThrowEnv`` (``render_mode`` defaults to
             None: SB3's ``make_vec_env`` would otherwise render every throw).
+        n_threads: the vector env's simulating threads (None: every available core).
     """
-    from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+    from baselines.rl.vecenv import sb3_vec_env, vector_vec_env
 
     if int(n_envs) < 1:
         raise ValueError(f"n_envs must be a positive integer, got {n_envs}")
-    if subproc is None:
-        subproc = n_envs > 1
-    fixed = None if baskets is None else np.asarray(baskets, dtype=float)
+    if vec_env not in VEC_ENVS:
+        raise ValueError(f"vec_env must be one of {VEC_ENVS}, got {vec_env!r}")
     kwargs = {"render_mode": None, **(env_kwargs or {})}
+    if vec_env == "vector":
+        if baskets is not None:
+            raise ValueError("fixed baskets need single envs: vec_env='dummy' or 'subproc'")
+        return vector_vec_env(ENV_ID, int(n_envs), int(seed), box, monitor_dir, kwargs, n_threads)
+    fixed = None if baskets is None else np.asarray(baskets, dtype=float)
 
     def wrap(env: gym.Env) -> gym.Env:
         if fixed is not None:
@@ -217,13 +241,6 @@ def make_env(
             env = LibraryBox(env, box=box)
         return env
 
-    return make_vec_env(
-        ENV_ID,
-        n_envs=int(n_envs),
-        seed=int(seed),
-        monitor_dir=monitor_dir,
-        wrapper_class=wrap,
-        env_kwargs=kwargs,
-        vec_env_cls=SubprocVecEnv if subproc else DummyVecEnv,
-        monitor_kwargs={"info_keywords": ("is_success", "error_m")},
+    return sb3_vec_env(
+        ENV_ID, int(n_envs), int(seed), vec_env == "subproc", wrap, monitor_dir, kwargs
     )

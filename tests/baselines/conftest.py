@@ -15,7 +15,6 @@ def train_tiny_ppo(out: Path, **kwargs):
         seed=0,
         out=out,
         n_envs=1,
-        subproc=False,
         eval_freq=64,
         n_eval_baskets=2,
         checkpoint_freq=128,

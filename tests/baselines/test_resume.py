@@ -38,7 +38,6 @@ TINY = {"n_steps": 64, "batch_size": 64, "n_epochs": 1}
 SETTINGS = dict(
     seed=3,
     n_envs=2,
-    subproc=False,
     eval_freq=128,
     n_eval_baskets=2,
     checkpoint_freq=128,
@@ -74,11 +73,12 @@ def test_a_resumed_run_draws_new_baskets(run):
     cfg = resolve_config("ppo", 512, 3, n_envs=2, overrides=TINY)
     model, ckpt, _ = resume_model(cfg, run, verbose=0)
     assert ckpt.name == "rl_model_256_steps.zip"
-    env, eval_env = build_envs(cfg, run / "monitor" / "probe", 256, subproc=False)
+    env, eval_env = build_envs(cfg, run / "monitor" / "probe", 256)
     continue_model(model, cfg, env, None, 256)
     first = model.env.reset()
-    np.testing.assert_array_equal(first, make_env(2, 3 + 256, subproc=False).reset())
-    assert not np.array_equal(first, make_env(2, 3, subproc=False).reset())
+    np.testing.assert_array_equal(first, make_env(2, 3 + 256).reset())
+    np.testing.assert_array_equal(first, make_env(2, 3 + 256, vec_env="dummy").reset())
+    assert not np.array_equal(first, make_env(2, 3).reset())
     env.close()
     eval_env.close()
 
@@ -145,9 +145,9 @@ def _kill(proc) -> None:
 
 @pytest.mark.slow
 def test_a_run_killed_twice_finishes_like_an_uninterrupted_one(tmp_path):
-    """scripts/train_rl.py killed (SIGKILL, env worker processes included) in its first and
-    in its resumed part, then resumed again: the step count, the evaluation timesteps and
-    the files are those of an uninterrupted run."""
+    """scripts/train_rl.py (on the native vector env) killed (SIGKILL) in its first and in
+    its resumed part, then resumed again: the step count, the evaluation timesteps and the
+    files are those of an uninterrupted run."""
     import yaml
 
     hp = hyperparams.load_hyperparams("ppo")
@@ -165,7 +165,7 @@ def test_a_run_killed_twice_finishes_like_an_uninterrupted_one(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     kill_points, procs = [], []
     try:
-        for part, (extra, at_least) in enumerate((([], 256), (["--resume", "--dummy"], 512))):
+        for part, (extra, at_least) in enumerate((([], 256), (["--resume"], 512))):
             proc = subprocess.Popen(
                 cmd + extra,
                 env=env,
@@ -185,7 +185,7 @@ def test_a_run_killed_twice_finishes_like_an_uninterrupted_one(tmp_path):
     assert (out / ".lock").exists()  # left by the killed run, taken over below
 
     result = subprocess.run(
-        [*cmd, "--resume", "--dummy"], env=env, capture_output=True, text=True, timeout=300
+        [*cmd, "--resume"], env=env, capture_output=True, text=True, timeout=300
     )
     assert result.returncode == 0, result.stderr[-2000:]
     assert "taking over the lock" in result.stderr
@@ -196,7 +196,6 @@ def test_a_run_killed_twice_finishes_like_an_uninterrupted_one(tmp_path):
         seed=2,
         out=tmp_path / "straight",
         n_envs=2,
-        subproc=False,
         eval_freq=256,
         n_eval_baskets=2,
         checkpoint_freq=128,

@@ -57,12 +57,16 @@ def test_fixed_baskets_cycle_and_make_env_is_seeded():
     seen = [env.reset()[0] for _ in range(4)]
     np.testing.assert_allclose(seen[0], baskets[0].astype(np.float32))
     np.testing.assert_allclose(seen[3], seen[0])
-    v1 = wrappers.make_env(2, seed=7, subproc=False)
-    v2 = wrappers.make_env(2, seed=7, subproc=False)
+    v1 = wrappers.make_env(2, seed=7)
+    v2 = wrappers.make_env(2, seed=7, vec_env="dummy")
     np.testing.assert_array_equal(v1.reset(), v2.reset())
     assert v1.action_space.shape == (338,) and v1.get_attr("render_mode") == [None, None]
     with pytest.raises(ValueError, match="n_envs"):
         wrappers.make_env(0)
+    with pytest.raises(ValueError, match="vec_env"):
+        wrappers.make_env(2, vec_env="async")
+    with pytest.raises(ValueError, match="fixed baskets"):
+        wrappers.make_env(2, baskets=baskets)
 
 
 # -------------------------------------------------------------------- hyperparams
@@ -150,7 +154,6 @@ def test_short_run_trains_records_loads_and_resumes(tmp_path, algo, overrides):
         seed=1,
         out=out,
         n_envs=2,
-        subproc=False,
         eval_freq=128,
         n_eval_baskets=4,
         checkpoint_freq=128,
@@ -202,6 +205,9 @@ def test_short_run_trains_records_loads_and_resumes(tmp_path, algo, overrides):
         "segment_0_from_0",
         "segment_1_from_256",
     ]
+    for part, n in (("segment_0_from_0", 256), ("segment_1_from_256", 128)):
+        rows = (out / "monitor" / part / "monitor.csv").read_text().splitlines()
+        assert rows[1] == "r,l,t,is_success,error_m" and len(rows) == 2 + n, part
 
 
 def test_agent_on_a_coarser_action_space_and_bare_zips(tmp_path):
