@@ -57,13 +57,24 @@ def eval_baskets(n: int = N_EVAL_BASKETS, seed: int = EVAL_SEED) -> np.ndarray:
 def coarse_knots(n_interior: int, grid: float = DEFAULT_GRID) -> np.ndarray:
     """A knot vector with at most ``n_interior`` interior knots for a smaller action space:
     the common knots of the ``grid`` (m) joint-space examples, selected with that cap
-    (Section III-A); the action then has 7 (n_interior + 6) + 2 entries."""
-    from synthesis.knots import select_common_knots
-    from throw_env.demos import make_library
+    (Section III-A); the action then has 7 (n_interior + 6) + 2 entries.
+
+    Read from the on-disk cache when it holds the selection
+    (:mod:`baselines.rl.setup_cache`; equal to a fresh one bit for bit)."""
+    from baselines.rl.setup_cache import cached_arrays
 
     if int(n_interior) < 0:
         raise ValueError(f"n_interior must be a non-negative integer, got {n_interior}")
-    return select_common_knots(make_library(grid, space="joint"), max_knots=int(n_interior))
+
+    def select() -> dict[str, np.ndarray]:
+        from synthesis.knots import select_common_knots
+        from throw_env.demos import make_library
+
+        library = make_library(grid, space="joint")
+        return {"knots": select_common_knots(library, max_knots=int(n_interior))}
+
+    arguments = {"n_interior": int(n_interior), "grid": float(grid)}
+    return cached_arrays("coarse_knots", arguments, select)["knots"]
 
 
 # ---------------------------------------------------------------------- config

@@ -63,26 +63,39 @@ def _codec_key(codec: SplineActionCodec) -> tuple:
     )
 
 
-def _example_actions(codec: SplineActionCodec, grid: float) -> np.ndarray:
+def _fit_example_actions(codec: SplineActionCodec, grid: float) -> np.ndarray:
     """(K, D) float64 actions of the ``grid`` joint-space examples fitted on the codec's knots."""
     from synthesis.bspline import SplineMovement
     from synthesis.knots import fit_examples
     from throw_env.demos import make_library
 
+    library = make_library(grid, space="joint")
+    fits = fit_examples(library, codec.knots)
+    movements = [
+        SplineMovement(
+            codec.knots,
+            fits.coefficients[i],
+            float(library.durations[i]),
+            float(library.release_phases[i]),
+        )
+        for i in range(len(library.durations))
+    ]
+    return codec.encode_batch(movements)[0].astype(np.float64)
+
+
+def _example_actions(codec: SplineActionCodec, grid: float) -> np.ndarray:
+    """(K, D) float64 actions of the ``grid`` joint-space examples fitted on the codec's knots
+    (per process, and on disk: :mod:`baselines.rl.setup_cache`)."""
+    from baselines.rl.setup_cache import cached_arrays
+
     key = (_codec_key(codec), float(grid))
     if key not in _EXAMPLE_ACTIONS:
-        library = make_library(grid, space="joint")
-        fits = fit_examples(library, codec.knots)
-        movements = [
-            SplineMovement(
-                codec.knots,
-                fits.coefficients[i],
-                float(library.durations[i]),
-                float(library.release_phases[i]),
-            )
-            for i in range(len(library.durations))
-        ]
-        actions = codec.encode_batch(movements)[0].astype(np.float64)
+        arguments = {"codec": codec.to_dict(), "grid": float(grid)}
+        actions = cached_arrays(
+            "library_box_examples",
+            arguments,
+            lambda: {"actions": _fit_example_actions(codec, grid)},
+        )["actions"]
         actions.flags.writeable = False
         _EXAMPLE_ACTIONS[key] = actions
     return _EXAMPLE_ACTIONS[key]
@@ -102,8 +115,10 @@ def library_box(
     [min, max] widened by ``margin`` times its width on each side and to at least
     ``min_half_width`` (normalized action units) around its centre, clipped to [-1, 1].
 
-    This builds the example library (seconds; cached per process). A trained agent stores
-    its box in its record instead of calling this again.
+    The examples' actions are cached per process and on disk
+    (:mod:`baselines.rl.setup_cache`, beside the example libraries), so only the first call
+    for a codec fits them. A trained agent stores its box in its record instead of calling
+    this again.
 
     Raises:
         ValueError: for a negative ``margin`` or ``min_half_width`` outside (0, 1], or if
