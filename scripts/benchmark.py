@@ -2,6 +2,7 @@
 """Speed benchmarks, printed as figures with the machine they ran on.
 
     python scripts/benchmark.py --synthesis --out results/benchmark
+    python scripts/benchmark.py --train --train-rounds 2 --out results/benchmark
 
 --synthesis: LWR ``fit`` (common knots included) on 45 and 153 Cartesian examples, one
 ``synthesize`` call, ``synthesize_batch`` over the 13041 test goals (with the compiled
@@ -17,8 +18,17 @@ batched executor on one thread; each as milliseconds per throw and as a ratio to
 limit; the feed-forward per point (``mj_inverse`` in the compiled and the Python loop, and
 batched forward passes M qdd + bias - passive with their difference to ``mj_inverse``); the
 native vector env's throws per second on all cores; the 13041-throw grid through
-``evaluate_movements`` on all cores. The load average is printed before and after: on a
-machine shared with other work the figures are slower than the machine's own.
+``evaluate_movements`` on all cores.
+
+--train: PPO ``learn()`` throws per second on the 16-knot action (156 entries, the packaged
+``ppo.yml``: n_envs 2, n_steps 1024, batch 256, 10 epochs, LibraryBox; one torch thread;
+TensorBoard logs, no evaluation) on the native vector env, on ``SubprocVecEnv`` and on the
+vector env with 16 sub-envs (n_steps 128: the same 2048 throws per rollout), each with the
+fraction of ``learn()`` spent collecting rollouts; and the set-up time of
+``scripts/train_rl.py --interior-knots 16`` (its start to ``learn()``, from its run record).
+
+The load average is printed before and after: on a machine shared with other work the
+figures are slower than the machine's own.
 
 Writes --out/benchmark.json atomically; a second run on the same --out refuses while the
 first one runs (its timings would disturb each other).
@@ -33,6 +43,7 @@ import time
 from collections.abc import Callable
 from importlib import metadata
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy
@@ -43,6 +54,9 @@ from synthesis.engine import compiled_kernels
 from synthesis.lwr import LWRSynthesizer
 from throw_env.demos import make_library
 from throw_env.task import PAPER_AREA
+
+if TYPE_CHECKING:
+    from baselines.rl.config import TrainConfig
 
 
 def machine() -> dict:
@@ -262,16 +276,109 @@ def env_benchmark(n_throws: int = 300, repeats: int = 3, num_envs: int = 64) -> 
     return results
 
 
+ROLLOUT_THROWS = 2048
+"""Throws per PPO rollout in every ``--train`` configuration (the packaged 2 x 1024)."""
+
+
+def _learn_speed(cfg: TrainConfig, vec_env: str, throws: int, out: Path) -> dict[str, float]:
+    """Seconds of one PPO ``learn(throws)`` on a fresh model and env of ``cfg`` (TensorBoard
+    logs under ``out``, no evaluation or checkpoints), split into rollouts and updates."""
+    import torch
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from baselines.rl.train import build_envs, create_model
+
+    env, eval_env = build_envs(cfg, out / "monitor", 0, vec_env)
+    eval_env.close()
+    model = create_model(cfg, env, out, verbose=0)
+    torch.set_num_threads(cfg.torch_threads)
+    rollouts: list[float] = []
+
+    class Rollouts(BaseCallback):
+        def _on_rollout_start(self) -> None:
+            self.t0 = time.perf_counter()
+
+        def _on_rollout_end(self) -> None:
+            rollouts.append(time.perf_counter() - self.t0)
+
+        def _on_step(self) -> bool:
+            return True
+
+    start = time.perf_counter()
+    model.learn(throws, callback=Rollouts(), progress_bar=False)
+    learn_s = time.perf_counter() - start
+    env.close()
+    return {"learn_s": learn_s, "rollout_s": sum(rollouts), "throws": model.num_timesteps}
+
+
+def _setup_time(out: Path) -> float:
+    """``setup_s`` (s) of ``scripts/train_rl.py --interior-knots 16``: from its start to
+    ``learn()``, as its run record holds it (one rollout is trained after it)."""
+    import json
+    import subprocess
+    import sys
+
+    cmd = [sys.executable, str(Path(__file__).with_name("train_rl.py")), "--interior-knots"]
+    cmd += ["16", "--timesteps", "1", "--eval-freq", "1000000", "--checkpoint-freq", "1000000"]
+    subprocess.run([*cmd, "--no-progress", "--out", str(out)], check=True, capture_output=True)
+    return float(json.loads((out / "train_meta.json").read_text())["segments"][0]["setup_s"])
+
+
+def train_benchmark(throws: int = 8192, repeats: int = 1) -> dict:
+    """PPO ``learn()`` throws/s on the 16-knot action (packaged ``ppo.yml``, LibraryBox,
+    one torch thread) on the native vector env and on ``SubprocVecEnv``, both with the
+    YAML's n_envs = 2 (n_steps 1024), and on the vector env with 16 sub-envs (n_steps 128:
+    the same 2048 throws per rollout, batches and epochs); the configurations run in turn,
+    ``repeats`` rounds, fastest kept. Also the set-up time of ``scripts/train_rl.py``."""
+    import tempfile
+
+    from baselines.rl.config import coarse_knots, resolve_config
+
+    knots = coarse_knots(16)
+    configs = {  # name: (vec_env, n_envs)
+        "vector_2": ("vector", 2),
+        "subproc_2": ("subproc", 2),
+        "vector_16": ("vector", 16),
+    }
+    results: dict[str, float] = {"load_average_before": os.getloadavg()[0], "throws": throws}
+    best: dict[str, dict[str, float]] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(repeats):
+            for name, (vec_env, n_envs) in configs.items():
+                steps = {"n_steps": ROLLOUT_THROWS // n_envs}
+                cfg = resolve_config("ppo", throws, 0, n_envs=n_envs, knots=knots, overrides=steps)
+                run = _learn_speed(cfg, vec_env, throws, Path(tmp) / f"{name}_{r}")
+                if name not in best or run["learn_s"] < best[name]["learn_s"]:
+                    best[name] = run
+        for name, run in best.items():
+            results[f"ppo_k16_{name}_learn_throws_per_s"] = run["throws"] / run["learn_s"]
+            results[f"ppo_k16_{name}_rollout_fraction"] = run["rollout_s"] / run["learn_s"]
+        results["setup_s_train_rl_k16"] = _setup_time(Path(tmp) / "setup")
+    results["vector_2_over_subproc_2"] = (
+        results["ppo_k16_vector_2_learn_throws_per_s"]
+        / results["ppo_k16_subproc_2_learn_throws_per_s"]
+    )
+    results["load_average_after"] = os.getloadavg()[0]
+    return results
+
+
 def main(argv: list[str] | None = None) -> int:
     """Parse arguments and benchmark under the lock of --out; return the exit code."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--synthesis", action="store_true", help="benchmark the synthesizer")
     parser.add_argument("--env", action="store_true", help="benchmark the environment")
+    parser.add_argument("--train", action="store_true", help="benchmark PPO training")
+    parser.add_argument(
+        "--train-throws", type=int, default=8192, help="throws per --train measurement"
+    )
+    parser.add_argument(
+        "--train-rounds", type=int, default=1, help="--train rounds (fastest of each kept)"
+    )
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--out", type=Path, default=Path("results/benchmark"))
     args = parser.parse_args(argv)
-    if not (args.synthesis or args.env):
-        parser.error("choose at least one benchmark: --synthesis and/or --env")
+    if not (args.synthesis or args.env or args.train):
+        parser.error("choose at least one benchmark: --synthesis, --env and/or --train")
     return run_locked(args.out, lambda: benchmark(args))
 
 
@@ -282,6 +389,8 @@ def benchmark(args: argparse.Namespace) -> int:
         report["synthesis"] = synthesis_benchmark(args.repeats)
     if args.env:
         report["env"] = env_benchmark(repeats=args.repeats)
+    if args.train:
+        report["train"] = train_benchmark(args.train_throws, args.train_rounds)
     print(f"machine: {report['machine']}")
     for section, figures in report.items():
         if section == "machine":
