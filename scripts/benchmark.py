@@ -23,9 +23,10 @@ native vector env's throws per second on all cores; the 13041-throw grid through
 --train: PPO ``learn()`` throws per second on the 16-knot action (156 entries, the packaged
 ``ppo.yml``: n_envs 2, n_steps 1024, batch 256, 10 epochs, LibraryBox; one torch thread;
 TensorBoard logs, no evaluation) on the native vector env, on ``SubprocVecEnv`` and on the
-vector env with 16 sub-envs (n_steps 128: the same 2048 throws per rollout), each with the
-fraction of ``learn()`` spent collecting rollouts; and the set-up time of
-``scripts/train_rl.py --interior-knots 16`` (its start to ``learn()``, from its run record).
+vector env with 16 sub-envs (n_steps 128: the same 2048 throws per rollout), the vector env
+also on one thread, each with the fraction of ``learn()`` spent collecting rollouts; and
+the set-up time of ``scripts/train_rl.py --interior-knots 16`` (its start to ``learn()``,
+from its run record).
 
 The load average is printed before and after: on a machine shared with other work the
 figures are slower than the machine's own.
@@ -280,15 +281,18 @@ ROLLOUT_THROWS = 2048
 """Throws per PPO rollout in every ``--train`` configuration (the packaged 2 x 1024)."""
 
 
-def _learn_speed(cfg: TrainConfig, vec_env: str, throws: int, out: Path) -> dict[str, float]:
-    """Seconds of one PPO ``learn(throws)`` on a fresh model and env of ``cfg`` (TensorBoard
-    logs under ``out``, no evaluation or checkpoints), split into rollouts and updates."""
+def _learn_speed(
+    cfg: TrainConfig, venv: tuple[str, int | None], throws: int, out: Path
+) -> dict[str, float]:
+    """Seconds of one PPO ``learn(throws)`` on a fresh model of ``cfg`` and a fresh env
+    ``venv`` = (vec_env, env_threads) (TensorBoard logs under ``out``, no evaluation or
+    checkpoints), and the seconds spent collecting rollouts."""
     import torch
     from stable_baselines3.common.callbacks import BaseCallback
 
     from baselines.rl.train import build_envs, create_model
 
-    env, eval_env = build_envs(cfg, out / "monitor", 0, vec_env)
+    env, eval_env = build_envs(cfg, out / "monitor", 0, *venv)
     eval_env.close()
     model = create_model(cfg, env, out, verbose=0)
     torch.set_num_threads(cfg.torch_threads)
@@ -326,28 +330,31 @@ def _setup_time(out: Path) -> float:
 
 def train_benchmark(throws: int = 8192, repeats: int = 1) -> dict:
     """PPO ``learn()`` throws/s on the 16-knot action (packaged ``ppo.yml``, LibraryBox,
-    one torch thread) on the native vector env and on ``SubprocVecEnv``, both with the
-    YAML's n_envs = 2 (n_steps 1024), and on the vector env with 16 sub-envs (n_steps 128:
-    the same 2048 throws per rollout, batches and epochs); the configurations run in turn,
-    ``repeats`` rounds, fastest kept. Also the set-up time of ``scripts/train_rl.py``."""
+    one torch thread) on the native vector env (on every core, and on one thread) and on
+    ``SubprocVecEnv``, with the YAML's n_envs = 2 (n_steps 1024), and on the vector env with
+    16 sub-envs (n_steps 128: the same 2048 throws per rollout, batches and epochs); the
+    configurations run in turn, ``repeats`` rounds, fastest kept. Also the set-up time of
+    ``scripts/train_rl.py``."""
     import tempfile
 
     from baselines.rl.config import coarse_knots, resolve_config
 
     knots = coarse_knots(16)
-    configs = {  # name: (vec_env, n_envs)
-        "vector_2": ("vector", 2),
-        "subproc_2": ("subproc", 2),
-        "vector_16": ("vector", 16),
+    configs = {  # name: (n_envs, vec_env, env_threads)
+        "vector_2": (2, "vector", None),
+        "vector_2_one_thread": (2, "vector", 1),
+        "subproc_2": (2, "subproc", None),
+        "vector_16": (16, "vector", None),
+        "vector_16_one_thread": (16, "vector", 1),
     }
     results: dict[str, float] = {"load_average_before": os.getloadavg()[0], "throws": throws}
     best: dict[str, dict[str, float]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(repeats):
-            for name, (vec_env, n_envs) in configs.items():
+            for name, (n_envs, *venv) in configs.items():
                 steps = {"n_steps": ROLLOUT_THROWS // n_envs}
                 cfg = resolve_config("ppo", throws, 0, n_envs=n_envs, knots=knots, overrides=steps)
-                run = _learn_speed(cfg, vec_env, throws, Path(tmp) / f"{name}_{r}")
+                run = _learn_speed(cfg, tuple(venv), throws, Path(tmp) / f"{name}_{r}")
                 if name not in best or run["learn_s"] < best[name]["learn_s"]:
                     best[name] = run
         for name, run in best.items():

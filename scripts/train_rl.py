@@ -82,6 +82,13 @@ def main(argv: list[str] | None = None) -> int:
         help="the training VecEnv: the native vector env (default: n_envs throws per step on "
         "every core), SB3's SubprocVecEnv or DummyVecEnv (the same seed trains the same agent)",
     )
+    p.add_argument(
+        "--env-threads",
+        type=int,
+        default=None,
+        help="threads the vector env simulates on (default: every core; fewer can be faster "
+        "when other work keeps the cores busy)",
+    )
     p.add_argument("--verbose", type=int, default=0)
     p.add_argument(
         "--torch-threads",
@@ -128,6 +135,7 @@ def run(args: argparse.Namespace, command: str, started: float | None = None) ->
         resume=args.resume,
         progress_bar=not args.no_progress,
         vec_env=args.vec_env,
+        env_threads=args.env_threads,
         verbose=args.verbose,
         command=command,
         knots=None if args.interior_knots is None else coarse_knots(args.interior_knots),

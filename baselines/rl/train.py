@@ -73,9 +73,14 @@ __all__ = [
 
 # ------------------------------------------------------------------ envs, model
 def build_envs(
-    cfg: TrainConfig, monitor_dir: Path, start: int, vec_env: str = "vector"
+    cfg: TrainConfig,
+    monitor_dir: Path,
+    start: int,
+    vec_env: str = "vector",
+    env_threads: int | None = None,
 ) -> tuple[VecEnv, VecEnv]:
     """(training VecEnv of the kind ``vec_env``, evaluation VecEnv on the fixed baskets).
+    The vector env simulates on ``env_threads`` threads (None: every available core).
 
     Training env i is seeded ``seed + start + i``: a run resumed after ``start`` throws
     draws new baskets. Its Monitor logs go to ``monitor_dir`` (one folder per part). The
@@ -88,6 +93,7 @@ def build_envs(
         vec_env=vec_env,
         monitor_dir=str(monitor_dir),
         env_kwargs=cfg.env_kwargs,
+        n_threads=env_threads,
     )
     eval_env = make_env(
         1,
@@ -212,6 +218,7 @@ def train(
     resume: bool = False,
     progress_bar: bool = True,
     vec_env: str = "vector",
+    env_threads: int | None = None,
     overrides: dict[str, Any] | None = None,
     verbose: int = 0,
     command: str | None = None,
@@ -261,6 +268,9 @@ def train(
             ``"vector"`` (default: the native vector env, ``n_envs`` throws per step on
             every core), ``"subproc"`` (SB3's ``SubprocVecEnv``, one process per env) or
             ``"dummy"`` (``DummyVecEnv``); the same seed trains the same agent on each.
+        env_threads: threads the vector env simulates on (None: every available core).
+            On a machine whose cores are busy with other work, fewer threads than cores
+            can be faster (the threads' Python parts wait for each other).
         overrides: algorithm keyword arguments replacing the YAML file's.
         verbose: SB3 verbosity.
         command: the command line to record.
@@ -298,7 +308,9 @@ def train(
     )
     out = Path(out)
     with output_lock(out):
-        return _train(cfg, out, resume, progress_bar, vec_env, verbose, command, started)
+        return _train(
+            cfg, out, resume, progress_bar, (vec_env, env_threads), verbose, command, started
+        )
 
 
 def _train(
@@ -306,12 +318,13 @@ def _train(
     out: Path,
     resume: bool,
     progress_bar: bool,
-    vec_env: str,
+    venv: tuple[str, int | None],
     verbose: int,
     command: str | None,
     started: float | None,
 ) -> TrainResult:
-    """:func:`train` once its settings are resolved and it holds the lock of ``out``."""
+    """:func:`train` once its settings are resolved and it holds the lock of ``out``;
+    ``venv`` is (``vec_env``, ``env_threads``)."""
     import torch
 
     t_start = time.perf_counter() if started is None else float(started)
@@ -323,7 +336,7 @@ def _train(
     model, resumed_from, buffer = found if found is not None else (None, None, None)
     start = 0 if model is None else int(model.num_timesteps)
     run = RunLog(out, start, resumed_from, started=t_start)
-    env, eval_env = build_envs(cfg, run.monitor_dir, start, vec_env)
+    env, eval_env = build_envs(cfg, run.monitor_dir, start, *venv)
     if model is None:
         model = create_model(cfg, env, out, verbose)
     else:
@@ -337,7 +350,8 @@ def _train(
         )
     torch.set_num_threads(cfg.torch_threads)
     resumed = None if resumed_from is None else str(resumed_from)
-    facts = {"command": command, "resumed_from": resumed, "vec_env": vec_env}
+    facts = {"command": command, "resumed_from": resumed}
+    facts.update(vec_env=venv[0], env_threads=venv[1])
     run.begin(run_record(cfg, model, total, complete=False, **facts))
     callbacks = make_callbacks(cfg, eval_env, run, None if resumed_from is None else start, verbose)
     run.segment["setup_s"] = run.wall_time_s

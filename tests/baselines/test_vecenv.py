@@ -26,12 +26,14 @@ def box():
 
 
 def test_the_training_env_is_the_vector_env_with_the_box(box, tmp_path):
-    venv = wrappers.make_env(3, seed=11, box=box, monitor_dir=str(tmp_path))
+    venv = wrappers.make_env(3, seed=11, box=box, monitor_dir=str(tmp_path), n_threads=1)
     assert isinstance(venv, VecMonitor) and venv.info_keywords == INFO_KEYWORDS
     boxed = venv.venv
     assert isinstance(boxed, VecActionBox) and boxed.box is box
     assert isinstance(boxed.venv, SB3VectorEnv)
-    assert isinstance(boxed.venv.venv, BasketThrowVectorEnv) and boxed.venv.venv.num_envs == 3
+    vector = boxed.venv.venv
+    assert isinstance(vector, BasketThrowVectorEnv) and vector.num_envs == 3
+    assert vector.executor.n_threads == 1
     assert venv.action_space == gym.spaces.Box(-1.0, 1.0, (338,), np.float32)
     assert (tmp_path / "monitor.csv").exists()
     with pytest.raises(ValueError, match="entries"):
@@ -105,4 +107,5 @@ def test_a_run_trains_the_same_agent_on_the_vector_env_and_on_single_envs(tmp_pa
     for key, value in a.items():
         np.testing.assert_array_equal(value, b[key])
     assert runs["vector"].metadata["vec_env"] == "vector"
+    assert runs["vector"].metadata["env_threads"] is None
     assert 0 < runs["vector"].metadata["segments"][0]["setup_s"]
