@@ -23,10 +23,10 @@ native vector env's throws per second on all cores; the 13041-throw grid through
 --train: PPO ``learn()`` throws per second on the 16-knot action (156 entries, the packaged
 ``ppo.yml``: n_envs 2, n_steps 1024, batch 256, 10 epochs, LibraryBox; one torch thread;
 TensorBoard logs, no evaluation) on the native vector env, on ``SubprocVecEnv`` and on the
-vector env with 16 sub-envs (n_steps 128: the same 2048 throws per rollout), the vector env
-also on one thread, each with the fraction of ``learn()`` spent collecting rollouts; and
-the set-up time of ``scripts/train_rl.py --interior-knots 16`` (its start to ``learn()``,
-from its run record).
+vector env with 16 and 64 sub-envs (n_steps 128 and 32: the same 2048 throws per rollout),
+the vector env also on one thread, each with the fraction of ``learn()`` spent collecting
+rollouts; and the set-up time of ``scripts/train_rl.py --interior-knots 16`` (its start to
+``learn()``, from its run record).
 
 The load average is printed before and after: on a machine shared with other work the
 figures are slower than the machine's own.
@@ -332,9 +332,9 @@ def train_benchmark(throws: int = 8192, repeats: int = 1) -> dict:
     """PPO ``learn()`` throws/s on the 16-knot action (packaged ``ppo.yml``, LibraryBox,
     one torch thread) on the native vector env (on every core, and on one thread) and on
     ``SubprocVecEnv``, with the YAML's n_envs = 2 (n_steps 1024), and on the vector env with
-    16 sub-envs (n_steps 128: the same 2048 throws per rollout, batches and epochs); the
-    configurations run in turn, ``repeats`` rounds, fastest kept. Also the set-up time of
-    ``scripts/train_rl.py``."""
+    16 and 64 sub-envs (n_steps 128 and 32: the same 2048 throws per rollout, batches and
+    epochs); the configurations run in turn, ``repeats`` rounds, fastest kept. Also the
+    set-up time of ``scripts/train_rl.py``."""
     import tempfile
 
     from baselines.rl.config import coarse_knots, resolve_config
@@ -346,6 +346,7 @@ def train_benchmark(throws: int = 8192, repeats: int = 1) -> dict:
         "subproc_2": (2, "subproc", None),
         "vector_16": (16, "vector", None),
         "vector_16_one_thread": (16, "vector", 1),
+        "vector_64": (64, "vector", None),
     }
     results: dict[str, float] = {"load_average_before": os.getloadavg()[0], "throws": throws}
     best: dict[str, dict[str, float]] = {}
@@ -404,7 +405,7 @@ def benchmark(args: argparse.Namespace) -> int:
             continue
         print(f"[{section}]")
         for name, value in figures.items():
-            print(f"  {name:44s} {value:12.4g}")
+            print(f"  {name:48s} {value:12.4g}")
     path = write_json(args.out / "benchmark.json", report)
     print(f"wrote {path}")
     return 0
