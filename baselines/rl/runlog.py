@@ -13,8 +13,10 @@ whenever the run saves something. Besides the agent record's fields it holds
 - ``weights``: the same for the safe weights of the best and the final model;
 - ``segments``: one entry per part of the run (the first, then one per resume): the
   throws it started from and reached, its wall time (s; updated at every record write, so
-  a killed part counts up to its last checkpoint), its Monitor folder and the checkpoint
-  it resumed from. ``wall_time_s_total`` is their sum.
+  a killed part counts up to its last checkpoint), its set-up time ``setup_s`` (s from the
+  part's start to learning), its Monitor folder and the checkpoint it resumed from.
+  ``wall_time_s_total`` is their sum; the run also records its ``vec_env`` and
+  ``env_threads``.
 """
 
 from __future__ import annotations
