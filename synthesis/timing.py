@@ -15,12 +15,16 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 from scipy.interpolate import NdBSpline
+from scipy.sparse.linalg import splu
 from scipy.spatial import cKDTree
 
 from synthesis._validate import finite_array, require_fitted
 from synthesis.goals import GoalDomain, check_goals
 
 SPLINE_DEGREE = 3
+DENSE_LIMIT = 400
+"""Largest basis (functions) solved densely; larger ones (the fine bases of many scattered
+examples) are solved as sparse systems, by a sparse LU factorization."""
 
 
 class TimingModel:
@@ -95,10 +99,16 @@ class TimingModel:
         )
         penalty = _second_difference_penalty(knots)
         targets = np.column_stack([durations, release_phases])
-        gram = (design.T @ design).toarray()
-        scale = np.trace(gram) / gram.shape[0]
-        lhs = gram + self.smoothing * scale * (penalty.T @ penalty).toarray()
-        coef = np.linalg.solve(lhs, design.T @ targets)
+        if design.shape[1] <= DENSE_LIMIT:
+            gram = (design.T @ design).toarray()
+            scale = np.trace(gram) / gram.shape[0]
+            lhs = gram + self.smoothing * scale * (penalty.T @ penalty).toarray()
+            coef = np.linalg.solve(lhs, design.T @ targets)
+        else:
+            gram = sp.csc_array(design.T @ design)
+            scale = gram.diagonal().sum() / gram.shape[0]
+            lhs = sp.csc_array(gram + self.smoothing * scale * (penalty.T @ penalty))
+            coef = splu(lhs).solve(np.asarray(design.T @ targets))
         self.domain = domain
         self._spline = NdBSpline(knots, coef.reshape(*shape, 2), SPLINE_DEGREE, extrapolate=True)
         self.basis_shape = shape
