@@ -100,10 +100,11 @@ def solve_lanes(band, rhs, n, width, ok):  # pragma: no cover - compiled
 
 @njit(cache=True, nogil=True)
 def _kernel_weights(  # pragma: no cover - compiled
-    goal, example_goals, by_first, first_sorted, radii, reach, neighbours, weights
+    goal, example_goals, by_first, first_sorted, radii, reach, query_radius, neighbours, weights
 ):
     """Eqs. 7-9 at one goal: the examples of non-zero tricube weight (``reach``: the largest
-    kernel radius, m); returns their count."""
+    kernel radius, m); returns their count. A positive ``query_radius`` (m) is every
+    example's kernel radius at this goal, in place of ``radii``."""
     lo = np.searchsorted(first_sorted, goal[0] - reach)
     hi = np.searchsorted(first_sorted, goal[0] + reach, side="right")
     count = 0
@@ -113,7 +114,10 @@ def _kernel_weights(  # pragma: no cover - compiled
         for c in range(goal.shape[0]):
             diff = goal[c] - example_goals[i, c]
             squared += diff * diff
-        d = np.sqrt(squared) / radii[i]
+        if query_radius > 0.0:
+            d = np.sqrt(squared) / query_radius
+        else:
+            d = np.sqrt(squared) / radii[i]
         if d < 1.0:
             t = 1.0 - d * d * d
             neighbours[count] = i
@@ -158,6 +162,7 @@ def lwr_batch(  # pragma: no cover - compiled
     by_first,
     first_sorted,
     radii,
+    query_radii,
     grams,
     rhs,
     n,
@@ -175,6 +180,8 @@ def lwr_batch(  # pragma: no cover - compiled
         first_sorted: (K,) that coordinate, sorted (m); only examples within the largest
             kernel radius of a goal along it are visited.
         radii: (K,) the kernel radii a_i (m).
+        query_radii: (Q,) one kernel radius per goal (m) for all examples, used instead of
+            ``radii`` when given; (0,) to use ``radii``.
         grams: (K, N*W) the examples' banded Gram matrices by columns; rhs: (K, N*D).
         n: N, the number of basis functions.
         linear: False for the paper's Eq. 6 (regressors z = [1]), True for locally linear
@@ -184,7 +191,8 @@ def lwr_batch(  # pragma: no cover - compiled
     p = example_local.shape[1] + 1 if linear else 1
     big_n, big_width = n * p, (grams.shape[1] // n) * p
     n_rhs = rhs.shape[1] // n
-    reach = radii.max()
+    per_query = query_radii.shape[0] > 0
+    reach = 0.0 if per_query else radii.max()
     neighbours = np.empty(example_goals.shape[0], np.int64)
     weights = np.empty(example_goals.shape[0])
     z = np.ones(p)  # the regressors [1, q_i - q] of locally linear LWR
@@ -201,13 +209,15 @@ def lwr_batch(  # pragma: no cover - compiled
             one_rhs[:] = 0.0
             count = 0
             if q < stop:
+                query_radius = query_radii[q] if per_query else 0.0
                 count = _kernel_weights(
                     goals[q],
                     example_goals,
                     by_first,
                     first_sorted,
                     radii,
-                    reach,
+                    query_radius if per_query else reach,
+                    query_radius,
                     neighbours,
                     weights,
                 )

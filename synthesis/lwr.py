@@ -31,16 +31,20 @@ from synthesis._banded import (
     solveh_banded_batch,
 )
 from synthesis._gram import StackedDesign
+from synthesis._store import ExampleStore
 from synthesis._validate import finite_array, require_fitted
 from synthesis.bspline import DEGREE, SplineMovement, basis_count, design_matrix, validate_knots
 from synthesis.engine import compiled_kernels
-from synthesis.goals import GoalDomain, check_goals
+from synthesis.examples import SplineExamples
+from synthesis.goals import check_goals
+from synthesis.kernel import RADIUS_RULES, check_radius_rule, kernel_radii, tricube
 from synthesis.knots import library_knots
 from synthesis.library import MovementLibrary
 from synthesis.timing import TimingModel
 
 __all__ = [
     "LOCAL_MODELS",
+    "RADIUS_RULES",
     "LWRSynthesizer",
     "SynthesisBatch",
     "kernel_radii",
@@ -50,34 +54,6 @@ __all__ = [
 
 LOCAL_MODELS = ("constant", "linear")
 _EMPTY_SUPPORT = "no example carries weight at some goal (kernel support is empty)"
-
-
-def tricube(d: np.ndarray) -> np.ndarray:
-    """Tricube kernel (Eq. 9) of distances ``d`` in kernel radii: (1 - |d|^3)^3 for |d| < 1,
-    else 0; same shape as ``d``."""
-    w = np.minimum(np.abs(d), 1.0)
-    cube = w * w
-    cube *= w
-    np.subtract(1.0, cube, out=w)
-    np.multiply(w, w, out=cube)
-    cube *= w
-    return cube
-
-
-def kernel_radii(goals: np.ndarray, scale: float = 2.0) -> np.ndarray:
-    """Eq. 8: a_i = scale * min_{j != i} ||q_i - q_j|| for goals (K, m) (m); (K,) in m.
-
-    Raises:
-        ValueError: for fewer than two goals or two equal goals.
-    """
-    if len(goals) < 2:
-        raise ValueError("LWR needs at least two examples (the kernel radius is their spacing)")
-    dist = cdist(goals, goals)
-    np.fill_diagonal(dist, np.inf)
-    nearest = dist.min(axis=1)
-    if np.any(nearest <= 0):
-        raise ValueError("two examples of the library have the same goal")
-    return scale * nearest
 
 
 @dataclass(frozen=True)
@@ -140,25 +116,35 @@ def release_states(
     return out[0], out[1]
 
 
-class LWRSynthesizer:
+class LWRSynthesizer(ExampleStore):
     """Goal-directed movement synthesis by locally weighted regression.
 
     Args:
         local: ``"constant"`` (the paper's Eq. 6) or ``"linear"`` (locally linear LWR).
         velocities: also fit the examples' velocities (the paper's Table I); otherwise
             positions only (Table II).
-        kernel_scale: the factor in Eq. 8 (the paper's 2).
+        kernel_scale: the factor of the kernel radius (Eq. 8's; the paper's 2).
         knots: a fixed clamped quintic knot vector on [0, 1]; ``None`` selects common
             knots from the library at ``fit`` (Section III-A).
         velocity_weight: weight of the phase-velocity residuals ``dS/ds - T_i v_ij``
             (m per unit phase) against the position residuals (dimensionless).
         timing: the re-timing model; ``None`` uses :class:`TimingModel` with its defaults.
         knot_options: keyword arguments of :func:`synthesis.knots.select_common_knots`.
+        radius_rule: ``"nearest"``, Eq. 8 (each example's radius is ``kernel_scale`` times
+            the distance to its nearest other example: the paper's rule, for grids), or
+            ``"knn"`` for scattered examples (the radius at a goal is ``kernel_scale`` times
+            the distance from the goal to its ``radius_neighbours``-th nearest example:
+            with ``kernel_scale`` > 1 no goal is left without weighted examples; see
+            :mod:`synthesis.kernel`).
+        radius_neighbours: k of the ``"knn"`` rule.
+        spline_rate: a spline example (:class:`synthesis.examples.SplineExamples`, given to
+            :meth:`fit` or :meth:`extend`) weighs like a recording of its movement at this
+            rate (Hz).
 
     Attributes set by :meth:`fit`: ``knots`` (the common knot vector), ``goal_dim`` (the
     goals' dimension m), ``n_dof`` (the trajectories' dimension D), ``goals`` (K, m) (the
-    examples' goals, m), ``radii`` (K,) (the kernel radii a_i of Eq. 8, m) and ``domain``
-    (the goals' :class:`synthesis.goals.GoalDomain`).
+    examples' goals, m), ``radii`` (K,) (the kernel radii a_i of Eq. 8, m; ``None`` for the
+    ``"knn"`` rule) and ``domain`` (the goals' :class:`synthesis.goals.GoalDomain`).
     """
 
     def __init__(
@@ -170,11 +156,20 @@ class LWRSynthesizer:
         velocity_weight: float = 1e-2,
         timing: TimingModel | None = None,
         knot_options: dict | None = None,
+        radius_rule: str = "nearest",
+        radius_neighbours: int = 6,
+        spline_rate: float = 500.0,
     ) -> None:
         if local not in LOCAL_MODELS:
             raise ValueError(f"local must be one of {LOCAL_MODELS}, got {local!r}")
         if not kernel_scale > 0 or not velocity_weight >= 0:
             raise ValueError("kernel_scale must be positive and velocity_weight non-negative")
+        check_radius_rule(radius_rule, radius_neighbours)
+        if not spline_rate > 0:
+            raise ValueError(f"spline_rate must be positive (Hz), got {spline_rate}")
+        self.radius_rule = radius_rule
+        self.radius_neighbours = int(radius_neighbours)
+        self.spline_rate = float(spline_rate)
         self.local = local
         self.velocities = bool(velocities)
         self.kernel_scale = float(kernel_scale)
@@ -186,21 +181,30 @@ class LWRSynthesizer:
         self._fitted = False
 
     # ------------------------------------------------------------------ fit
-    def fit(self, library: MovementLibrary) -> LWRSynthesizer:
+    def fit(self, library: MovementLibrary | SplineExamples) -> LWRSynthesizer:
         """Precompute every example's normal equations on the common knots; return self.
 
+        ``library`` is sampled examples (a :class:`MovementLibrary`, fitted on the knots by
+        least squares) or spline examples (:class:`synthesis.examples.SplineExamples`, taken
+        exactly, on their own knots, which must equal the given ``knots`` if any).
+
         Raises:
-            TypeError: if ``library`` is not a :class:`MovementLibrary`.
-            ValueError: if two examples share a goal or there are fewer than two.
+            TypeError: if ``library`` is neither.
+            ValueError: if two examples share a goal or there are fewer than two, or spline
+                examples are on other knots than the given ones.
         """
         self._fitted = False
+        if isinstance(library, SplineExamples):
+            if self._given_knots is not None and not np.array_equal(
+                library.knots, self._given_knots
+            ):
+                raise ValueError("the spline examples are on other knots than the synthesizer's")
+            self.knots = library.knots
+            band, rhs = self._spline_equations(library)
+            self._install(library.goals, band, rhs, library.durations, library.release_phases)
+            return self
         knots = self.knots = library_knots(library, self._given_knots, self.knot_options)
-        self.goal_dim = library.goal_dim
-        self.n_dof = library.n_dof
-        self.domain = GoalDomain(library.goals)
-        self.example_local = self.domain.to_local(library.goals)  # (K, r)
-        self.radii = kernel_radii(library.goals, self.kernel_scale)
-        self.goals = np.ascontiguousarray(library.goals, dtype=float)
+        self._radii(library.goals)  # refuse a bad library before the normal equations
         counts = [len(p) for p in library.trajectories]
         owner = np.repeat(np.arange(library.n_examples), counts)
         phases = np.concatenate([library.phases(i) for i in range(library.n_examples)])
@@ -219,15 +223,7 @@ class LWRSynthesizer:
             gram += self.velocity_weight * gram_v
             rhs += self.velocity_weight * rhs_v
         band = dense_to_lower_band(gram, DEGREE)  # (K, W, N)
-        self._grams = band.reshape(library.n_examples, -1)
-        self._gram_columns = np.ascontiguousarray(band.transpose(0, 2, 1)).reshape(
-            library.n_examples, -1
-        )  # (K, N*W), the compiled kernels' storage
-        self._rhs = np.ascontiguousarray(rhs.reshape(library.n_examples, -1))
-        self._by_first = np.argsort(self.goals[:, 0], kind="stable")
-        self._first_sorted = np.ascontiguousarray(self.goals[self._by_first, 0])
-        self.timing.fit(library.goals, library.durations, library.release_phases, self.domain)
-        self._fitted = True
+        self._install(library.goals, band, rhs, library.durations, library.release_phases)
         return self
 
     # ------------------------------------------------------------ weights
@@ -244,6 +240,8 @@ class LWRSynthesizer:
         return w[0] if single else w
 
     def _weights(self, q: np.ndarray) -> np.ndarray:
+        if self.radii is None:
+            return tricube(cdist(q, self.goals) / self._query_radii(q)[:, None])
         return tricube(cdist(q, self.goals) / self.radii)
 
     # --------------------------------------------------------- synthesis
@@ -335,6 +333,7 @@ class LWRSynthesizer:
         status = np.zeros(len(q), np.int8)
         goals = np.ascontiguousarray(q, dtype=float)
         local = np.ascontiguousarray(local, dtype=float)
+        query_radii = np.zeros(0) if self.radii is not None else self._query_radii(goals)
 
         def work(start: int, stop: int) -> None:
             kernels.lwr_batch(
@@ -344,7 +343,8 @@ class LWRSynthesizer:
                 self.example_local,
                 self._by_first,
                 self._first_sorted,
-                self.radii,
+                np.zeros(0) if self.radii is None else self.radii,
+                query_radii[start:stop],
                 self._gram_columns,
                 self._rhs,
                 basis_count(self.knots),
