@@ -7,6 +7,7 @@ underscore are the solver's internals.
 
 from synthesis._validate import NotFittedError
 from synthesis.bspline import SplineMovement
+from synthesis.examples import SplineExamples
 from synthesis.knots import fit_examples, select_common_knots
 from synthesis.library import LibraryFormatError, MovementLibrary
 from synthesis.lwr import LWRSynthesizer, SynthesisBatch
@@ -17,6 +18,7 @@ __all__ = [
     "LibraryFormatError",
     "MovementLibrary",
     "NotFittedError",
+    "SplineExamples",
     "SplineMovement",
     "SynthesisBatch",
     "TimingModel",

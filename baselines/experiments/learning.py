@@ -1,0 +1,397 @@
+"""A synthesizer that learns from its own throws, by hindsight relabeling.
+
+Every executed throw is an exact example for the basket it actually reached. In the
+paper's layout a throw whose ball, flying from its *physics* release state, comes down
+through height z at (x', y') reaches the basket (x', z) exactly when y' = 0; the arm
+throws in the plane y = 0, so y' is zero to rounding (below 1e-15 m). The loop:
+
+1. start from the designed examples of a grid (locally linear LWR on the env's knots, the
+   ``"knn"`` kernel radius rule, which leaves no holes on scattered examples);
+2. each round, synthesize ``round_size`` throws at baskets drawn at random over the area
+   (or, with ``active``, where the expected error is largest: :mod:`.learning_active`)
+   and execute them in physics (:func:`throw_env.batch.evaluate_movements`);
+3. relabel every throw (:func:`relabel`) with the crossing at its *aimed basket's height*
+   and add it, as it was executed (its spline coefficients on the env's knots, T and s_r),
+   to the synthesizer (:meth:`synthesis.lwr.LWRSynthesizer.extend`: exact, no resampling,
+   only the new examples' normal equations are computed);
+4. judge the synthesizer on a fixed held-out set of baskets in physics (the learning curve;
+   those throws are measurements and are never learned from).
+
+Why the aimed height only: a throw also passes exactly through every other height of its
+descending branch, but at those goals its movement belongs to another family of throws (a
+steeper or flatter entry than the synthesizer's own throws there); neighbouring examples
+from different families make the local linear model fit a gradient that is not there.
+Measured (``relabel_offsets``): adding the crossings 2 cm or 10 cm above and below the
+aimed height made the held-out error grow instead of shrink (see the design notes).
+
+The run's state (:mod:`.learning_state`) is saved atomically after every round and a rerun
+continues it exactly.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from synthesis.examples import SplineExamples
+from synthesis.kernel import knn_radii
+from synthesis.library import MovementLibrary
+from synthesis.lwr import LWRSynthesizer, SynthesisBatch
+from synthesis.timing import TimingModel
+from throw_env.ballistics import rim_crossing
+from throw_env.task import SUCCESS_RADIUS, get_layout
+
+__all__ = [
+    "PLANE_TOLERANCE",
+    "LearningSettings",
+    "Relabeled",
+    "RoundResult",
+    "ThrowLog",
+    "evaluate",
+    "make_synthesizer",
+    "relabel",
+    "round_baskets",
+    "synthesizer_settings",
+]
+
+PLANE_TOLERANCE = 1e-9
+"""Largest distance (m) of a crossing from the throwing plane for a throw to be an exact
+example of the paper's layout."""
+
+
+@dataclass(frozen=True)
+class Relabeled:
+    """Hindsight goals of Q executed throws.
+
+    Attributes:
+        goals: (Q, 2) the basket each throw reached, in the layout's coordinates (m).
+        valid: (Q,) the throw is an exact example for its goal: a stable simulation whose
+            ball comes down through the goal's rim plane, within :data:`PLANE_TOLERANCE` of
+            the throwing plane (paper's layout).
+        off_plane_m: (Q,) distance of the crossing from the throwing plane (m); 0 on the
+            floor layout.
+    """
+
+    goals: np.ndarray
+    valid: np.ndarray
+    off_plane_m: np.ndarray
+
+
+def relabel(
+    release_position: np.ndarray,
+    release_velocity: np.ndarray,
+    aimed: np.ndarray,
+    unstable: np.ndarray,
+    layout: str = "paper",
+    height_offset: float = 0.0,
+    plane_tolerance: float = PLANE_TOLERANCE,
+) -> Relabeled:
+    """The goals Q throws reached, from their physics release states (Q, 3) (m, m/s).
+
+    Paper's layout: the crossing (x', y', z) of the ball's centre coming down through the
+    height z of the aimed basket (plus ``height_offset``, m) gives the goal (x', z), exact
+    when |y'| <= ``plane_tolerance`` (m); other throws are marked invalid, not moved into
+    the plane. Floor layout: the crossing of the rim plane gives the goal (x', y').
+    :func:`throw_env.task.judge` then scores the throw at its goal exactly |y'| (paper) or
+    0 (floor): the same crossing is computed.
+
+    Args:
+        release_position, release_velocity: (Q, 3) the physics release states.
+        aimed: (Q, 2) the baskets the throws were aimed at (m).
+        unstable: (Q,) whether each simulation diverged.
+        layout: ``"paper"`` or ``"floor"``.
+        height_offset: paper's layout: relabel at the aimed height plus this (m).
+        plane_tolerance: paper's layout: see above (m).
+    """
+    world = get_layout(layout)
+    aimed = np.asarray(aimed, dtype=float)
+    unstable = np.asarray(unstable, dtype=bool)
+    if world.rim_height is None:
+        height = aimed[:, 1] + float(height_offset)
+    else:
+        height = np.full(len(aimed), world.rim_height)
+    crossing = rim_crossing(release_position, release_velocity, height)
+    valid = crossing.reached & ~unstable
+    if world.rim_height is None:
+        goals = np.column_stack([crossing.point[:, 0], height])
+        off_plane = np.abs(crossing.point[:, 1])
+        valid &= off_plane <= plane_tolerance
+    else:
+        goals = crossing.point[:, :2].copy()
+        off_plane = np.zeros(len(aimed))
+    return Relabeled(goals, valid, np.where(unstable, np.inf, off_plane))
+
+
+@dataclass(frozen=True)
+class LearningSettings:
+    """Everything that decides a learning run's throws (SI units).
+
+    Attributes:
+        start_grid: spacing (m) of the designed start examples (1.0: 15, 0.5: 45).
+        seed: seed of the held-out baskets (``PAPER_AREA.sample(default_rng(seed), n)``)
+            and of the learning baskets (``default_rng([seed, 1, round])``).
+        round_size: throws per round; the synthesizer is extended after each round.
+        n_held_out: held-out baskets of the learning curve.
+        active: choose each round's baskets where the expected error is largest
+            (:func:`.learning_active.active_baskets`) instead of at random.
+        n_candidates: active learning: random candidate baskets per round.
+        kernel_scale: the LWR's kernel factor (h(q) = scale * distance to the k-th
+            nearest example).
+        radius_neighbours: k of the ``"knn"`` kernel radius rule.
+        relabel_offsets: heights (m) relative to the aimed basket's at which each throw
+            is relabeled (``(0.0,)``: the aimed height only, the recommended choice).
+    """
+
+    start_grid: float = 1.0
+    seed: int = 0
+    round_size: int = 50
+    n_held_out: int = 500
+    active: bool = False
+    n_candidates: int = 4000
+    kernel_scale: float = 1.1
+    radius_neighbours: int = 6
+    relabel_offsets: tuple[float, ...] = field(default=(0.0,))
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "relabel_offsets", tuple(float(v) for v in self.relabel_offsets))
+        if self.round_size < 1 or self.n_held_out < 1 or self.n_candidates < self.round_size:
+            raise ValueError("round_size, n_held_out >= 1 and n_candidates >= round_size needed")
+        if not self.kernel_scale > 1:
+            raise ValueError("kernel_scale must exceed 1 (else the k-th neighbour has no weight)")
+        if not self.relabel_offsets:
+            raise ValueError("relabel_offsets needs at least one height")
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-serializable form."""
+        out = asdict(self)
+        out["relabel_offsets"] = list(self.relabel_offsets)
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> LearningSettings:
+        """The inverse of :meth:`to_dict`."""
+        return cls(**{**data, "relabel_offsets": tuple(data.get("relabel_offsets", (0.0,)))})
+
+
+def synthesizer_settings(settings: LearningSettings, knots: np.ndarray) -> dict[str, Any]:
+    """The synthesizer's settings as JSON-serializable keyword arguments, knots included
+    (:func:`make_synthesizer` rebuilds it)."""
+    timing = TimingModel()
+    return {
+        "class": "synthesis.lwr.LWRSynthesizer",
+        "local": "linear",
+        "velocities": True,
+        "kernel_scale": settings.kernel_scale,
+        "radius_rule": "knn",
+        "radius_neighbours": settings.radius_neighbours,
+        "velocity_weight": 1e-2,
+        "spline_rate": 500.0,
+        "timing": {
+            "density": timing.density,
+            "smoothing": timing.smoothing,
+            "knot_spacing": timing.knot_spacing,
+        },
+        "knots": [float(k) for k in knots],
+    }
+
+
+def make_synthesizer(settings: dict[str, Any]) -> LWRSynthesizer:
+    """An unfitted :class:`LWRSynthesizer` from :func:`synthesizer_settings`' dictionary.
+
+    Raises:
+        ValueError: if the settings name another class.
+    """
+    kwargs = dict(settings)
+    if kwargs.pop("class", None) != "synthesis.lwr.LWRSynthesizer":
+        raise ValueError("the settings are not those of a synthesis.lwr.LWRSynthesizer")
+    timing = TimingModel(**kwargs.pop("timing"))
+    knots = np.asarray(kwargs.pop("knots"), dtype=float)
+    return LWRSynthesizer(knots=knots, timing=timing, **kwargs)
+
+
+def round_baskets(settings: LearningSettings, round_index: int, area: Any) -> np.ndarray:
+    """The random baskets (round_size, 2) (m) of round ``round_index`` (0-based)."""
+    rng = np.random.default_rng([settings.seed, 1, round_index])
+    return area.sample(rng, settings.round_size)
+
+
+@dataclass
+class ThrowLog:
+    """Every executed learning throw, in order (n throws, H relabel heights, SI units).
+
+    Attributes:
+        round: (n,) round index of each throw.
+        aimed: (n, 2) the basket aimed at (m).
+        error_m: (n,) physics error at the aimed basket (m).
+        reached: (n, H, 2) the basket reached, relabeled at each height of
+            ``relabel_offsets`` (m).
+        valid: (n, H) whether that relabeled goal is an exact example (:class:`Relabeled`).
+        coefficients: (n, N, D) the executed spline (rad), on the env's knots.
+        durations, release_phases: (n,) T (s) and s_r of each throw.
+        kernel_radius_m: (n,) the synthesizer's kernel radius at the aimed basket when the
+            throw was made (m).
+    """
+
+    round: np.ndarray
+    aimed: np.ndarray
+    error_m: np.ndarray
+    reached: np.ndarray
+    valid: np.ndarray
+    coefficients: np.ndarray
+    durations: np.ndarray
+    release_phases: np.ndarray
+    kernel_radius_m: np.ndarray
+
+    @classmethod
+    def empty(cls, n_heights: int, n_basis: int, n_dof: int) -> ThrowLog:
+        """A log of no throws."""
+        return cls(
+            np.zeros(0, np.int64),
+            np.zeros((0, 2)),
+            np.zeros(0),
+            np.zeros((0, n_heights, 2)),
+            np.zeros((0, n_heights), bool),
+            np.zeros((0, n_basis, n_dof)),
+            np.zeros(0),
+            np.zeros(0),
+            np.zeros(0),
+        )
+
+    def __len__(self) -> int:
+        return len(self.round)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The fields by name."""
+        return {name: getattr(self, name) for name in self.__dataclass_fields__}
+
+    def appended(self, other: ThrowLog) -> ThrowLog:
+        """This log followed by ``other``."""
+        mine, theirs = self.arrays(), other.arrays()
+        return ThrowLog(**{k: np.concatenate([mine[k], theirs[k]]) for k in mine})
+
+    def head(self, n: int) -> ThrowLog:
+        """The first ``n`` throws."""
+        return ThrowLog(**{k: v[:n] for k, v in self.arrays().items()})
+
+    def examples(self, knots: np.ndarray, dof_names: tuple[str, ...]) -> SplineExamples:
+        """The valid (throw, height) pairs as spline examples for the baskets reached,
+        throw by throw."""
+        throw, height = np.nonzero(self.valid)
+        return SplineExamples(
+            knots,
+            self.reached[throw, height],
+            self.coefficients[throw],
+            self.durations[throw],
+            self.release_phases[throw],
+            dof_names,
+            {"made_by": "hindsight relabeling of executed throws"},
+        )
+
+
+Executor = Callable[[np.ndarray, SynthesisBatch], Any]
+"""Runs movements at baskets (Q, 2) in physics; returns a
+:class:`throw_env.batch.BatchResult`."""
+
+
+def physics_executor(n_workers: int = 1) -> Executor:
+    """:func:`throw_env.batch.evaluate_movements` with ``n_workers`` processes (1: in this
+    process, the fastest for a round's few dozen throws)."""
+
+    def run(goals: np.ndarray, batch: SynthesisBatch) -> Any:
+        from throw_env.batch import evaluate_movements
+
+        return evaluate_movements(
+            goals,
+            batch.coefficients,
+            batch.durations,
+            batch.release_phases,
+            batch.knots,
+            n_workers=n_workers,
+        )
+
+    return run
+
+
+@dataclass(frozen=True)
+class RoundResult:
+    """A round's new throws and the time it took (s)."""
+
+    throws: ThrowLog
+    synthesis_s: float
+    physics_s: float
+
+
+def throw_round(
+    synthesizer: LWRSynthesizer,
+    baskets: np.ndarray,
+    round_index: int,
+    settings: LearningSettings,
+    execute: Executor,
+) -> RoundResult:
+    """Synthesize and execute throws at ``baskets`` (Q, 2) (m) and relabel each at every
+    height of ``settings.relabel_offsets``."""
+    t0 = time.perf_counter()
+    radius = kernel_radius(synthesizer, baskets)
+    batch = synthesizer.synthesize_batch(baskets)
+    t1 = time.perf_counter()
+    result = execute(baskets, batch)
+    t2 = time.perf_counter()
+    hind = [
+        relabel(
+            result.release_position,
+            result.release_velocity,
+            baskets,
+            result.unstable,
+            height_offset=offset,
+        )
+        for offset in settings.relabel_offsets
+    ]
+    log = ThrowLog(
+        np.full(len(baskets), round_index, np.int64),
+        np.asarray(baskets, dtype=float),
+        np.asarray(result.error_m, dtype=float),
+        np.stack([h.goals for h in hind], axis=1),
+        np.stack([h.valid for h in hind], axis=1),
+        batch.coefficients,
+        batch.durations,
+        batch.release_phases,
+        radius,
+    )
+    return RoundResult(log, t1 - t0, t2 - t1)
+
+
+def kernel_radius(synthesizer: LWRSynthesizer, goals: np.ndarray) -> np.ndarray:
+    """The ``"knn"`` kernel radius (Q,) (m) of a fitted synthesizer at goals (Q, 2) (m)."""
+    tree = cKDTree(synthesizer.goals)
+    return knn_radii(tree, goals, synthesizer.kernel_scale, synthesizer.radius_neighbours)
+
+
+def evaluate(
+    synthesizer: LWRSynthesizer, baskets: np.ndarray, execute: Executor
+) -> dict[str, float]:
+    """The held-out physics errors of ``synthesizer`` at baskets (Q, 2) (m): mean, median
+    and max (cm), success rate (fraction, error < :data:`SUCCESS_RADIUS`)."""
+    result = execute(baskets, synthesizer.synthesize_batch(baskets))
+    e = np.asarray(result.error_m) * 100.0
+    return {
+        "mean_cm": float(e.mean()),
+        "median_cm": float(np.median(e)),
+        "max_cm": float(e.max()),
+        "success_rate": float(np.mean(np.asarray(result.error_m) < SUCCESS_RADIUS)),
+    }
+
+
+def fitted_synthesizer(
+    settings: dict[str, Any], library: MovementLibrary, examples: SplineExamples | None
+) -> LWRSynthesizer:
+    """The synthesizer of ``settings`` fitted on the start ``library`` and extended by the
+    relabeled ``examples`` (if any)."""
+    synthesizer = make_synthesizer(settings).fit(library)
+    if examples is not None and examples.n_examples:
+        synthesizer.extend(examples)
+    return synthesizer

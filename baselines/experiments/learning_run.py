@@ -1,0 +1,246 @@
+"""A resumable learning-from-throws run: its folder, its rounds and its learning curve.
+
+The folder of a run holds (every file written atomically, :mod:`baselines.outputs`):
+
+- ``settings.json``: the run's :class:`~.learning.LearningSettings` and the synthesizer's
+  settings (:func:`~.learning.synthesizer_settings`, the env's knots included);
+- ``start_library.npz``: the designed start examples (:class:`MovementLibrary`);
+- ``throws.npz``: every learning throw executed so far (:class:`~.learning.ThrowLog`);
+- ``examples.npz``: the relabeled examples (:class:`synthesis.examples.SplineExamples`);
+- ``state.json``: how many throws and rounds are done and the learning curve. It is
+  written last in every round, so it is the run's commit: a run killed part-way resumes
+  from the last ``state.json`` and ignores any throws written after it;
+- ``curve.csv`` and ``learning_curve.png``: the curve, rewritten every round.
+
+:func:`load_learned` refits the grown synthesizer from the folder (no pickle anywhere).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from baselines.experiments import learning as lr
+from baselines.experiments.learning_active import active_baskets
+from baselines.outputs import (
+    output_lock,
+    remove_temporaries,
+    write_bytes,
+    write_json,
+    write_text,
+)
+from synthesis.examples import SplineExamples
+from synthesis.library import MovementLibrary
+from synthesis.lwr import LWRSynthesizer
+from throw_env.task import PAPER_AREA
+
+__all__ = ["CURVE_FIELDS", "LearningRunError", "curve_csv", "load_learned", "run_learning"]
+
+CURVE_FIELDS = (
+    "round",
+    "throws",
+    "examples",
+    "mean_cm",
+    "median_cm",
+    "max_cm",
+    "success_rate",
+    "extend_s",
+    "round_s",
+)
+"""Columns of ``curve.csv``: errors on the held-out baskets in cm, times in s."""
+
+
+class LearningRunError(ValueError):
+    """The output folder holds a run with other settings, or a damaged one."""
+
+
+def curve_csv(rows: list[dict[str, Any]]) -> str:
+    """The learning curve as CSV text (:data:`CURVE_FIELDS`)."""
+    buffer = io.StringIO(newline="")
+    writer = csv.DictWriter(buffer, fieldnames=list(CURVE_FIELDS), extrasaction="ignore")
+    writer.writeheader()
+    writer.writerows(rows)
+    return buffer.getvalue()
+
+
+def _save_log(path: Path, log: lr.ThrowLog) -> None:
+    buffer = io.BytesIO()
+    np.savez(buffer, allow_pickle=False, **log.arrays())
+    write_bytes(path, buffer.getvalue())
+
+
+def _load_log(path: Path, n: int) -> lr.ThrowLog:
+    with np.load(path, allow_pickle=False) as data:
+        log = lr.ThrowLog(**{k: data[k] for k in lr.ThrowLog.__dataclass_fields__})
+    if len(log) < n:
+        raise LearningRunError(f"{path} holds {len(log)} throws, state.json counts {n}")
+    return log.head(n)
+
+
+def load_learned(out: str | Path) -> LWRSynthesizer:
+    """The grown synthesizer of the run in ``out``, refitted from its files: the start
+    library, the relabeled examples and the synthesizer's settings."""
+    out = Path(out)
+    settings = json.loads((out / "settings.json").read_text())
+    library = MovementLibrary.load(out / "start_library.npz")
+    examples = SplineExamples.load(out / "examples.npz")
+    return lr.fitted_synthesizer(settings["synthesizer"], library, examples)
+
+
+def _next_baskets(
+    synthesizer: LWRSynthesizer, log: lr.ThrowLog, settings: lr.LearningSettings, index: int
+) -> np.ndarray:
+    if not settings.active:
+        return lr.round_baskets(settings, index, PAPER_AREA)
+    return active_baskets(
+        synthesizer.goals,
+        log.aimed,
+        log.error_m,
+        log.kernel_radius_m,
+        PAPER_AREA,
+        np.random.default_rng([settings.seed, 2, index]),
+        settings.round_size,
+        settings.n_candidates,
+    )
+
+
+def _start(out: Path, settings: lr.LearningSettings) -> dict[str, Any]:
+    """A new run's files; its state (no throws yet)."""
+    from throw_env.demos import make_library
+    from throw_env.knots import DEFAULT_KNOTS
+
+    library = make_library(settings.start_grid, space="joint")
+    library.save(out / "start_library.npz")
+    record = {
+        "learning": settings.to_dict(),
+        "synthesizer": lr.synthesizer_settings(settings, DEFAULT_KNOTS),
+        "held_out": f"PAPER_AREA.sample(np.random.default_rng({settings.seed}), "
+        f"{settings.n_held_out})",
+        "start_examples": f"make_library({settings.start_grid}, space='joint')",
+    }
+    write_json(out / "settings.json", record)
+    return {"throws": 0, "rounds": 0, "curve": [], "wall_s": 0.0}
+
+
+def run_learning(
+    out: str | Path,
+    settings: lr.LearningSettings,
+    throws: int,
+    execute: lr.Executor | None = None,
+    progress: Callable[[dict[str, Any]], None] | None = None,
+) -> dict[str, Any]:
+    """Run (or continue) the learning run in ``out`` until ``throws`` learning throws are
+    done; return its state (the learning curve under ``"curve"``).
+
+    A folder that already holds a run is continued: its throws are kept, and the next
+    rounds are exactly those an uninterrupted run would make. Holds the folder's lock.
+
+    Args:
+        out: the run's folder.
+        settings: the run's settings; they must equal those of a run being continued.
+        throws: total learning throws (held-out evaluations are not counted).
+        execute: physics of movements (default :func:`~.learning.physics_executor`).
+        progress: called with every new curve row.
+
+    Raises:
+        LearningRunError: if ``out`` holds a run with other settings or damaged files.
+    """
+    out = Path(out)
+    execute = execute or lr.physics_executor()
+    with output_lock(out):
+        remove_temporaries(out)
+        if (out / "state.json").exists():
+            state = json.loads((out / "state.json").read_text())
+            record = json.loads((out / "settings.json").read_text())
+            if record["learning"] != settings.to_dict():
+                raise LearningRunError(
+                    f"{out} holds a run with other settings ({record['learning']}); use "
+                    f"another folder or the same settings"
+                )
+        else:
+            state = _start(out, settings)
+            record = json.loads((out / "settings.json").read_text())
+        library = MovementLibrary.load(out / "start_library.npz")
+        synth_settings = record["synthesizer"]
+        knots = np.asarray(synth_settings["knots"])
+        n_heights = len(settings.relabel_offsets)
+        if state["throws"]:
+            log = _load_log(out / "throws.npz", state["throws"])
+        else:
+            log = lr.ThrowLog.empty(n_heights, len(knots) - 6, library.n_dof)
+        synthesizer = lr.fitted_synthesizer(
+            synth_settings, library, log.examples(knots, library.dof_names)
+        )
+        held_out = PAPER_AREA.sample(np.random.default_rng(settings.seed), settings.n_held_out)
+        if not state["curve"]:
+            row = {"round": 0, "throws": 0, "examples": len(synthesizer.goals)}
+            row |= lr.evaluate(synthesizer, held_out, execute)
+            row |= {"extend_s": 0.0, "round_s": 0.0}
+            _commit(out, state, row, log, knots, library, progress, 0.0)
+        while state["throws"] < throws:
+            t0 = time.perf_counter()
+            index = state["rounds"]
+            count = min(settings.round_size, throws - state["throws"])
+            baskets = _next_baskets(synthesizer, log, settings, index)[:count]
+            new = lr.throw_round(synthesizer, baskets, index, settings, execute).throws
+            t1 = time.perf_counter()
+            synthesizer.extend(new.examples(knots, library.dof_names))
+            extend_s = time.perf_counter() - t1
+            log = log.appended(new)
+            state["throws"] += count
+            state["rounds"] += 1
+            row = {"round": state["rounds"], "throws": state["throws"]}
+            row |= {"examples": len(synthesizer.goals)}
+            row |= lr.evaluate(synthesizer, held_out, execute)
+            row |= {"extend_s": extend_s, "round_s": time.perf_counter() - t0}
+            _commit(out, state, row, log, knots, library, progress, row["round_s"])
+        state["area_check"] = area_check(synthesizer, state["throws"])
+        write_json(out / "state.json", state)
+        return state
+
+
+def area_check(synthesizer: LWRSynthesizer, throws: int) -> dict[str, Any]:
+    """Whether every basket of the paper's 2.5 cm test grid (edges included) can be
+    synthesized, after ``throws`` throws."""
+    goals = PAPER_AREA.test_grid()
+    try:
+        synthesizer.synthesize_batch(goals)
+    except ValueError as exc:
+        return {"throws": throws, "n_goals": len(goals), "synthesizable": False, "why": str(exc)}
+    return {"throws": throws, "n_goals": len(goals), "synthesizable": True}
+
+
+def _commit(
+    out: Path,
+    state: dict[str, Any],
+    row: dict[str, Any],
+    log: lr.ThrowLog,
+    knots: np.ndarray,
+    library: MovementLibrary,
+    progress: Callable[[dict[str, Any]], None] | None,
+    seconds: float,
+) -> None:
+    """Write the round's files, ``state.json`` last."""
+    state["curve"].append(row)
+    state["wall_s"] += seconds
+    state.pop("area_check", None)
+    if len(log):
+        _save_log(out / "throws.npz", log)
+        log.examples(knots, library.dof_names).save(out / "examples.npz")
+    write_json(out / "state.json", state)
+    write_text(out / "curve.csv", curve_csv(state["curve"]))
+    try:
+        from baselines.experiments.learning_plot import learning_curve_figure
+
+        learning_curve_figure(state["curve"], out / "learning_curve.png")
+    except ImportError:  # matplotlib (the plots extra) is not installed
+        pass
+    if progress is not None:
+        progress(row)

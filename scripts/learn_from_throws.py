@@ -1,0 +1,122 @@
+"""Learn from throws: a synthesizer whose every executed throw becomes an example.
+
+    python scripts/learn_from_throws.py --start-grid 1.0 --throws 500 --out results/learn_15
+    python scripts/learn_from_throws.py --start-grid 0.5 --throws 1000 --out results/learn_45
+    python scripts/learn_from_throws.py --start-grid 1.0 --throws 500 --active --out ...
+    python scripts/learn_from_throws.py --plot RUN [RUN ...] --out FIGURE_FOLDER
+
+Starts from the designed examples of a grid (1.0 m: 15, 0.5 m: 45) and locally linear LWR
+with the k-nearest-neighbour kernel radius on the env's knots; throws in rounds of
+--round-size at random baskets (or, with --active, where the expected error is largest),
+executes them in MuJoCo (BasketThrow-v0's controller), relabels every throw with the
+basket it reached (at the aimed basket's height) and adds it to the synthesizer. After
+every round the synthesizer is judged in physics on a fixed held-out set of baskets
+(--held-out baskets drawn from --seed; never learned from).
+
+Writes under --out: curve.csv and learning_curve.png (held-out error vs learning throws),
+settings.json (the run's and the synthesizer's settings), start_library.npz,
+examples.npz (the relabeled examples), throws.npz (every learning throw) and state.json.
+Rerunning with the same folder and settings continues the run (a larger --throws adds
+rounds; a killed run loses at most the round it was in). A second run on the same --out
+refuses while the first one runs. Refit the grown synthesizer with
+baselines.experiments.learning_run.load_learned(out). --plot draws the curves of finished
+runs into one figure, <out>/learning_curves.png.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse arguments and run (or continue) the learning run; return the exit code."""
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument("--start-grid", type=float, choices=(1.0, 0.5), default=1.0)
+    p.add_argument("--throws", type=int, default=None, help="total learning throws")
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--active", action="store_true", help="baskets of largest expected error")
+    p.add_argument("--round-size", type=int, default=50)
+    p.add_argument("--held-out", type=int, default=500, help="held-out baskets")
+    p.add_argument("--kernel-scale", type=float, default=None)
+    p.add_argument("--neighbours", type=int, default=None, help="k of the kernel radius")
+    p.add_argument(
+        "--relabel-offsets",
+        type=float,
+        nargs="+",
+        default=None,
+        help="relabel each throw at these heights relative to the aimed basket's (m); "
+        "default 0 (the aimed height only)",
+    )
+    p.add_argument("--workers", type=int, default=1, help="physics processes (1: in-process)")
+    p.add_argument(
+        "--plot", type=Path, nargs="+", default=None, help="draw these finished runs' curves"
+    )
+    p.add_argument(
+        "--targets", type=float, nargs="*", default=(), help="--plot: reference lines (cm)"
+    )
+    args = p.parse_args(argv)
+    if args.plot:
+        from baselines.experiments.learning_plot import runs_figure
+
+        print(f"wrote {runs_figure(args.plot, args.out / 'learning_curves.png', args.targets)}")
+        return 0
+    if args.throws is None or args.throws < 0:
+        p.error("--throws N (N >= 0) is needed unless --plot is given")
+
+    from baselines.outputs import run_locked
+
+    return run_locked(args.out, lambda: learn(args))
+
+
+def learn(args: argparse.Namespace) -> int:
+    """Run the learning of the parsed ``args``; return the exit code."""
+    from baselines.experiments.learning import LearningSettings, physics_executor
+    from baselines.experiments.learning_run import LearningRunError, run_learning
+
+    defaults = LearningSettings()
+    settings = LearningSettings(
+        start_grid=args.start_grid,
+        seed=args.seed,
+        round_size=args.round_size,
+        n_held_out=args.held_out,
+        active=args.active,
+        kernel_scale=args.kernel_scale or defaults.kernel_scale,
+        radius_neighbours=args.neighbours or defaults.radius_neighbours,
+        relabel_offsets=tuple(args.relabel_offsets or defaults.relabel_offsets),
+    )
+
+    def show(row: dict) -> None:
+        print(
+            f"{row['throws']:6d} throws, {row['examples']:5d} examples: held-out mean "
+            f"{row['mean_cm']:.3f} cm, max {row['max_cm']:.2f} cm ({row['round_s']:.1f} s)",
+            flush=True,
+        )
+
+    try:
+        state = run_learning(
+            args.out, settings, args.throws, physics_executor(args.workers), progress=show
+        )
+    except LearningRunError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    last = state["curve"][-1]
+    check = state["area_check"]
+    print(
+        f"after {last['throws']} throws: {last['examples']} examples, held-out mean "
+        f"{last['mean_cm']:.3f} cm, max {last['max_cm']:.2f} cm; whole test grid "
+        f"({check['n_goals']} baskets) synthesizable: {check['synthesizable']}; "
+        f"{state['wall_s']:.0f} s in all"
+    )
+    print(f"wrote {args.out}/curve.csv, learning_curve.png, settings.json, examples.npz")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
