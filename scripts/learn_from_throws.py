@@ -20,7 +20,7 @@ Rerunning with the same folder and settings continues the run (a larger --throws
 rounds; a killed run loses at most the round it was in). A second run on the same --out
 refuses while the first one runs. Refit the grown synthesizer with
 baselines.experiments.learning_run.load_learned(out). --plot draws the curves of finished
-runs into one figure, <out>/learning_curves.png.
+runs into one figure, <out>/learning_curves.png, and their table, <out>/learning.md.
 """
 
 from __future__ import annotations
@@ -61,11 +61,20 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--targets", type=float, nargs="*", default=(), help="--plot: reference lines (cm)"
     )
+    p.add_argument("--table-only", action="store_true", help="--plot: the table, no figure")
     args = p.parse_args(argv)
     if args.plot:
         from baselines.experiments.learning_plot import runs_figure
+        from baselines.experiments.learning_run import runs_markdown
+        from baselines.outputs import write_text
 
-        print(f"wrote {runs_figure(args.plot, args.out / 'learning_curves.png', args.targets)}")
+        table = runs_markdown(args.plot, tuple(args.targets))
+        write_text(args.out / "learning.md", table)
+        print(table)
+        print(f"wrote {args.out / 'learning.md'}")
+        if not args.table_only:
+            figure = runs_figure(args.plot, args.out / "learning_curves.png", args.targets)
+            print(f"wrote {figure}")
         return 0
     if args.throws is None or args.throws < 0:
         p.error("--throws N (N >= 0) is needed unless --plot is given")

@@ -3,7 +3,7 @@
 Every executed throw is an exact example for the basket it actually reached. In the
 paper's layout a throw whose ball, flying from its *physics* release state, comes down
 through height z at (x', y') reaches the basket (x', z) exactly when y' = 0; the arm
-throws in the plane y = 0, so y' is zero to rounding (below 1e-15 m). The loop:
+throws in the plane y = 0, so y' is zero to rounding (below 1e-16 m). The loop:
 
 1. start from the designed examples of a grid (locally linear LWR on the env's knots, the
    ``"knn"`` kernel radius rule, which leaves no holes on scattered examples);
@@ -24,7 +24,7 @@ from different families make the local linear model fit a gradient that is not t
 Measured (``relabel_offsets``): adding the crossings 2 cm or 10 cm above and below the
 aimed height made the held-out error grow instead of shrink (see the design notes).
 
-The run's state (:mod:`.learning_state`) is saved atomically after every round and a rerun
+A run's folder (:mod:`.learning_run`) is saved atomically after every round, and a rerun
 continues it exactly.
 """
 
@@ -44,7 +44,7 @@ from synthesis.library import MovementLibrary
 from synthesis.lwr import LWRSynthesizer, SynthesisBatch
 from synthesis.timing import TimingModel
 from throw_env.ballistics import rim_crossing
-from throw_env.task import SUCCESS_RADIUS, get_layout
+from throw_env.task import SUCCESS_RADIUS, Area, get_layout
 
 __all__ = [
     "PLANE_TOLERANCE",
@@ -53,10 +53,14 @@ __all__ = [
     "RoundResult",
     "ThrowLog",
     "evaluate",
+    "fitted_synthesizer",
+    "kernel_radius",
     "make_synthesizer",
+    "physics_executor",
     "relabel",
     "round_baskets",
     "synthesizer_settings",
+    "throw_round",
 ]
 
 PLANE_TOLERANCE = 1e-9
@@ -214,7 +218,7 @@ def make_synthesizer(settings: dict[str, Any]) -> LWRSynthesizer:
     return LWRSynthesizer(knots=knots, timing=timing, **kwargs)
 
 
-def round_baskets(settings: LearningSettings, round_index: int, area: Any) -> np.ndarray:
+def round_baskets(settings: LearningSettings, round_index: int, area: Area) -> np.ndarray:
     """The random baskets (round_size, 2) (m) of round ``round_index`` (0-based)."""
     rng = np.random.default_rng([settings.seed, 1, round_index])
     return area.sample(rng, settings.round_size)

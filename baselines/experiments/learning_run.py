@@ -41,7 +41,14 @@ from synthesis.library import MovementLibrary
 from synthesis.lwr import LWRSynthesizer
 from throw_env.task import PAPER_AREA
 
-__all__ = ["CURVE_FIELDS", "LearningRunError", "curve_csv", "load_learned", "run_learning"]
+__all__ = [
+    "CURVE_FIELDS",
+    "LearningRunError",
+    "curve_csv",
+    "load_learned",
+    "run_learning",
+    "runs_markdown",
+]
 
 CURVE_FIELDS = (
     "round",
@@ -244,3 +251,44 @@ def _commit(
         pass
     if progress is not None:
         progress(row)
+
+
+def runs_markdown(runs: list[Path], targets_cm: tuple[float, ...] = ()) -> str:
+    """A markdown table of finished runs (their folders): the start, the last curve row
+    (held-out physics errors, cm), the learning throws after which the mean first reached
+    each of ``targets_cm`` (cm), and whether the whole test grid was synthesizable."""
+    from baselines.experiments.reports import markdown
+
+    header = ["start", "baskets", "seed", "throws", "start mean / max (cm)"]
+    header += ["mean / median / max (cm)", "success"]
+    header += [f"throws to <= {t:g} cm" for t in targets_cm]
+    header += ["test grid synthesizable", "rounds' wall time (s)"]
+    rows = []
+    for run in runs:
+        state = json.loads((Path(run) / "state.json").read_text())
+        settings = json.loads((Path(run) / "settings.json").read_text())["learning"]
+        first, last = state["curve"][0], state["curve"][-1]
+        offsets = settings.get("relabel_offsets", [0.0])
+        choice = "active" if settings["active"] else "random"
+        if offsets != [0.0]:
+            choice += f", relabeled at {', '.join(f'{o:+g}' for o in offsets)} m"
+        reach = [
+            next((str(r["throws"]) for r in state["curve"] if r["mean_cm"] <= t), "not reached")
+            for t in targets_cm
+        ]
+        check = state.get("area_check", {})
+        rows.append(
+            [
+                f"{first['examples']} examples",
+                choice,
+                str(settings["seed"]),
+                str(last["throws"]),
+                f"{first['mean_cm']:.2f} / {first['max_cm']:.2f}",
+                f"{last['mean_cm']:.3f} / {last['median_cm']:.3f} / {last['max_cm']:.2f}",
+                f"{100 * last['success_rate']:.1f} %",
+                *reach,
+                {True: "yes", False: "NO"}.get(check.get("synthesizable"), "?"),
+                f"{state['wall_s']:.0f}",
+            ]
+        )
+    return markdown(header, rows, "lllrllr" + "r" * len(targets_cm) + "lr")
