@@ -54,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
         help="relabel each throw at these heights relative to the aimed basket's (m); "
         "default 0 (the aimed height only)",
     )
-    p.add_argument("--workers", type=int, default=1, help="physics processes (1: in-process)")
+    p.add_argument("--workers", type=int, default=2, help="physics threads")
     p.add_argument(
         "--plot", type=Path, nargs="+", default=None, help="draw these finished runs' curves"
     )

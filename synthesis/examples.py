@@ -13,25 +13,35 @@ resampled, so nothing is approximated.
 
 from __future__ import annotations
 
-import io
 import json
 import math
 import os
 import tempfile
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from synthesis._gram import StackedDesign
+from synthesis._npz import ArchiveError, Member, read_arrays
 from synthesis._validate import finite_array
 from synthesis.bspline import basis_count, validate_knots
-from synthesis.library import LibraryFormatError
+from synthesis.library import MAX_LIBRARY_BYTES, LibraryFormatError, _read_file
 
 __all__ = ["EXAMPLES_SCHEMA_VERSION", "SplineExamples", "spline_normal_equations"]
 
 EXAMPLES_SCHEMA_VERSION = 1
+_FIELDS = {
+    "schema_version": Member("iu", 0),
+    "knots": Member("f", 1),
+    "goals": Member("f", 2),
+    "coefficients": Member("f", 3),
+    "durations": Member("f", 1),
+    "release_phases": Member("f", 1),
+    "dof_names": Member("U", 1),
+    "meta_json": Member("U", 0),
+}
+"""The members of an examples file: dtype kinds and dimensions (all required)."""
 
 
 @dataclass(frozen=True)
@@ -144,28 +154,31 @@ class SplineExamples:
         return path
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> SplineExamples:
-        """Read examples written by :meth:`save`.
+    def load(cls, path: str | os.PathLike, max_bytes: int = MAX_LIBRARY_BYTES) -> SplineExamples:
+        """Read examples written by :meth:`save`, whatever the file holds: read as untrusted
+        bytes like :meth:`synthesis.library.MovementLibrary.load` (sizes, dtypes and shapes
+        checked before anything is allocated; no pickle).
 
         Raises:
-            LibraryFormatError: naming the file and the field, if the file is missing,
-                truncated, of another schema version, or holds invalid data.
+            LibraryFormatError: (a ValueError) naming the file and the problem, for a file
+                that is missing, larger than ``max_bytes``, not an ``.npz`` archive of these
+                fields, of another schema version, or holding invalid data.
         """
         path = Path(path)
         try:
-            with np.load(io.BytesIO(path.read_bytes()), allow_pickle=False) as data:
-                fields = {key: data[key] for key in data.files}
-        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-            raise LibraryFormatError(f"{path}: not a readable examples file ({exc})") from None
-        for key in ("schema_version", "knots", "goals", "coefficients", "durations"):
-            if key not in fields:
-                raise LibraryFormatError(f"{path}: field {key!r} is missing")
-        if int(fields["schema_version"]) != EXAMPLES_SCHEMA_VERSION:
-            raise LibraryFormatError(
-                f"{path}: field 'schema_version' is {int(fields['schema_version'])}, this "
-                f"version reads {EXAMPLES_SCHEMA_VERSION}"
-            )
-        try:
+            fields = read_arrays(_read_file(path, max_bytes), _FIELDS, max_bytes)
+            missing = [key for key in _FIELDS if key not in fields]
+            if missing:
+                raise LibraryFormatError(f"field {missing[0]!r} is missing")
+            version = int(fields["schema_version"])
+            if version != EXAMPLES_SCHEMA_VERSION:
+                raise LibraryFormatError(
+                    f"field 'schema_version' is {version}, this version reads "
+                    f"{EXAMPLES_SCHEMA_VERSION}"
+                )
+            meta = json.loads(str(fields["meta_json"]))
+            if not isinstance(meta, dict):
+                raise LibraryFormatError("field 'meta_json' is not a JSON object")
             return cls(
                 knots=fields["knots"],
                 goals=fields["goals"],
@@ -173,10 +186,18 @@ class SplineExamples:
                 durations=fields["durations"],
                 release_phases=fields["release_phases"],
                 dof_names=tuple(str(name) for name in fields["dof_names"]),
-                meta=json.loads(str(fields["meta_json"])),
+                meta=meta,
             )
-        except (KeyError, ValueError, TypeError) as exc:
-            raise LibraryFormatError(f"{path}: invalid data: {exc}") from None
+        except (ArchiveError, LibraryFormatError) as exc:
+            raise LibraryFormatError(f"{path}: {exc}") from None
+        except OSError as exc:
+            raise LibraryFormatError(f"{path}: not a readable examples file ({exc})") from None
+        except MemoryError:
+            raise
+        except Exception as exc:  # anything the bytes provoke is a malformed file
+            raise LibraryFormatError(
+                f"{path}: invalid examples file ({type(exc).__name__}: {exc})"
+            ) from None
 
 
 def sample_count(duration: float, rate: float) -> int:

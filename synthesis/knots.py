@@ -6,7 +6,10 @@ phase s_ij of the largest error over all samples of all examples becomes a new
 interior knot, unless it is closer than ``min_gap`` to an existing knot, in
 which case the largest error among the admissible phases is taken. The loop
 stops when the largest error is below ``tol`` or ``max_knots`` interior knots
-are placed.
+are placed. Every knot vector tried is checked first (a fast pivot test), the one
+returned thoroughly (an eigenvalue test): if some example's samples do not determine its
+fit on it (the examples are sampled too coarsely for the knots), the selection stops with
+a ``ValueError`` naming the example (:mod:`synthesis.checks`).
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ from scipy.interpolate import BSpline
 
 from synthesis._gram import StackedDesign
 from synthesis.bspline import DEGREE, basis_count, clamped_knots, validate_knots
+from synthesis.checks import check_examples, coarse_sampling_error, undetermined_fit
 from synthesis.library import MovementLibrary
 
 END_ORDERS = (0, 1, 2)
@@ -47,6 +51,7 @@ class _StackedSamples:
     """All samples of some examples, stacked, with the per-example end conditions."""
 
     def __init__(self, library: MovementLibrary, examples: np.ndarray) -> None:
+        self.library, self.examples = library, examples
         self.n_examples = len(examples)
         self.counts = np.array([len(library.trajectories[i]) for i in examples])
         self.owner = np.repeat(np.arange(self.n_examples), self.counts)
@@ -71,14 +76,45 @@ class _StackedSamples:
         self.segments = self.segments.kept_after_insertion(interval).merged(fresh)
         self.knots = knots
 
-    def fit(self) -> ExampleFits:
-        """Fit every example on the current knots with pinned end conditions."""
+    def check(self, gram: np.ndarray | None = None, thorough: bool = True) -> None:
+        """Refuse the current knots if some example's samples do not determine its fit.
+
+        Args:
+            gram: the (K, N, N) Gram matrices of the current knots, if already assembled.
+            thorough: the eigenvalue test, not only the fast pivot test (see
+                :func:`synthesis.checks.undetermined_fit`).
+
+        Raises:
+            ValueError: naming the first such example (see :mod:`synthesis.checks`).
+        """
+        n_basis = basis_count(self.knots)
+        n_end = len(END_ORDERS)
+        if gram is None:
+            gram, _ = self.segments.assemble(self.n_examples, n_basis)
+        inner = np.arange(n_end, n_basis - n_end)
+        found = undetermined_fit(gram[:, inner][:, :, inner], thorough)
+        if found is not None:
+            example, column = found
+            example = int(self.examples[example])
+            raise coarse_sampling_error(self.library, example, self.knots, n_end + column)
+
+    def fit(self, thorough: bool = True) -> ExampleFits:
+        """Fit every example on the current knots with pinned end conditions.
+
+        Args:
+            thorough: check the fits with the eigenvalue test, not only the pivot test.
+
+        Raises:
+            ValueError: if the knots have too few basis functions for the end conditions,
+                or some example's samples do not determine its fit on them.
+        """
         knots = self.knots
         n_basis = basis_count(knots)
         n_end = len(END_ORDERS)
         if n_basis < 2 * n_end:
             raise ValueError("the knot vector has too few basis functions for the end constraints")
         gram, rhs = self.segments.assemble(self.n_examples, n_basis)
+        self.check(gram, thorough)
         # End coefficients follow from the end conditions alone (a clamped quintic's value and
         # first two derivatives at an end involve only the three outermost coefficients).
         ends = np.r_[np.arange(n_end), np.arange(n_basis - n_end, n_basis)]
@@ -104,6 +140,11 @@ class _StackedSamples:
         )
 
 
+def _require_library(library: object) -> None:
+    if not isinstance(library, MovementLibrary):
+        raise TypeError(f"expected a MovementLibrary, got {type(library).__name__}")
+
+
 def _end_conditions(library: MovementLibrary, i: int) -> np.ndarray:
     """(6, D) position, d/ds and d2/ds2 of example ``i`` at s = 0, then at s = 1."""
     t, p = library.times[i], library.trajectories[i]
@@ -125,7 +166,13 @@ def _end_derivative(t: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def fit_examples(library: MovementLibrary, knots: np.ndarray) -> ExampleFits:
-    """Fit every example of ``library`` on ``knots`` with pinned end conditions."""
+    """Fit every example of ``library`` on ``knots`` with pinned end conditions.
+
+    Raises:
+        TypeError: if ``library`` is not a :class:`MovementLibrary`.
+        ValueError: for invalid knots, or examples sampled too coarsely for them.
+    """
+    _require_library(library)
     samples = _StackedSamples(library, np.arange(library.n_examples))
     samples.set_knots(validate_knots(knots))
     return samples.fit()
@@ -149,16 +196,23 @@ def select_common_knots(
 
     Returns:
         The clamped quintic knot vector on [0, 1].
+
+    Raises:
+        TypeError: if ``library`` is not a :class:`MovementLibrary`.
+        ValueError: for invalid options, or when the knots that ``tol`` needs outgrow the
+            examples' samples (some example's fit is no longer determined by them).
     """
+    _require_library(library)
     if not tol > 0 or not min_gap > 0 or max_knots < 0:
         raise ValueError("tol and min_gap must be positive and max_knots non-negative")
     samples = _StackedSamples(library, np.arange(library.n_examples))
     samples.set_knots(clamped_knots())
     n_interior = 0
     while True:
-        fits = samples.fit()
+        fits = samples.fit(thorough=False)
         knots = fits.knots
         if fits.max_errors.max() <= tol or n_interior >= max_knots:
+            samples.check()
             return knots
         existing = np.unique(knots)
         right = np.clip(np.searchsorted(existing, samples.phases), 1, len(existing) - 1)
@@ -167,23 +221,54 @@ def select_common_knots(
         errors[gap < min_gap] = -1.0
         best = int(np.argmax(errors))
         if errors[best] <= tol:
+            samples.check()
             return knots  # the remaining large errors sit too close to existing knots
         samples.insert_knot(float(samples.phases[best]))
         n_interior += 1
 
 
-def library_knots(
-    library: MovementLibrary, knots: np.ndarray | None, knot_options: dict
-) -> np.ndarray:
-    """The knots a synthesizer fits ``library`` on: ``knots`` if given (already validated),
-    else the library's common knots from :func:`select_common_knots` with ``knot_options``.
+def check_sampling(library: MovementLibrary, knots: np.ndarray) -> None:
+    """Refuse ``knots`` if some example's samples do not determine its fit on them.
 
     Raises:
         TypeError: if ``library`` is not a :class:`MovementLibrary`.
+        ValueError: for invalid knots, or naming the first example sampled too coarsely
+            for them (its samples, sample rate and the knot interval left without samples).
     """
-    if not isinstance(library, MovementLibrary):
-        raise TypeError(f"fit expects a MovementLibrary, got {type(library).__name__}")
-    return select_common_knots(library, **knot_options) if knots is None else knots
+    _require_library(library)
+    samples = _StackedSamples(library, np.arange(library.n_examples))
+    samples.set_knots(validate_knots(knots))
+    samples.check()
 
 
-__all__ = ["ExampleFits", "fit_examples", "library_knots", "select_common_knots"]
+def library_knots(
+    library: MovementLibrary, knots: np.ndarray | None, knot_options: dict
+) -> np.ndarray:
+    """The knots a synthesizer fits ``library`` on, after checking the library is fit for
+    synthesis: the one gate of every synthesizer's ``fit``.
+
+    Args:
+        library: the examples (checked by :func:`synthesis.checks.check_examples`).
+        knots: a fixed knot vector (already validated; checked by :func:`check_sampling`),
+            or None for the library's common knots (:func:`select_common_knots`).
+        knot_options: keyword arguments of :func:`select_common_knots`.
+
+    Raises:
+        TypeError: if ``library`` is not a :class:`MovementLibrary`.
+        ValueError: for fewer than two examples, duplicated goals, or examples sampled
+            too coarsely for the knots.
+    """
+    check_examples(library)
+    if knots is None:
+        return select_common_knots(library, **knot_options)
+    check_sampling(library, knots)
+    return knots
+
+
+__all__ = [
+    "ExampleFits",
+    "check_sampling",
+    "fit_examples",
+    "library_knots",
+    "select_common_knots",
+]

@@ -190,8 +190,9 @@ class LWRSynthesizer(ExampleStore):
 
         Raises:
             TypeError: if ``library`` is neither.
-            ValueError: if two examples share a goal or there are fewer than two, or spline
-                examples are on other knots than the given ones.
+            ValueError: for a degenerate set of examples (fewer than two, two with the same
+                goal, or sampled too coarsely for the knots: see :mod:`synthesis.checks`), or
+                spline examples on other knots than the given ones.
         """
         self._fitted = False
         if isinstance(library, SplineExamples):

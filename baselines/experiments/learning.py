@@ -302,9 +302,8 @@ Executor = Callable[[np.ndarray, SynthesisBatch], Any]
 :class:`throw_env.batch.BatchResult`."""
 
 
-def physics_executor(n_workers: int = 1) -> Executor:
-    """:func:`throw_env.batch.evaluate_movements` with ``n_workers`` processes (1: in this
-    process, the fastest for a round's few dozen throws)."""
+def physics_executor(n_workers: int = 2) -> Executor:
+    """:func:`throw_env.batch.evaluate_movements` on ``n_workers`` threads."""
 
     def run(goals: np.ndarray, batch: SynthesisBatch) -> Any:
         from throw_env.batch import evaluate_movements

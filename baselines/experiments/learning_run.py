@@ -84,8 +84,11 @@ def _save_log(path: Path, log: lr.ThrowLog) -> None:
 
 
 def _load_log(path: Path, n: int) -> lr.ThrowLog:
-    with np.load(path, allow_pickle=False) as data:
-        log = lr.ThrowLog(**{k: data[k] for k in lr.ThrowLog.__dataclass_fields__})
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            log = lr.ThrowLog(**{k: data[k] for k in lr.ThrowLog.__dataclass_fields__})
+    except (OSError, ValueError, KeyError) as exc:
+        raise LearningRunError(f"{path}: not a readable log of throws ({exc})") from None
     if len(log) < n:
         raise LearningRunError(f"{path} holds {len(log)} throws, state.json counts {n}")
     return log.head(n)
