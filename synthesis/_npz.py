@@ -13,10 +13,13 @@ from __future__ import annotations
 
 import io
 import math
+import os
 import struct
+import tempfile
 import zipfile
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -157,3 +160,19 @@ def read_arrays(raw: bytes, members: Mapping[str, Member], max_bytes: int) -> di
             key = info.filename[:-4]
             arrays[key] = _read_member(archive, info, key, members[key])
         return arrays
+
+
+def write_arrays(path: Path, arrays: Mapping[str, np.ndarray]) -> Path:
+    """Write ``arrays`` as an uncompressed ``.npz`` at ``path`` atomically (a temporary file
+    in the same folder, then a rename), without pickles; return ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            np.savez(handle, allow_pickle=False, **arrays)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path

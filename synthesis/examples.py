@@ -16,14 +16,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from synthesis._gram import StackedDesign
-from synthesis._npz import ArchiveError, Member, read_arrays
+from synthesis._npz import ArchiveError, Member, read_arrays, write_arrays
 from synthesis._validate import finite_array
 from synthesis.bspline import basis_count, validate_knots
 from synthesis.library import MAX_LIBRARY_BYTES, LibraryFormatError, _read_file
@@ -141,17 +140,7 @@ class SplineExamples:
             "dof_names": np.array(self.dof_names, dtype=str),
             "meta_json": np.array(json.dumps(self.meta)),
         }
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as handle:
-                np.savez(handle, allow_pickle=False, **arrays)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        return path
+        return write_arrays(Path(path), arrays)
 
     @classmethod
     def load(cls, path: str | os.PathLike, max_bytes: int = MAX_LIBRARY_BYTES) -> SplineExamples:

@@ -11,14 +11,13 @@ from __future__ import annotations
 import json
 import os
 import stat
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from synthesis._npz import ArchiveError, Member, read_arrays
+from synthesis._npz import ArchiveError, Member, read_arrays, write_arrays
 from synthesis._validate import finite_array
 
 SCHEMA_VERSION = 1
@@ -203,16 +202,7 @@ class MovementLibrary:
         }
         if self.velocities is not None:
             arrays["velocities"] = np.concatenate(self.velocities)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as handle:
-                np.savez(handle, allow_pickle=False, **arrays)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        return path
+        return write_arrays(Path(path), arrays)
 
     @classmethod
     def load(cls, path: str | os.PathLike, max_bytes: int = MAX_LIBRARY_BYTES) -> MovementLibrary:

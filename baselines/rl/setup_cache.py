@@ -32,7 +32,7 @@ import numpy as np
 import synthesis
 import throw_env.codec
 from baselines.outputs import atomic_path
-from throw_env.demos.cache import CACHE_ENV, CACHE_OFF, cache_dir, cache_key
+from throw_env.demos.cache import CACHE_ENV, CACHE_OFF, cache_dir, cache_key, remove_stale
 
 __all__ = ["cached_arrays", "derivation_fingerprint", "setup_cache_path"]
 
@@ -100,16 +100,6 @@ def _read(path: Path, key_text: str) -> dict[str, np.ndarray] | None:
         return None
 
 
-def _remove_stale(path: Path) -> None:
-    prefix = path.name.rsplit("-", 1)[0] + "-"
-    for other in path.parent.glob(f"{prefix}*.npz"):
-        if other != path:
-            try:
-                other.unlink(missing_ok=True)
-            except OSError:
-                pass  # another process's, or not ours to remove: harmless
-
-
 def cached_arrays(
     function: str, arguments: Mapping, compute: Callable[[], dict[str, np.ndarray]]
 ) -> dict[str, np.ndarray]:
@@ -140,5 +130,5 @@ def cached_arrays(
             stacklevel=2,
         )
     else:
-        _remove_stale(path)
+        remove_stale(path)
     return arrays

@@ -143,7 +143,7 @@ def cache_path(function: str, arguments: Mapping, directory: Path | None = None)
     return directory / f"{function}-{_digest(key['arguments'])}-{_digest(rest)}.npz"
 
 
-def _remove_stale(path: Path) -> None:
+def remove_stale(path: Path) -> None:
     """Remove the cache files of the same function and arguments as ``path`` but another
     design, code or package version."""
     prefix = path.name.rsplit("-", 1)[0] + "-"
@@ -187,5 +187,5 @@ def cached_library(
             stacklevel=3,
         )
     else:
-        _remove_stale(path)
+        remove_stale(path)
     return library
