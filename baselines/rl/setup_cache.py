@@ -32,7 +32,14 @@ import numpy as np
 import synthesis
 import throw_env.codec
 from baselines.outputs import atomic_path
-from throw_env.demos.cache import CACHE_ENV, CACHE_OFF, cache_dir, cache_key, remove_stale
+from throw_env.demos.cache import (
+    CACHE_ENV,
+    CACHE_OFF,
+    cache_dir,
+    cache_key,
+    files_fingerprint,
+    remove_stale,
+)
 
 __all__ = ["cached_arrays", "derivation_fingerprint", "setup_cache_path"]
 
@@ -52,15 +59,7 @@ def _source_files() -> list[Path]:
 @functools.cache
 def derivation_fingerprint() -> str:
     """SHA-256 (hex) of the source files of :func:`_source_files` (once per process)."""
-    digest = hashlib.sha256()
-    for path in _source_files():
-        digest.update(path.name.encode() + b"\0")
-        try:
-            digest.update(path.read_bytes())
-        except OSError:
-            digest.update(b"<unreadable>")
-        digest.update(b"\0")
-    return digest.hexdigest()
+    return files_fingerprint(_source_files())
 
 
 def _key(function: str, arguments: Mapping) -> dict:

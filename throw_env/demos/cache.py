@@ -33,7 +33,7 @@ import json
 import os
 import sys
 import warnings
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from importlib import metadata
 from pathlib import Path
 
@@ -83,12 +83,10 @@ def _source_files() -> list[Path]:
     return files
 
 
-@functools.cache
-def code_fingerprint() -> str:
-    """SHA-256 (hex) of the source files and the arm's model files a library build runs
-    (computed once per process)."""
+def files_fingerprint(paths: Iterable[Path]) -> str:
+    """SHA-256 (hex) of the names and bytes of ``paths`` (an unreadable file counts as such)."""
     digest = hashlib.sha256()
-    for path in _source_files():
+    for path in paths:
         digest.update(path.name.encode() + b"\0")
         try:
             digest.update(path.read_bytes())
@@ -96,6 +94,13 @@ def code_fingerprint() -> str:
             digest.update(b"<unreadable>")
         digest.update(b"\0")
     return digest.hexdigest()
+
+
+@functools.cache
+def code_fingerprint() -> str:
+    """SHA-256 (hex) of the source files and the arm's model files a library build runs
+    (computed once per process)."""
+    return files_fingerprint(_source_files())
 
 
 def _version(package: str) -> str:
