@@ -24,9 +24,9 @@ native vector env's throws per second on all cores; the 13041-throw grid through
 ``ppo.yml``: n_envs 2, n_steps 1024, batch 256, 10 epochs, LibraryBox; one torch thread;
 TensorBoard logs, no evaluation) on the native vector env, on ``SubprocVecEnv`` and on the
 vector env with 16 and 64 sub-envs (n_steps 128 and 32: the same 2048 throws per rollout),
-the vector env also on one thread, each with the fraction of ``learn()`` spent collecting
-rollouts; and the set-up time of ``scripts/train_rl.py --interior-knots 16`` (its start to
-``learn()``, from its run record).
+the vector env on the training default's threads and on every core or one thread, each
+with the fraction of ``learn()`` spent collecting rollouts; and the set-up time of
+``scripts/train_rl.py --interior-knots 16`` (its start to ``learn()``, from its record).
 
 The load average is printed before and after: on a machine shared with other work the
 figures are slower than the machine's own.
@@ -330,19 +330,20 @@ def _setup_time(out: Path) -> float:
 
 def train_benchmark(throws: int = 8192, repeats: int = 1) -> dict:
     """PPO ``learn()`` throws/s on the 16-knot action (packaged ``ppo.yml``, LibraryBox,
-    one torch thread) on the native vector env (on every core, and on one thread) and on
-    ``SubprocVecEnv``, with the YAML's n_envs = 2 (n_steps 1024), and on the vector env with
-    16 and 64 sub-envs (n_steps 128 and 32: the same 2048 throws per rollout, batches and
-    epochs); the configurations run in turn, ``repeats`` rounds, fastest kept. Also the
-    set-up time of ``scripts/train_rl.py``."""
+    one torch thread) on the native vector env (on the training default's threads, and on
+    every core or one thread) and on ``SubprocVecEnv``, with the YAML's n_envs = 2 (n_steps
+    1024), and on the vector env with 16 and 64 sub-envs (n_steps 128 and 32: the same 2048
+    throws per rollout, batches and epochs); the configurations run in turn, ``repeats``
+    rounds, fastest kept. Also the set-up time of ``scripts/train_rl.py``."""
     import tempfile
 
     from baselines.rl.config import coarse_knots, resolve_config
+    from throw_env.executor import available_cores
 
     knots = coarse_knots(16)
-    configs = {  # name: (n_envs, vec_env, env_threads)
+    configs = {  # name: (n_envs, vec_env, env_threads (None: the training default))
         "vector_2": (2, "vector", None),
-        "vector_2_one_thread": (2, "vector", 1),
+        "vector_2_all_cores": (2, "vector", available_cores()),
         "subproc_2": (2, "subproc", None),
         "vector_16": (16, "vector", None),
         "vector_16_one_thread": (16, "vector", 1),
@@ -358,14 +359,13 @@ def train_benchmark(throws: int = 8192, repeats: int = 1) -> dict:
                 run = _learn_speed(cfg, tuple(venv), throws, Path(tmp) / f"{name}_{r}")
                 if name not in best or run["learn_s"] < best[name]["learn_s"]:
                     best[name] = run
-        for name, run in best.items():
-            results[f"ppo_k16_{name}_learn_throws_per_s"] = run["throws"] / run["learn_s"]
-            results[f"ppo_k16_{name}_rollout_fraction"] = run["rollout_s"] / run["learn_s"]
         results["setup_s_train_rl_k16"] = _setup_time(Path(tmp) / "setup")
-    results["vector_2_over_subproc_2"] = (
-        results["ppo_k16_vector_2_learn_throws_per_s"]
-        / results["ppo_k16_subproc_2_learn_throws_per_s"]
-    )
+    speed = {name: run["throws"] / run["learn_s"] for name, run in best.items()}
+    for name, run in best.items():
+        results[f"ppo_k16_{name}_learn_throws_per_s"] = speed[name]
+        results[f"ppo_k16_{name}_rollout_fraction"] = run["rollout_s"] / run["learn_s"]
+    for name in ("vector_2", "vector_16", "vector_64"):
+        results[f"{name}_over_subproc_2"] = speed[name] / speed["subproc_2"]
     results["load_average_after"] = os.getloadavg()[0]
     return results
 

@@ -79,15 +79,15 @@ def main(argv: list[str] | None = None) -> int:
         "--vec-env",
         choices=VEC_ENVS,
         default="vector",
-        help="the training VecEnv: the native vector env (default: n_envs throws per step on "
-        "every core), SB3's SubprocVecEnv or DummyVecEnv (the same seed trains the same agent)",
+        help="the training VecEnv: the native vector env (default: n_envs throws per step), "
+        "SB3's SubprocVecEnv or DummyVecEnv (the same seed trains the same agent)",
     )
     p.add_argument(
         "--env-threads",
         type=int,
         default=None,
-        help="threads the vector env simulates on (default: every core; fewer can be faster "
-        "when other work keeps the cores busy)",
+        help="threads the vector env simulates on (default: every core, at most one per 4 "
+        "sub-envs; fewer can be faster when other work keeps the cores busy)",
     )
     p.add_argument("--verbose", type=int, default=0)
     p.add_argument(

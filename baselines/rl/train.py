@@ -9,7 +9,7 @@ With ``narrow`` (the default of the packaged hyperparameters) the agent acts ins
 throws span plus a margin: prior knowledge taken from the examples, reported separately.
 
 Training follows RL Zoo's conventions: one YAML file per algorithm
-(:mod:`baselines.rl.hyperparams`), the envs simulated on every core (the native vector
+(:mod:`baselines.rl.hyperparams`), the envs simulated on the cores (the native vector
 env: ``n_envs`` throws per step; SB3's ``SubprocVecEnv`` on request), an ``EvalCallback`` on
 a fixed set of baskets (:func:`eval_baskets`; ``eval/success_rate``,
 ``eval/mean_error_cm``, best model kept), checkpoints, TensorBoard logs, a progress bar,
@@ -80,7 +80,8 @@ def build_envs(
     env_threads: int | None = None,
 ) -> tuple[VecEnv, VecEnv]:
     """(training VecEnv of the kind ``vec_env``, evaluation VecEnv on the fixed baskets).
-    The vector env simulates on ``env_threads`` threads (None: every available core).
+    The vector env simulates on ``env_threads`` threads (None: the default of
+    :func:`baselines.rl.vecenv.env_threads`).
 
     Training env i is seeded ``seed + start + i``: a run resumed after ``start`` throws
     draws new baskets. Its Monitor logs go to ``monitor_dir`` (one folder per part). The
@@ -266,11 +267,13 @@ def train(
         progress_bar: show SB3's progress bar.
         vec_env: the training VecEnv (:func:`~baselines.rl.wrappers.make_env`):
             ``"vector"`` (default: the native vector env, ``n_envs`` throws per step on
-            every core), ``"subproc"`` (SB3's ``SubprocVecEnv``, one process per env) or
-            ``"dummy"`` (``DummyVecEnv``); the same seed trains the same agent on each.
-        env_threads: threads the vector env simulates on (None: every available core).
-            On a machine whose cores are busy with other work, fewer threads than cores
-            can be faster (the threads' Python parts wait for each other).
+            ``env_threads`` threads), ``"subproc"`` (SB3's ``SubprocVecEnv``, one process
+            per env) or ``"dummy"`` (``DummyVecEnv``); the same seed trains the same agent
+            on each.
+        env_threads: threads the vector env simulates on (None: every available core, at
+            most one per 4 sub-envs, :func:`baselines.rl.vecenv.env_threads`: one for the
+            packaged n_envs = 2). On a machine whose cores are busy with other work, fewer
+            threads can be faster (the threads' Python parts wait for each other).
         overrides: algorithm keyword arguments replacing the YAML file's.
         verbose: SB3 verbosity.
         command: the command line to record.

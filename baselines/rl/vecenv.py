@@ -4,7 +4,7 @@
   :class:`~throw_env.codec.ActionBox` onto the env's actions (:meth:`ActionBox.to_env`,
   the mapping :class:`~baselines.rl.wrappers.LibraryBox` applies to one action);
 - :func:`vector_vec_env`: ``throw_env.sb3_vec.make_sb3_vec_env`` (N throws per step on
-  every core), boxed and monitored;
+  the cores, :func:`env_threads`), boxed and monitored;
 - :func:`sb3_vec_env`: SB3's ``make_vec_env`` over single envs (``SubprocVecEnv`` or
   ``DummyVecEnv``), each wrapped in ``LibraryBox`` and ``Monitor``.
 
@@ -28,7 +28,9 @@ from throw_env.codec import ActionBox
 __all__ = [
     "INFO_KEYWORDS",
     "MONITOR_FILE",
+    "THROWS_PER_THREAD",
     "VecActionBox",
+    "env_threads",
     "sb3_vec_env",
     "vector_vec_env",
 ]
@@ -37,6 +39,12 @@ INFO_KEYWORDS = ("is_success", "error_m")
 """The throw's info entries every Monitor log row holds besides return, length and time."""
 MONITOR_FILE = "monitor.csv"
 """The vector env's Monitor log in its folder (SB3's single envs write ``<i>.monitor.csv``)."""
+THROWS_PER_THREAD = 4
+"""Throws per step that each of the vector env's threads gets at least by default
+(:func:`env_threads`). Measured on 2 cores (16-knot actions, env steps alone, throws/s with
+1 / 2 threads): 306 / 248 at 2 throws per step, 337 / 343 at 4, 366 / 403 at 8, 392 / 427
+at 16, 417 / 640 at 64: below about 4 throws per thread, the threads' Python parts wait
+for each other more than the simulations gain."""
 
 
 class VecActionBox(VecEnvWrapper):
@@ -76,6 +84,16 @@ class VecActionBox(VecEnvWrapper):
         return self.venv.reset()
 
 
+def env_threads(n_envs: int, n_threads: int | None = None) -> int:
+    """The vector env's simulating threads: ``n_threads`` if given, else every available
+    core but at most one per :data:`THROWS_PER_THREAD` throws per step (at least 1)."""
+    from throw_env.executor import available_cores
+
+    if n_threads is not None:
+        return int(n_threads)
+    return max(1, min(available_cores(), int(n_envs) // THROWS_PER_THREAD))
+
+
 def _monitor_path(monitor_dir: str | Path | None) -> str | None:
     if monitor_dir is None:
         return None
@@ -92,7 +110,7 @@ def vector_vec_env(
     env_kwargs: dict[str, Any] | None = None,
     n_threads: int | None = None,
 ) -> VecEnv:
-    """``VecMonitor(VecActionBox(make_sb3_vec_env(...)))``: N throws per step on every core.
+    """``VecMonitor(VecActionBox(make_sb3_vec_env(...)))``: N throws per step on the cores.
 
     Args:
         env_id: the registered env (``"BasketThrow-v0"``).
@@ -101,15 +119,17 @@ def vector_vec_env(
         box: act inside this sub-box (None: the env's own box).
         monitor_dir: folder of the Monitor log :data:`MONITOR_FILE` (None: not written).
         env_kwargs: the env's arguments (``render_mode`` must be None or absent).
-        n_threads: simulating threads (None: every available core).
+        n_threads: simulating threads (None: :func:`env_threads`: every available core, at
+            most one per :data:`THROWS_PER_THREAD` sub-envs).
     """
     from throw_env.sb3_vec import make_sb3_vec_env
 
     kwargs = dict(env_kwargs or {})
     if kwargs.pop("render_mode", None) is not None:
         raise ValueError("the vector env does not render: train with render_mode=None")
+    threads = env_threads(n_envs, n_threads)
     venv: VecEnv = make_sb3_vec_env(
-        env_id, n_envs, seed, monitor=False, n_threads=n_threads, **kwargs
+        env_id, n_envs, seed, monitor=False, n_threads=threads, **kwargs
     )
     venv.spec = venv.venv.spec  # VecMonitor's log header names the env from it
     if box is not None:
