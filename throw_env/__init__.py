@@ -9,7 +9,8 @@ Importing the package registers ``BasketThrow-v0`` (the paper's layout: the bask
 vertical throwing plane) and ``BasketThrowFloor-v0`` (the basket on the floor at (x, y)) with
 Gymnasium; see :class:`throw_env.env.BasketThrowEnv`. ``gym.make_vec(env_id, num_envs=N)``
 gives their native vector env, :class:`throw_env.vector.BasketThrowVectorEnv` (N whole throws
-per step on every core).
+per step on every core). ``BasketThrowGoal-v0`` is the same env with goal-conditioned
+observations for hindsight relabeling (:class:`throw_env.goal_env.BasketThrowGoalEnv`).
 """
 
 import ctypes.util
@@ -43,5 +44,8 @@ for _env_id, _layout in (("BasketThrow-v0", "paper"), ("BasketThrowFloor-v0", "f
             vector_entry_point="throw_env.vector:BasketThrowVectorEnv",
             kwargs={"layout": _layout},
         )
+
+if "BasketThrowGoal-v0" not in registry:  # goal-conditioned, for HER (any layout= kwarg)
+    register(id="BasketThrowGoal-v0", entry_point="throw_env.goal_env:BasketThrowGoalEnv")
 
 __all__: list[str] = []
