@@ -38,12 +38,19 @@ def main(argv: list[str] | None = None) -> int:
     started = time.perf_counter()
     from baselines.rl.hyperparams import ALGOS
     from baselines.rl.train import N_EVAL_BASKETS
-    from baselines.rl.wrappers import VEC_ENVS
+    from baselines.rl.wrappers import ENV_ID, GOAL_ENV_ID, VEC_ENVS
 
     p = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     p.add_argument("--algo", choices=list(ALGOS), default="ppo")
+    p.add_argument(
+        "--env-id",
+        choices=[ENV_ID, GOAL_ENV_ID],
+        default=ENV_ID,
+        help=f"{GOAL_ENV_ID}: the goal-conditioned env, SAC / TD3 with HerReplayBuffer "
+        "(its entries in the YAML files)",
+    )
     p.add_argument(
         "--timesteps",
         type=int,
@@ -78,9 +85,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--vec-env",
         choices=VEC_ENVS,
-        default="vector",
-        help="the training VecEnv: the native vector env (default: n_envs throws per step), "
-        "SB3's SubprocVecEnv or DummyVecEnv (the same seed trains the same agent)",
+        default=None,
+        help="the training VecEnv: the native vector env (default: n_envs throws per step; "
+        f"DummyVecEnv for {GOAL_ENV_ID}), SB3's SubprocVecEnv or DummyVecEnv (the same seed "
+        "trains the same agent)",
     )
     p.add_argument(
         "--env-threads",
@@ -141,6 +149,7 @@ def run(args: argparse.Namespace, command: str, started: float | None = None) ->
         knots=None if args.interior_knots is None else coarse_knots(args.interior_knots),
         torch_threads=args.torch_threads,
         started=started,
+        env_id=args.env_id,
     )
     curve = write_curve(result.evaluations_path, args.out / "curve.csv")
     last = curve[-1] if curve else None

@@ -39,6 +39,7 @@ from baselines.rl.record import (
 from baselines.rl.weights import WEIGHTS_SUFFIX, load_policy, policy_spec, save_weights
 from baselines.rl.wrappers import ENV_ID
 from throw_env.codec import ActionBox, SplineActionCodec
+from throw_env.goal_env import goal_observation
 
 __all__ = [
     "DEFAULT_AGENT",
@@ -115,9 +116,15 @@ class ThrowAgent:
         where = "in its LibraryBox" if self.box is not None else "on the whole box"
         return f"ThrowAgent({algo}, {self.codec.size} action dims, {where})"
 
+    @property
+    def goal_conditioned(self) -> bool:
+        """Whether the policy acts on the goal env's Dict observations (HER agents)."""
+        return isinstance(self.model.observation_space, gym.spaces.Dict)
+
     def make_env(self, **kwargs: Any) -> gym.Env:
-        """``gym.make("BasketThrow-v0", knots=codec.knots, duration_range=...,
-        release_phase_range=..., **kwargs)``: the env whose action space it acts on.
+        """``gym.make(env_id, knots=codec.knots, duration_range=..., release_phase_range=...,
+        **kwargs)``: the env whose action space it acts on; ``env_id`` is the record's
+        (``"BasketThrow-v0"``, or ``"BasketThrowGoal-v0"`` for a goal-conditioned agent).
 
         Raises:
             ValueError: if ``kwargs`` give the env another codec than the agent's.
@@ -128,7 +135,7 @@ class ThrowAgent:
             "release_phase_range": self.codec.release_phase_range,
             **kwargs,
         }
-        env = gym.make(ENV_ID, **kwargs)
+        env = gym.make(self.metadata.get("env_id", ENV_ID), **kwargs)
         if env.unwrapped.codec != self.codec:
             env.close()
             raise ValueError(
@@ -145,16 +152,25 @@ class ThrowAgent:
     ) -> tuple[np.ndarray, Any]:
         """Actions of the env's own box for baskets, in SB3's argument order.
 
+        A goal-conditioned agent takes the same baskets (it is given
+        :func:`throw_env.goal_env.goal_observation` of them, on the paper's layout) or the goal
+        env's own Dict observation.
+
         Args:
-            observation: (2,) or (B, 2) basket positions (m).
+            observation: (2,) or (B, 2) basket positions (m) (``BasketThrow-v0``'s
+                observation), or a goal agent's Dict observation.
             state, episode_start: passed to the model (unused by PPO / SAC / TD3).
             deterministic: the policy's mean action instead of a sample.
 
         Returns:
             (actions float32 (D,) or (B, D) in [-1, 1], the model's state: None).
         """
+        if self.goal_conditioned and not isinstance(observation, dict):
+            observation = goal_observation(np.asarray(observation, dtype=np.float64))
+        elif not isinstance(observation, dict):
+            observation = np.asarray(observation, dtype=np.float32)
         action, state = self.model.predict(
-            np.asarray(observation, dtype=np.float32),
+            observation,
             state=state,
             episode_start=episode_start,
             deterministic=deterministic,

@@ -96,6 +96,7 @@ class TrainConfig:
         eval_freq, checkpoint_freq: env throws between evaluations / checkpoints.
         n_eval_baskets: number of fixed evaluation baskets.
         torch_threads: torch's intra-op threads in the learner process.
+        env_id: the env trained on (``BasketThrow-v0``, or ``BasketThrowGoal-v0`` for HER).
     """
 
     algo: str
@@ -112,6 +113,7 @@ class TrainConfig:
     checkpoint_freq: int
     n_eval_baskets: int
     torch_threads: int
+    env_id: str = ENV_ID
 
     @property
     def off_policy(self) -> bool:
@@ -142,10 +144,11 @@ def resolve_config(
     n_eval_baskets: int = N_EVAL_BASKETS,
     overrides: dict[str, Any] | None = None,
     torch_threads: int = 1,
+    env_id: str = ENV_ID,
 ) -> TrainConfig:
     """The :class:`TrainConfig` of :func:`train`'s arguments (see there); builds the
     example library for the ``LibraryBox`` when ``narrow``."""
-    hp = load_hyperparams(algo, hyperparams)
+    hp = load_hyperparams(algo, hyperparams, env_id)
     box_kwargs = library_box_kwargs(hp)
     narrow = box_kwargs is not None if narrow is None else bool(narrow)
     if narrow and box_kwargs is None:
@@ -155,7 +158,7 @@ def resolve_config(
             "min_half_width": DEFAULT_MIN_HALF_WIDTH,
         }
     env_kwargs = {} if knots is None else {"knots": np.asarray(knots, dtype=float)}
-    probe = gym.make(ENV_ID, **env_kwargs)
+    probe = gym.make(env_id, **env_kwargs)
     codec = probe.unwrapped.codec
     probe.close()
     box = library_box(codec, **box_kwargs) if narrow else None
@@ -177,6 +180,7 @@ def resolve_config(
         checkpoint_freq=_positive("checkpoint_freq", checkpoint_freq),
         n_eval_baskets=_positive("n_eval_baskets", n_eval_baskets),
         torch_threads=_positive("torch_threads", torch_threads),
+        env_id=str(env_id),
     )
 
 

@@ -31,6 +31,7 @@ __all__ = [
     "ALGOS",
     "LIBRARY_BOX",
     "OPTIMIZERS",
+    "REPLAY_BUFFERS",
     "algo_class",
     "algo_kwargs",
     "check_algo",
@@ -52,6 +53,9 @@ OPTIMIZERS = ("Adam", "AdamW", "RMSprop", "SGD")
 or ``optim.X``), e.g. for ``optimizer_class``."""
 _OPTIM_PREFIXES = ("optim", "th.optim", "torch.optim")
 _KEYWORDS = frozenset(keyword.kwlist)
+REPLAY_BUFFERS = ("HerReplayBuffer",)
+"""Replay buffer classes of ``stable_baselines3`` a YAML file's ``replay_buffer_class`` may
+name (RL Zoo's way of asking for hindsight relabeling)."""
 _NOT_ALGO_KWARGS = (
     "n_envs",
     "n_timesteps",
@@ -117,12 +121,15 @@ def hyperparams_path(algo: str) -> Path:
     return Path(str(resources.files("baselines") / "hyperparams" / f"{check_algo(algo)}.yml"))
 
 
-def load_hyperparams(algo: str, path: str | Path | None = None) -> dict[str, Any]:
-    """The ``BasketThrow-v0`` entry of ``algo``'s YAML file (RL Zoo format).
+def load_hyperparams(
+    algo: str, path: str | Path | None = None, env_id: str = ENV_ID
+) -> dict[str, Any]:
+    """The ``env_id`` (``BasketThrow-v0``) entry of ``algo``'s YAML file (RL Zoo format).
 
     Args:
         algo: ``"ppo"``, ``"sac"`` or ``"td3"``.
         path: another file in the same format (default: :func:`hyperparams_path`).
+        env_id: the entry to read (``"BasketThrowGoal-v0"``: the goal env, for HER).
 
     Returns:
         The raw entry: ``n_envs``, ``n_timesteps``, ``policy``, ``env_wrapper``, the
@@ -133,7 +140,7 @@ def load_hyperparams(algo: str, path: str | Path | None = None) -> dict[str, Any
 
     Raises:
         ValueError: if the file is not plain YAML (such tags included) or has no
-            ``BasketThrow-v0`` entry.
+            ``env_id`` entry.
     """
     import yaml
 
@@ -145,9 +152,9 @@ def load_hyperparams(algo: str, path: str | Path | None = None) -> dict[str, Any
             f"{p}: not a plain YAML hyperparameter file (only standard tags are read, none "
             f"that builds Python objects): {exc}"
         ) from None
-    if not isinstance(data, dict) or not isinstance(data.get(ENV_ID), dict):
-        raise ValueError(f"{p}: no {ENV_ID!r} entry in the hyperparameter file")
-    return dict(data[ENV_ID])
+    if not isinstance(data, dict) or not isinstance(data.get(env_id), dict):
+        raise ValueError(f"{p}: no {env_id!r} entry in the hyperparameter file")
+    return dict(data[env_id])
 
 
 # ------------------------------------------------------------------ policy_kwargs
@@ -304,14 +311,20 @@ def algo_kwargs(hp: dict[str, Any], n_actions: int, seed: int) -> dict[str, Any]
     ``policy_kwargs`` strings are parsed (:func:`parse_policy_kwargs`), ``noise_type:
     normal`` with ``noise_std`` (default 0.1, action units) becomes a
     ``NormalActionNoise`` on ``n_actions`` entries, ``learning_rate`` / ``clip_range``
-    strings become schedules, and ``seed`` is set.
+    strings become schedules, ``replay_buffer_class`` names one of
+    :data:`REPLAY_BUFFERS` (``HerReplayBuffer``) and its ``replay_buffer_kwargs`` string is
+    parsed like ``policy_kwargs``, and ``seed`` is set.
 
     Raises:
-        ValueError: for a ``noise_type`` other than ``normal`` or a bad ``policy_kwargs``.
+        ValueError: for a ``noise_type`` other than ``normal``, another replay buffer, or
+            bad ``policy_kwargs`` / ``replay_buffer_kwargs``.
     """
     kw = {k: v for k, v in hp.items() if k not in _NOT_ALGO_KWARGS}
-    if isinstance(kw.get("policy_kwargs"), str):
-        kw["policy_kwargs"] = parse_policy_kwargs(kw["policy_kwargs"])
+    for key in ("policy_kwargs", "replay_buffer_kwargs"):
+        if isinstance(kw.get(key), str):
+            kw[key] = parse_policy_kwargs(kw[key])
+    if "replay_buffer_class" in kw:
+        kw["replay_buffer_class"] = _replay_buffer(kw["replay_buffer_class"])
     if hp.get("noise_type"):
         from stable_baselines3.common.noise import NormalActionNoise
 
@@ -324,6 +337,15 @@ def algo_kwargs(hp: dict[str, Any], n_actions: int, seed: int) -> dict[str, Any]
             kw[key] = _schedule(kw[key])
     kw["seed"] = int(seed)
     return kw
+
+
+def _replay_buffer(name: Any) -> type:
+    """The SB3 replay buffer class a YAML file names (one of :data:`REPLAY_BUFFERS`)."""
+    if name not in REPLAY_BUFFERS:
+        raise ValueError(f"replay_buffer_class must be one of {REPLAY_BUFFERS}, got {name!r}")
+    import stable_baselines3
+
+    return getattr(stable_baselines3, name)
 
 
 def library_box_kwargs(hp: dict[str, Any]) -> dict[str, float] | None:

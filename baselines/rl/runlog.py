@@ -35,7 +35,6 @@ from baselines.outputs import sha256_file
 from baselines.rl.config import EVAL_SEED, rollout_throws
 from baselines.rl.record import RUN_RECORD, agent_record, write_record
 from baselines.rl.weights import policy_spec
-from baselines.rl.wrappers import ENV_ID
 
 if TYPE_CHECKING:
     from stable_baselines3.common.base_class import BaseAlgorithm
@@ -92,7 +91,7 @@ def run_record(cfg: TrainConfig, model: BaseAlgorithm, total: int, **facts: Any)
         cfg.codec,
         cfg.box,
         box_made_by=cfg.box_made_by,
-        env_id=ENV_ID,
+        env_id=cfg.env_id,
         n_envs=cfg.n_envs,
         requested_timesteps=cfg.total_timesteps,
         total_timesteps=int(total),

@@ -50,7 +50,7 @@ from baselines.rl.config import (
 from baselines.rl.hyperparams import algo_class, algo_kwargs
 from baselines.rl.runlog import RunLog, run_record
 from baselines.rl.weights import WEIGHTS_SUFFIX
-from baselines.rl.wrappers import VEC_ENVS, make_env
+from baselines.rl.wrappers import ENV_ID, VEC_ENVS, VECTOR_ENV_IDS, make_env
 
 if TYPE_CHECKING:
     from stable_baselines3.common.base_class import BaseAlgorithm
@@ -72,14 +72,23 @@ __all__ = [
 
 
 # ------------------------------------------------------------------ envs, model
+def default_vec_env(env_id: str) -> str:
+    """The training VecEnv of ``env_id`` when none is asked for: the native vector env
+    (``"vector"``) where there is one, else SB3's ``"dummy"`` (the goal env: its Dict
+    observations; an off-policy learner's gradient steps, not the throws, take most of a
+    SAC / TD3 run's time)."""
+    return "vector" if env_id in VECTOR_ENV_IDS else "dummy"
+
+
 def build_envs(
     cfg: TrainConfig,
     monitor_dir: Path,
     start: int,
-    vec_env: str = "vector",
+    vec_env: str | None = None,
     env_threads: int | None = None,
 ) -> tuple[VecEnv, VecEnv]:
-    """(training VecEnv of the kind ``vec_env``, evaluation VecEnv on the fixed baskets).
+    """(training VecEnv of the kind ``vec_env`` (None: :func:`default_vec_env`), evaluation
+    VecEnv on the fixed baskets).
     The vector env simulates on ``env_threads`` threads (None: the default of
     :func:`baselines.rl.vecenv.env_threads`).
 
@@ -91,10 +100,11 @@ def build_envs(
         cfg.n_envs,
         cfg.seed + start,
         box=cfg.box,
-        vec_env=vec_env,
+        vec_env=default_vec_env(cfg.env_id) if vec_env is None else vec_env,
         monitor_dir=str(monitor_dir),
         env_kwargs=cfg.env_kwargs,
         n_threads=env_threads,
+        env_id=cfg.env_id,
     )
     eval_env = make_env(
         1,
@@ -103,6 +113,7 @@ def build_envs(
         vec_env="dummy",
         baskets=eval_baskets(cfg.n_eval_baskets),
         env_kwargs=cfg.env_kwargs,
+        env_id=cfg.env_id,
     )
     return env, eval_env
 
@@ -126,15 +137,26 @@ def resume_model(
 ) -> tuple[BaseAlgorithm, Path, Path | None] | None:
     """(model, checkpoint, its replay buffer or None) of the newest checkpoint in ``out``
     that the run wrote, unchanged, and that loads; None if there is none. Each checkpoint
-    passed over is named with the reason on stdout.
+    passed over is named with the reason on stdout. A model with SB3's ``HerReplayBuffer``
+    is loaded with a ``DummyVecEnv`` of the run's envs (SB3 builds that buffer on
+    an env); :func:`continue_model` then gives it the training env.
 
     Raises:
         ValueError: if the checkpoint was trained with another number of envs.
     """
     cls = algo_class(cfg.algo)
+    her = "replay_buffer_class" in cfg.hyperparams
+    load_env = None
+    if her:
+        load_env = make_env(
+            cfg.n_envs, cfg.seed, box=cfg.box, vec_env="dummy", env_kwargs=cfg.env_kwargs,
+            env_id=cfg.env_id,
+        )
     for ckpt, buffer in RunLog.verified_checkpoints(out):
         try:  # the file is the run's own (SHA-256 as recorded): SB3 may unpickle it
-            model = cls.load(ckpt, device="cpu", tensorboard_log=str(out / "tb"), verbose=verbose)
+            model = cls.load(
+                ckpt, env=load_env, device="cpu", tensorboard_log=str(out / "tb"), verbose=verbose
+            )
         except Exception as exc:  # any failure: fall back to an earlier one
             print(f"checkpoint {ckpt} does not load ({exc!r}); falling back to the previous one")
             continue
@@ -160,6 +182,8 @@ def continue_model(
             model.load_replay_buffer(buffer)
         except (EOFError, OSError, ValueError, pickle.UnpicklingError) as exc:
             print(f"replay buffer {buffer} is unreadable ({exc}); resuming without it")
+    if getattr(model.replay_buffer, "env", None) is not None:  # HER: rewards from this env
+        model.replay_buffer.env = model.get_env()
 
 
 def make_callbacks(
@@ -218,7 +242,7 @@ def train(
     checkpoint_freq: int = 20_000,
     resume: bool = False,
     progress_bar: bool = True,
-    vec_env: str = "vector",
+    vec_env: str | None = None,
     env_threads: int | None = None,
     overrides: dict[str, Any] | None = None,
     verbose: int = 0,
@@ -226,6 +250,7 @@ def train(
     knots: np.ndarray | None = None,
     torch_threads: int = 1,
     started: float | None = None,
+    env_id: str = ENV_ID,
 ) -> TrainResult:
     """Train a SB3 agent on ``BasketThrow-v0`` and save it under ``out``.
 
@@ -269,7 +294,8 @@ def train(
             ``"vector"`` (default: the native vector env, ``n_envs`` throws per step on
             ``env_threads`` threads), ``"subproc"`` (SB3's ``SubprocVecEnv``, one process
             per env) or ``"dummy"`` (``DummyVecEnv``); the same seed trains the same agent
-            on each.
+            on each. None: ``"vector"``, or ``"dummy"`` for an env without a native vector
+            env (:func:`default_vec_env`).
         env_threads: threads the vector env simulates on (None: every available core, at
             most one per 4 sub-envs, :func:`baselines.rl.vecenv.env_threads`: one for the
             packaged n_envs = 2). On a machine whose cores are busy with other work, fewer
@@ -288,12 +314,15 @@ def train(
         started: ``time.perf_counter()`` when this part of the run began (default: now);
             its wall time and set-up time (``setup_s`` of the record's segment: seconds
             until learning starts) count from there.
+        env_id: ``"BasketThrow-v0"`` or ``"BasketThrowGoal-v0"`` (the goal-conditioned
+            env, :mod:`throw_env.goal_env`: its YAML entries train SAC / TD3 with SB3's
+            ``HerReplayBuffer``).
 
     Raises:
         baselines.outputs.OutputLockedError: if another run holds ``out``.
         ValueError: for an unknown ``vec_env`` (or bad settings, :func:`resolve_config`).
     """
-    if vec_env not in VEC_ENVS:
+    if vec_env is not None and vec_env not in VEC_ENVS:
         raise ValueError(f"vec_env must be one of {VEC_ENVS}, got {vec_env!r}")
     cfg = resolve_config(
         algo,
@@ -308,6 +337,7 @@ def train(
         n_eval_baskets=n_eval_baskets,
         overrides=overrides,
         torch_threads=torch_threads,
+        env_id=env_id,
     )
     out = Path(out)
     with output_lock(out):
@@ -321,7 +351,7 @@ def _train(
     out: Path,
     resume: bool,
     progress_bar: bool,
-    venv: tuple[str, int | None],
+    venv: tuple[str | None, int | None],
     verbose: int,
     command: str | None,
     started: float | None,
@@ -354,7 +384,7 @@ def _train(
     torch.set_num_threads(cfg.torch_threads)
     resumed = None if resumed_from is None else str(resumed_from)
     facts = {"command": command, "resumed_from": resumed}
-    facts.update(vec_env=venv[0], env_threads=venv[1])
+    facts.update(vec_env=venv[0] or default_vec_env(cfg.env_id), env_threads=venv[1])
     run.begin(run_record(cfg, model, total, complete=False, **facts))
     callbacks = make_callbacks(cfg, eval_env, run, None if resumed_from is None else start, verbose)
     run.segment["setup_s"] = run.wall_time_s

@@ -47,8 +47,9 @@ __all__ = [
 
 WEIGHTS_SUFFIX = ".pt"
 """Suffix of a safe weights file."""
-POLICY_CLASSES = ("MlpPolicy",)
-"""Policy classes (SB3 aliases of each algorithm) a record may name."""
+POLICY_CLASSES = ("MlpPolicy", "MultiInputPolicy")
+"""Policy classes (SB3 aliases of each algorithm) a record may name (``MultiInputPolicy``:
+the goal env's Dict observations)."""
 _DTYPES = ("float32", "float64")
 MAX_SPACE_SIZE = 100_000
 """Most entries a recorded observation or action space may have."""
@@ -68,6 +69,27 @@ def _box_to_dict(space: gym.Space) -> dict[str, Any]:
         "low": bound(space.low),
         "high": bound(space.high),
     }
+
+
+def _space_to_dict(space: gym.Space) -> dict[str, Any]:
+    """A float Box, or a Dict of them (``{"dict": {key: box}}``), as plain JSON."""
+    if isinstance(space, gym.spaces.Dict):
+        return {"dict": {str(k): _box_to_dict(s) for k, s in space.spaces.items()}}
+    return _box_to_dict(space)
+
+
+def _space_from_dict(d: Any, what: str) -> gym.Space:
+    """The space :func:`_space_to_dict` wrote."""
+    if isinstance(d, dict) and "dict" in d:
+        if not isinstance(d["dict"], dict) or not d["dict"]:
+            raise ValueError(f"bad {what} in the policy description: an empty or bad Dict")
+        space = gym.spaces.Dict(
+            {str(k): _box_from_dict(v, f"{what}[{k!r}]") for k, v in d["dict"].items()}
+        )
+        if gym.spaces.flatdim(space) > MAX_SPACE_SIZE:
+            raise ValueError(f"bad {what} in the policy description: over {MAX_SPACE_SIZE} entries")
+        return space
+    return _box_from_dict(d, what)
 
 
 def _box_from_dict(d: Any, what: str) -> gym.spaces.Box:
@@ -109,7 +131,7 @@ def policy_spec(model: BaseAlgorithm) -> dict[str, Any]:
         kwargs["use_sde"] = bool(model.use_sde)
     return {
         "class": name,
-        "observation_space": _box_to_dict(model.observation_space),
+        "observation_space": _space_to_dict(model.observation_space),
         "action_space": _box_to_dict(model.action_space),
         "kwargs": format_policy_kwargs(kwargs),
     }
@@ -191,12 +213,12 @@ def load_policy(
         found = spec.get("class") if isinstance(spec, dict) else spec
         raise ValueError(f"{path}: policy class {found!r} is not one of {POLICY_CLASSES}")
     cls = algo_class(algo).policy_aliases[spec["class"]]
-    obs_space = _box_from_dict(spec.get("observation_space"), "observation_space")
+    obs_space = _space_from_dict(spec.get("observation_space"), "observation_space")
     act_space = _box_from_dict(spec.get("action_space"), "action_space")
     kwargs = parse_policy_kwargs(spec.get("kwargs", "dict()"))
     state = _read_state(path, sha256)
     stored = sum(int(v.numel()) for v in state.values())
-    needed = _network_size(kwargs, math.prod(obs_space.shape), math.prod(act_space.shape))
+    needed = _network_size(kwargs, gym.spaces.flatdim(obs_space), math.prod(act_space.shape))
     if needed > 4 * stored + 1_000_000:  # a crafted record: do not allocate its network
         raise ValueError(
             f"{path}: the recorded network needs at least {needed} parameters, the file "

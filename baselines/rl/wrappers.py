@@ -28,6 +28,7 @@ __all__ = [
     "DEFAULT_MARGIN",
     "DEFAULT_MIN_HALF_WIDTH",
     "ENV_ID",
+    "GOAL_ENV_ID",
     "VEC_ENVS",
     "FixedBaskets",
     "LibraryBox",
@@ -36,6 +37,10 @@ __all__ = [
 ]
 
 ENV_ID = "BasketThrow-v0"
+GOAL_ENV_ID = "BasketThrowGoal-v0"
+"""The goal-conditioned variant (:mod:`throw_env.goal_env`, Dict observations, for HER)."""
+VECTOR_ENV_IDS = (ENV_ID,)
+"""The envs with a native vector env (``vec_env="vector"``); the others train on SB3's."""
 DEFAULT_MARGIN = 0.1
 """Relative margin of :func:`library_box`: the box is widened by this fraction of the
 examples' range on each side."""
@@ -208,8 +213,10 @@ def make_env(
     monitor_dir: str | None = None,
     env_kwargs: dict[str, Any] | None = None,
     n_threads: int | None = None,
+    env_id: str = ENV_ID,
 ) -> VecEnv:
-    """A SB3 ``VecEnv`` of ``n_envs`` copies of ``BasketThrow-v0``, env i seeded ``seed + i``.
+    """A SB3 ``VecEnv`` of ``n_envs`` copies of ``env_id`` (``BasketThrow-v0``), env i seeded
+    ``seed + i``.
 
     The kinds (:data:`VEC_ENVS`) give the same observations, rewards
     and dones for the same seed, and their sub-envs receive the same actions:
@@ -236,6 +243,8 @@ def make_env(
             None: SB3's ``make_vec_env`` would otherwise render every throw).
         n_threads: the vector env's simulating threads (None: every available core, at
             most one per 4 sub-envs: :func:`baselines.rl.vecenv.env_threads`).
+        env_id: ``"BasketThrow-v0"`` or :data:`GOAL_ENV_ID` (its Dict observations have no
+            native vector env: ``"subproc"`` or ``"dummy"`` only).
     """
     from baselines.rl.vecenv import sb3_vec_env, vector_vec_env
 
@@ -247,7 +256,12 @@ def make_env(
     if vec_env == "vector":
         if baskets is not None:
             raise ValueError("fixed baskets need single envs: vec_env='dummy' or 'subproc'")
-        return vector_vec_env(ENV_ID, int(n_envs), int(seed), box, monitor_dir, kwargs, n_threads)
+        if env_id not in VECTOR_ENV_IDS:
+            raise ValueError(
+                f"{env_id} has no native vector env (only {VECTOR_ENV_IDS}): use "
+                f"vec_env='dummy' or 'subproc'"
+            )
+        return vector_vec_env(env_id, int(n_envs), int(seed), box, monitor_dir, kwargs, n_threads)
     fixed = None if baskets is None else np.asarray(baskets, dtype=float)
 
     def wrap(env: gym.Env) -> gym.Env:
@@ -258,5 +272,5 @@ def make_env(
         return env
 
     return sb3_vec_env(
-        ENV_ID, int(n_envs), int(seed), vec_env == "subproc", wrap, monitor_dir, kwargs
+        env_id, int(n_envs), int(seed), vec_env == "subproc", wrap, monitor_dir, kwargs
     )
