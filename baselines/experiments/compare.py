@@ -218,6 +218,8 @@ def _agent_result(
 def agent_name(agent: Any, label: str) -> str:
     """Row label of an agent: algorithm, action size and where it comes from."""
     algo = agent.metadata.get("algo", "rl").upper()
+    if getattr(agent, "goal_conditioned", False):
+        algo += "+HER"
     return f"{algo} agent, {agent.codec.size} action dims ({label})"
 
 

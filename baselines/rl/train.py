@@ -149,7 +149,11 @@ def resume_model(
     load_env = None
     if her:
         load_env = make_env(
-            cfg.n_envs, cfg.seed, box=cfg.box, vec_env="dummy", env_kwargs=cfg.env_kwargs,
+            cfg.n_envs,
+            cfg.seed,
+            box=cfg.box,
+            vec_env="dummy",
+            env_kwargs=cfg.env_kwargs,
             env_id=cfg.env_id,
         )
     for ckpt, buffer in RunLog.verified_checkpoints(out):
