@@ -3,6 +3,7 @@
     python scripts/train_rl.py --algo ppo --timesteps 400000 --seed 0 --out results/train_rl
     python scripts/train_rl.py ... --resume          # continue from the last checkpoint
     python scripts/train_rl.py ... --interior-knots 16   # 156 action dims instead of 338
+    python scripts/train_rl.py --env-id BasketThrowGoal-v0 --algo sac ...  # SAC + HER
     tensorboard --logdir results/train_rl/tb
 
 Hyperparameters come from ``baselines/hyperparams/<algo>.yml`` (RL Zoo format). One

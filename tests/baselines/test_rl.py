@@ -24,6 +24,12 @@ TINY_PPO = {"n_steps": 64, "batch_size": 64, "n_epochs": 2}
 TINY_SAC = {"learning_starts": 64, "batch_size": 32, "buffer_size": 2000}
 SHIPPED = rl_agent.shipped_agent_paths()
 SHIPPED_ACTIONS = Path(__file__).with_name("shipped_agent_actions.npz")
+SHIPPED_KINDS = {  # (algo, action dims, goal-conditioned) of each shipped agent
+    "ppo_basket_throw": ("ppo", 156, False),
+    "ppo_basket_throw_338": ("ppo", 338, False),
+    "sac_her_basket_throw": ("sac", 156, True),
+    "td3_her_basket_throw": ("td3", 156, True),
+}
 """Actions of the shipped agents on 10 baskets, as they acted when they were trained."""
 
 
@@ -275,7 +281,7 @@ def test_export_copies_the_weights_and_writes_the_record(tmp_path):
 
 # ------------------------------------------------------------------ shipped agents
 def test_the_default_agent_comes_first_and_is_the_156_dim_one():
-    assert [p.stem for p in SHIPPED] == ["ppo_basket_throw", "ppo_basket_throw_338"]
+    assert [p.stem for p in SHIPPED] == list(SHIPPED_KINDS)
     assert rl_agent.shipped_agent_path() == SHIPPED[0]
     # shipped in the safe format only: weights and their records, no SB3 zip
     assert all(p.suffix == ".pt" for p in SHIPPED)
@@ -298,8 +304,8 @@ def test_shipped_agent_loads_from_its_record_alone_and_acts_as_it_did(path, monk
     meta = agent.metadata
     for key in ("seed", "total_timesteps", "best_model_timesteps", "wall_time_s_total"):
         assert meta[key] is not None, key
-    assert meta["algo"] == "ppo" and meta["narrow"] and agent.box is not None
-    assert agent.codec.size == {"ppo_basket_throw": 156, "ppo_basket_throw_338": 338}[path.stem]
+    assert meta["narrow"] and agent.box is not None
+    assert (meta["algo"], agent.codec.size, agent.goal_conditioned) == SHIPPED_KINDS[path.stem]
     expected = np.load(SHIPPED_ACTIONS)
     actions, state = agent.predict(expected["observations"])
     assert state is None and actions.dtype == np.float32
