@@ -186,8 +186,9 @@ def continue_model(
             model.load_replay_buffer(buffer)
         except (EOFError, OSError, ValueError, pickle.UnpicklingError) as exc:
             print(f"replay buffer {buffer} is unreadable ({exc}); resuming without it")
-    if getattr(model.replay_buffer, "env", None) is not None:  # HER: rewards from this env
-        model.replay_buffer.env = model.get_env()
+    her = getattr(model, "replay_buffer", None)
+    if getattr(her, "env", None) is not None:  # HerReplayBuffer: rewards from this env
+        her.env = model.get_env()
 
 
 def make_callbacks(
