@@ -49,7 +49,11 @@ class BasketThrowGoalEnv(BasketThrowEnv):
     one throw per episode) with Gymnasium-Robotics' goal interface, so that Stable-Baselines3's
     ``HerReplayBuffer`` can relabel throws: every executed throw is an exact example for the
     basket its ball actually passed through. Goals are world positions (m) of a basket's rim
-    centre, so that a ball that leaves the throwing plane still achieves a goal exactly.
+    centre, so that a ball that leaves the throwing plane still achieves a goal exactly. The
+    achieved goal is the judge's own crossing point (``info["crossing_point"]``), the crossing
+    at the aimed basket's height that ``baselines.experiments.learning.relabel`` also uses;
+    that one keeps (x', z) goals of the paper's layout and drops the throws that leave the
+    plane, which the synthesizer's throws do not, but an agent's throws do.
 
     ## Action Space
     ``BasketThrow-v0``'s: ``Box(-1, 1, (7 N + 2,), float32)`` (B-spline coefficients, T, s_r).
