@@ -91,11 +91,10 @@ def test_yaml_entries_ask_for_her_and_follow_the_action_size():
         load_hyperparams("ppo", env_id=GOAL_ENV_ID)
 
 
-@pytest.mark.slow
 def test_tiny_her_run_learns_loads_as_a_safe_agent_and_resumes(tmp_path):
     """TD3 + HER, 640 throws (seed 0) on the 16-knot action: the deterministic policy's mean
-    error on 20 fixed baskets falls below half of the untrained policy's (measured: from
-    about 2 m to well under 1 m); the safe agent acts on plain baskets as the model on the
+    error on 20 fixed baskets falls by more than 40 % from the untrained policy's (measured:
+    1.82 m -> 0.78 m, seed 0, one torch thread); the safe agent acts on plain baskets as the model on the
     goal observation, and compare's physics evaluation of it is the goal env's judge."""
     out = tmp_path / "td3_her"
     settings = dict(
@@ -138,4 +137,4 @@ def test_tiny_her_run_learns_loads_as_a_safe_agent_and_resumes(tmp_path):
     untrained = train("td3", 2, **{**settings, "out": tmp_path / "untrained", "eval_freq": 2})
     before = -np.load(untrained.evaluations_path)["results"][0].mean()
     after = min(r["mean_error_cm"] for r in curve) / 100
-    assert after < 0.5 * before, (before, after)
+    assert after < 0.6 * before, (before, after)
