@@ -94,8 +94,9 @@ def test_yaml_entries_ask_for_her_and_follow_the_action_size():
 def test_tiny_her_run_learns_loads_as_a_safe_agent_and_resumes(tmp_path):
     """TD3 + HER, 640 throws (seed 0) on the 16-knot action: the deterministic policy's mean
     error on 20 fixed baskets falls by more than 40 % from the untrained policy's (measured:
-    1.82 m -> 0.78 m, seed 0, one torch thread); the safe agent acts on plain baskets as the model on the
-    goal observation, and compare's physics evaluation of it is the goal env's judge."""
+    1.82 m -> 0.78 m, seed 0, one torch thread); the safe agent acts on plain baskets as the
+    model on the goal observation, and compare's physics evaluation of it is the goal env's
+    judge."""
     out = tmp_path / "td3_her"
     settings = dict(
         seed=0,
