@@ -26,7 +26,7 @@ import numpy as np
 
 from throw_env.arm import DEFAULT_MODEL_PATH
 
-__all__ = ["InverseDynamics", "arm_model", "same_arm_dynamics"]
+__all__ = ["InverseDynamics", "arm_model", "c_function", "same_arm_dynamics"]
 
 _PASSIVE_BODIES = ("ball", "basket")
 
@@ -90,15 +90,16 @@ def same_arm_dynamics(arm: mujoco.MjModel, held: mujoco.MjModel, n_probes: int =
     return True
 
 
-def _mj_inverse_pointer() -> Any | None:
-    """MuJoCo's C ``mj_inverse`` as a ctypes function, from the library the bindings load."""
+def c_function(name: str) -> Any | None:
+    """MuJoCo's C function ``name(const mjModel*, mjData*)`` (``mj_inverse``, ``mj_step``) as
+    a ctypes function, from the library the bindings load; None if it cannot be found."""
     folder = os.path.dirname(mujoco.__file__)
     for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll"):
         for path in sorted(glob.glob(os.path.join(folder, pattern))):
             try:
                 library = ctypes.CDLL(path)
                 prototype = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
-                return prototype(("mj_inverse", library))
+                return prototype((name, library))
             except (OSError, AttributeError):
                 continue
     return None
@@ -110,7 +111,7 @@ def _compiled_kernel() -> tuple[Any, Any] | None:
         from throw_env._compiled import inverse_dynamics_loop
     except ImportError:
         return None
-    pointer = _mj_inverse_pointer()
+    pointer = c_function("mj_inverse")
     return None if pointer is None else (inverse_dynamics_loop, pointer)
 
 

@@ -1,6 +1,6 @@
-"""Many throws at once: :class:`ThrowController`'s law, stepped by ``mujoco.batch``.
+"""Many throws at once: :class:`ThrowController`'s law, in compiled loops or ``mujoco.batch``.
 
-:class:`BatchExecutor` executes B joint-space movements side by side with exactly the law of
+:class:`BatchExecutor` executes B joint-space movements with exactly the law of
 :meth:`throw_env.control.ThrowController.execute` (up to the release): from rest at the
 movement's first posture, one zero-order-hold torque per 2 ms step,
 
@@ -9,23 +9,30 @@ movement's first posture, one zero-order-hold torque per 2 ms step,
 with the feed-forward ``tau_ff`` from ``mj_inverse`` of the reference at mid-step, the gains
 from the joint-space inertia at the start posture (ball held), the torque clamped by the
 actuators, a partial last step to reach t_r = s_r T exactly, and the release state (the
-``ball_site``'s position, its Jacobian times the joint velocities) at t_r. The PD law runs
-in numpy across the throws, and MuJoCo steps them on ``n_threads`` threads
-(``mujoco.batch``; the feed-forward too is shared among the threads). Throws of different
-lengths are ragged: a throw whose release is reached is not stepped any more.
+``ball_site``'s position, its Jacobian times the joint velocities) at t_r. The references,
+feed-forward and gains of all throws are computed first (the feed-forward shared among
+``n_threads`` threads); then the throws are stepped:
+
+- with numba (the ``fast`` extra): each throw in a compiled loop of the PD law and
+  ``mj_step`` on one ``MjData`` (no Python per step, the GIL released), the throws shared
+  among the threads;
+- without: side by side by ``mujoco.batch`` on the threads, the PD law in numpy across the
+  throws; throws of different lengths are ragged (a released throw is not stepped any more).
 
 The result equals :meth:`ThrowController.execute` bit for bit, throw by throw, whatever the
-batch's composition and the number of threads: the batch steps each simulation as
-``mj_step`` would, each feed-forward point is one ``mj_inverse``, and every per-throw sum is
-taken over the same numbers in the same order. The simulated model is the arm alone
+engine, the batch's composition and the number of threads: each simulation is stepped as
+``mj_step`` steps it, each feed-forward point is one ``mj_inverse``, and every per-throw
+sum is taken over the same numbers in the same order. The simulated model is the arm alone
 (:func:`throw_env.dynamics.arm_model`: the scene's passive parts removed), whose dynamics
 equal the controller's held model bit for bit.
 """
 
 from __future__ import annotations
 
+import copy
 import itertools
 import os
+import threading
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, fields
@@ -49,7 +56,7 @@ from throw_env.control import (
     release_steps,
     tracking_summary,
 )
-from throw_env.dynamics import InverseDynamics, arm_model
+from throw_env.dynamics import InverseDynamics, arm_model, c_function
 
 __all__ = ["BatchExecution", "BatchExecutor", "available_cores"]
 
@@ -139,6 +146,49 @@ def _reference(
     )
 
 
+class _CompiledThrows:
+    """Throws stepped one by one in a compiled loop on one ``MjData`` each (no per-step
+    Python, the GIL released: threads run throws side by side): the batch's law and
+    ``mj_step`` calls, hence its bits, without its per-step overhead."""
+
+    def __init__(self, model: mujoco.MjModel) -> None:
+        from throw_env._compiled import pd_steps
+
+        self.model = model
+        self._kernel, self._step = pd_steps, c_function("mj_step")
+        self._local = threading.local()
+
+    def _own(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        """This thread's data, and its model for partial last steps (its own timestep)."""
+        own = getattr(self._local, "own", None)
+        if own is None:
+            own = self._local.own = (copy.copy(self.model), mujoco.MjData(self.model))
+        return own
+
+    def run(self, plan: _Plan, slots: range, out: tuple[np.ndarray, ...]) -> None:
+        """Simulate the plan's throws in ``slots``, writing their final qpos, qvel, fatal
+        warning flag, and postures (rad) and torques (N m) of every step into the rows or
+        columns ``slots`` of ``out`` = (qpos (b, nq), qvel (b, nv), warned (b,), qs (K, b, 7),
+        taus (K, b, 7)), as :meth:`BatchExecutor._execute_batch` computes them."""
+        last_step, data = self._own()
+        model, kernel, step = self.model, self._kernel, self._step
+        qpos, qvel, warned, qs, taus = out
+        views = data.qpos[:N_ARM], data.qvel[:N_ARM], data.ctrl[:N_ARM]
+        for j in slots:
+            mujoco.mj_resetData(model, data)
+            data.qpos[:N_ARM] = plan.ref_q[0, j]
+            n_full, n = int(plan.n_full[j]), int(plan.n_total[j])
+            drive, gains = np.ascontiguousarray(plan.drive[:n, j]), (plan.kp[j], plan.kd[j])
+            kernel(step, model._address, data._address, *views, drive[:n_full], *gains,
+                   qs[:n_full, j], taus[:n_full, j])  # fmt: skip
+            if n > n_full:
+                last_step.opt.timestep = plan.partial[j]
+                kernel(step, last_step._address, data._address, *views, drive[n_full:], *gains,
+                       qs[n_full:n, j], taus[n_full:n, j])  # fmt: skip
+            qpos[j], qvel[j] = data.qpos, data.qvel
+            warned[j] = any(data.warning[int(w)].number > 0 for w in _FATAL_WARNINGS)
+
+
 class BatchExecutor:
     """Executes many movements at once with :class:`ThrowController`'s law (see the module).
 
@@ -153,8 +203,8 @@ class BatchExecutor:
             ``None`` for every available core.
         chunk_size: throws simulated together at most (bounds the memory: about 0.1 MB
             per throw and second of release time).
-        compiled: evaluate the feed-forward in a compiled loop (numba); ``None``: when
-            numba is installed. The results do not depend on it.
+        compiled: evaluate the feed-forward and step the throws in compiled loops (numba);
+            ``None``: when numba is installed. The results do not depend on it.
     """
 
     def __init__(
@@ -184,11 +234,12 @@ class BatchExecutor:
         # the release Jacobian in the controller's layout, so that J qd sums alike
         self._jac = np.zeros((3, self.controller.held_model.nv))
         self._sims: mujoco.batch.Batch | None = None
-        self._pool = ThreadPoolExecutor(n_threads, "feedforward") if n_threads > 1 else None
+        self._compiled = _CompiledThrows(self.model) if self.compiled else None
+        self._pool = ThreadPoolExecutor(n_threads, "executor") if n_threads > 1 else None
 
     @property
     def compiled(self) -> bool:
-        """Whether the feed-forward runs in the compiled loop."""
+        """Whether the feed-forward and the steps run in the compiled loops."""
         return self._inverse.compiled
 
     def close(self) -> None:
@@ -283,7 +334,30 @@ class BatchExecutor:
 
     def _execute_chunk(self, movements: list[SplineMovement]) -> BatchExecution:
         plan = self._plan(movements)
-        b, k_max = len(movements), int(plan.n_total[0])
+        if self._compiled is not None:
+            return self._execute_compiled(plan)
+        return self._execute_batch(plan)
+
+    def _execute_compiled(self, plan: _Plan) -> BatchExecution:
+        """The plan's throws stepped one by one in the compiled loop, shared among the threads."""
+        b, k_max = len(plan.order), int(plan.n_total[0])
+        out = (
+            np.zeros((b, self.model.nq)),
+            np.zeros((b, self.model.nv)),
+            np.zeros(b, dtype=bool),
+            np.zeros((k_max, b, N_ARM)),
+            np.zeros((k_max, b, N_ARM)),
+        )
+        if self._pool is None or b == 1:
+            self._compiled.run(plan, range(b), out)
+        else:  # every thread takes every n-th throw: the throws are sorted by length
+            n = self.n_threads
+            list(self._pool.map(lambda i: self._compiled.run(plan, range(i, b, n), out), range(n)))
+        return self._finish(plan, *out)
+
+    def _execute_batch(self, plan: _Plan) -> BatchExecution:
+        """The plan's throws stepped side by side by ``mujoco.batch``."""
+        b, k_max = len(plan.order), int(plan.n_total[0])
         if self._sims is None or self._sims.nsim < b:
             self._sims = mujoco.batch.Batch(self.model, b, nthread=self.n_threads)
         sims = self._sims
@@ -317,18 +391,26 @@ class BatchExecutor:
             if k in ends:
                 timestep[ends[k]] = plan.partial[ends[k]]
             sims.step(ids=ids)
-        saturated = (np.abs(taus) > self.controller.torque_limits).any(axis=(0, 2))
-        return self._finish(plan, sims, ref_q[:k_max] - qs, saturated)
-
-    def _finish(
-        self, plan: _Plan, sims: mujoco.batch.Batch, errors: np.ndarray, saturated: np.ndarray
-    ) -> BatchExecution:
-        """Release states, instability and tracking, per throw as the controller does."""
-        b = len(plan.order)
-        qpos, qvel = sims.qpos[:b], sims.qvel[:b]
         warned = np.zeros(b, dtype=bool)
         for w in _FATAL_WARNINGS:
             warned |= sims.warning[:b, int(w), 1] > 0
+        return self._finish(plan, sims.qpos[:b], sims.qvel[:b], warned, qs, taus)
+
+    def _finish(
+        self,
+        plan: _Plan,
+        qpos: np.ndarray,
+        qvel: np.ndarray,
+        warned: np.ndarray,
+        qs: np.ndarray,
+        taus: np.ndarray,
+    ) -> BatchExecution:
+        """Release states, instability and tracking, per throw as the controller does, from
+        the final states (b, nq), (b, nv), the fatal-warning flags (b,), and the postures
+        (rad) and torques (N m) of every step (K, b, 7)."""
+        b = len(plan.order)
+        errors = plan.ref_q[: len(qs)] - qs
+        saturated = (np.abs(taus) > self.controller.torque_limits).any(axis=(0, 2))
         arm_q, arm_qd = qpos[:, :N_ARM], qvel[:, :N_ARM]
         with np.errstate(invalid="ignore"):
             unstable = (

@@ -70,6 +70,25 @@ def test_executor_equals_the_controller_bit_for_bit(executor, movements) -> None
     assert executor.model.nv == 7  # the arm alone steps, exactly like the held model
 
 
+@pytest.mark.parametrize("compiled", [True, False])
+def test_both_engines_equal_the_controller_bit_for_bit(compiled, movements) -> None:
+    """The compiled loops (numba) and ``mujoco.batch`` (numpy), on 1 and 2 threads, whole
+    ragged batches and one throw at a time."""
+    if compiled:
+        pytest.importorskip("numba")
+    controller = ThrowController()
+    data = mujoco.MjData(controller.model)
+    expected = [controller.execute(data, m) for m in movements]
+    for n_threads in (1, 2):
+        executor = BatchExecutor(n_threads=n_threads, compiled=compiled)
+        assert executor.compiled == compiled
+        whole = executor.execute(movements)
+        for i, m in enumerate(movements):
+            assert _same(whole.result(i), expected[i])
+            assert _same(executor.execute([m]).result(0), expected[i])
+        executor.close()
+
+
 def test_results_depend_neither_on_threads_nor_on_the_batch(executor, movements) -> None:
     whole = executor.execute(movements)
     shuffled = np.random.default_rng(0).permutation(len(movements))
@@ -99,9 +118,14 @@ def test_inputs(executor, lwr_05) -> None:
         BatchExecutor(n_threads=0)
 
 
-def test_an_unstable_throw_is_flagged_like_the_controller(tmp_path, monkeypatch, movements) -> None:
+@pytest.mark.parametrize("compiled", [True, False])
+def test_an_unstable_throw_is_flagged_like_the_controller(
+    compiled, tmp_path, monkeypatch, movements
+) -> None:
     """Actuators without torque limits and a PD loop far above its stability limit: both
-    executions diverge, flag the throw and zero its release state alike."""
+    executions diverge, flag the throw and zero its release state alike (both engines)."""
+    if compiled:
+        pytest.importorskip("numba")
     monkeypatch.chdir(tmp_path)  # MuJoCo logs its warnings to MUJOCO_LOG.TXT here
     for name in ("scene.xml", "arm.xml"):
         shutil.copy(DEFAULT_MODEL_PATH.parent / name, tmp_path / name)
@@ -112,7 +136,7 @@ def test_an_unstable_throw_is_flagged_like_the_controller(tmp_path, monkeypatch,
     scene = tmp_path / "scene.xml"
     controller = ThrowController(load_model(scene), wn=1000.0)
     want = controller.execute(mujoco.MjData(controller.model), movements[0])
-    executor = BatchExecutor(scene, wn=1000.0)
+    executor = BatchExecutor(scene, wn=1000.0, compiled=compiled)
     got = executor.execute(movements[:1]).result(0)
     executor.close()
     assert want.unstable and got.unstable
