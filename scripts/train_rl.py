@@ -86,8 +86,9 @@ def main(argv: list[str] | None = None) -> int:
         "--env-threads",
         type=int,
         default=None,
-        help="threads the vector env simulates on (default: every core, at most one per 4 "
-        "sub-envs; fewer can be faster when other work keeps the cores busy)",
+        help="threads the vector env simulates on (default: every core, at most one per "
+        "sub-env (with numba; one per 4 without); fewer can be faster when other work "
+        "keeps the cores busy)",
     )
     p.add_argument("--verbose", type=int, default=0)
     p.add_argument(

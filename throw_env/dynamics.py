@@ -26,7 +26,13 @@ import numpy as np
 
 from throw_env.arm import DEFAULT_MODEL_PATH
 
-__all__ = ["InverseDynamics", "arm_model", "c_function", "same_arm_dynamics"]
+__all__ = [
+    "InverseDynamics",
+    "arm_model",
+    "c_function",
+    "compiled_available",
+    "same_arm_dynamics",
+]
 
 _PASSIVE_BODIES = ("ball", "basket")
 
@@ -113,6 +119,11 @@ def _compiled_kernel() -> tuple[Any, Any] | None:
         return None
     pointer = c_function("mj_inverse")
     return None if pointer is None else (inverse_dynamics_loop, pointer)
+
+
+def compiled_available() -> bool:
+    """Whether the compiled loops can run (numba installed, MuJoCo's C library found)."""
+    return _compiled_kernel() is not None
 
 
 class InverseDynamics:

@@ -56,9 +56,15 @@ from throw_env.control import (
     release_steps,
     tracking_summary,
 )
-from throw_env.dynamics import InverseDynamics, arm_model, c_function
+from throw_env.dynamics import InverseDynamics, arm_model, c_function, compiled_available
 
-__all__ = ["BatchExecution", "BatchExecutor", "available_cores"]
+__all__ = [
+    "BATCH_THROWS_PER_THREAD",
+    "BatchExecution",
+    "BatchExecutor",
+    "available_cores",
+    "default_threads",
+]
 
 Movements = SynthesisBatch | Sequence[SplineMovement]
 
@@ -68,6 +74,25 @@ def available_cores() -> int:
     if hasattr(os, "sched_getaffinity"):
         return max(1, len(os.sched_getaffinity(0)))
     return max(1, os.cpu_count() or 1)
+
+
+BATCH_THROWS_PER_THREAD = 4
+"""Throws per call that each ``mujoco.batch`` thread gets at least by default
+(:func:`default_threads`). Measured on 2 cores (16-knot actions, vector env steps alone,
+throws/s with 1 / 2 threads): 306 / 248 at 2 throws per step, 337 / 343 at 4, 366 / 403 at
+8, 392 / 427 at 16, 417 / 640 at 64: below about 4 throws per thread, the threads' Python
+parts (the PD law between the steps) wait for each other more than the simulations gain.
+The compiled engine has no Python per step: one throw per thread is enough."""
+
+
+def default_threads(n_throws: int, compiled: bool | None = None) -> int:
+    """Threads for calls of ``n_throws`` throws: every available core, but at most one per
+    throw with the compiled engine (``compiled``; None: whether numba is installed) and one
+    per :data:`BATCH_THROWS_PER_THREAD` throws with ``mujoco.batch``; at least one."""
+    if compiled is None:
+        compiled = compiled_available()
+    per_thread = 1 if compiled else BATCH_THROWS_PER_THREAD
+    return max(1, min(available_cores(), int(n_throws) // per_thread))
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ from gymnasium.vector.utils import batch_space
 from throw_env.arm import JOINT_NAMES
 from throw_env.codec import DURATION_RANGE, RELEASE_PHASE_RANGE, SplineActionCodec
 from throw_env.control import DEFAULT_WN
-from throw_env.executor import BatchExecutor
+from throw_env.executor import BatchExecutor, default_threads
 from throw_env.knots import DEFAULT_KNOTS
 from throw_env.task import MAX_ERROR, Layout, get_layout, judge
 
@@ -97,7 +97,7 @@ class BasketThrowVectorEnv(gym.vector.VectorEnv):
     | Argument   | Default | Meaning                                                   |
     |------------|---------|-----------------------------------------------------------|
     | num_envs   | 1       | N, the throws per step                                    |
-    | n_threads  | None    | threads that simulate (None: every available core)        |
+    | n_threads  | None    | threads that simulate (None: ``default_threads(N)``)      |
 
     The vector env does not render (``render_mode`` must be None): use a single env for
     videos.
@@ -138,7 +138,9 @@ class BasketThrowVectorEnv(gym.vector.VectorEnv):
         self.layout = self.task.name
         self.max_error = float(max_error)
         self.render_mode = None
-        self.executor = BatchExecutor(wn=wn, n_threads=n_threads)
+        self.executor = BatchExecutor(
+            wn=wn, n_threads=default_threads(self.num_envs) if n_threads is None else n_threads
+        )
         """The batched executor (:class:`throw_env.executor.BatchExecutor`)."""
         model = self.executor.controller.model
         jids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES]

@@ -270,10 +270,10 @@ def train(
             ``env_threads`` threads), ``"subproc"`` (SB3's ``SubprocVecEnv``, one process
             per env) or ``"dummy"`` (``DummyVecEnv``); the same seed trains the same agent
             on each.
-        env_threads: threads the vector env simulates on (None: every available core, at
-            most one per 4 sub-envs, :func:`baselines.rl.vecenv.env_threads`: one for the
-            packaged n_envs = 2). On a machine whose cores are busy with other work, fewer
-            threads can be faster (the threads' Python parts wait for each other).
+        env_threads: threads the vector env simulates on (None:
+            :func:`baselines.rl.vecenv.env_threads`: every available core, at most one per
+            sub-env with numba, one per 4 without). On a machine whose cores are busy with
+            other work, fewer threads can be faster.
         overrides: algorithm keyword arguments replacing the YAML file's.
         verbose: SB3 verbosity.
         command: the command line to record.

@@ -28,7 +28,6 @@ from throw_env.codec import ActionBox
 __all__ = [
     "INFO_KEYWORDS",
     "MONITOR_FILE",
-    "THROWS_PER_THREAD",
     "VecActionBox",
     "env_threads",
     "sb3_vec_env",
@@ -39,13 +38,6 @@ INFO_KEYWORDS = ("is_success", "error_m")
 """The throw's info entries every Monitor log row holds besides return, length and time."""
 MONITOR_FILE = "monitor.csv"
 """The vector env's Monitor log in its folder (SB3's single envs write ``<i>.monitor.csv``)."""
-THROWS_PER_THREAD = 4
-"""Throws per step that each of the vector env's threads gets at least by default
-(:func:`env_threads`). Measured on 2 cores (16-knot actions, env steps alone, throws/s with
-1 / 2 threads): 306 / 248 at 2 throws per step, 337 / 343 at 4, 366 / 403 at 8, 392 / 427
-at 16, 417 / 640 at 64: below about 4 throws per thread, the threads' Python parts wait
-for each other more than the simulations gain."""
-
 
 class VecActionBox(VecEnvWrapper):
     """Actions in [-1, 1] mapped through ``box`` onto the wrapped VecEnv's actions.
@@ -85,13 +77,11 @@ class VecActionBox(VecEnvWrapper):
 
 
 def env_threads(n_envs: int, n_threads: int | None = None) -> int:
-    """The vector env's simulating threads: ``n_threads`` if given, else every available
-    core but at most one per :data:`THROWS_PER_THREAD` throws per step (at least 1)."""
-    from throw_env.executor import available_cores
+    """The vector env's simulating threads: ``n_threads`` if given, else
+    :func:`throw_env.executor.default_threads` of ``n_envs`` throws per step."""
+    from throw_env.executor import default_threads
 
-    if n_threads is not None:
-        return int(n_threads)
-    return max(1, min(available_cores(), int(n_envs) // THROWS_PER_THREAD))
+    return default_threads(n_envs) if n_threads is None else int(n_threads)
 
 
 def _monitor_path(monitor_dir: str | Path | None) -> str | None:
@@ -119,8 +109,7 @@ def vector_vec_env(
         box: act inside this sub-box (None: the env's own box).
         monitor_dir: folder of the Monitor log :data:`MONITOR_FILE` (None: not written).
         env_kwargs: the env's arguments (``render_mode`` must be None or absent).
-        n_threads: simulating threads (None: :func:`env_threads`: every available core, at
-            most one per :data:`THROWS_PER_THREAD` sub-envs).
+        n_threads: simulating threads (None: :func:`env_threads`).
     """
     from throw_env.sb3_vec import make_sb3_vec_env
 

@@ -234,8 +234,8 @@ def make_env(
             the throw's ``is_success`` and ``error_m``.
         env_kwargs: keyword arguments of ``BasketThrowEnv`` (``render_mode`` defaults to
             None: SB3's ``make_vec_env`` would otherwise render every throw).
-        n_threads: the vector env's simulating threads (None: every available core, at
-            most one per 4 sub-envs: :func:`baselines.rl.vecenv.env_threads`).
+        n_threads: the vector env's simulating threads (None:
+            :func:`baselines.rl.vecenv.env_threads`).
     """
     from baselines.rl.vecenv import sb3_vec_env, vector_vec_env
 

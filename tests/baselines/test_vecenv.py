@@ -12,9 +12,10 @@ from stable_baselines3.common.vec_env import VecMonitor
 import throw_env  # noqa: F401
 from baselines.rl import wrappers
 from baselines.rl.train import train
-from baselines.rl.vecenv import INFO_KEYWORDS, THROWS_PER_THREAD, VecActionBox, env_threads
+from baselines.rl.vecenv import INFO_KEYWORDS, VecActionBox, env_threads
 from throw_env.codec import ActionBox
-from throw_env.executor import available_cores
+from throw_env.dynamics import compiled_available
+from throw_env.executor import BATCH_THROWS_PER_THREAD, available_cores, default_threads
 from throw_env.sb3_vec import SB3VectorEnv
 from throw_env.vector import BasketThrowVectorEnv
 
@@ -42,11 +43,15 @@ def test_the_training_env_is_the_vector_env_with_the_box(box, tmp_path):
     venv.close()
 
 
-def test_the_vector_env_threads_get_a_few_throws_each():
-    assert env_threads(2) == 1 == env_threads(THROWS_PER_THREAD + 1)
-    assert env_threads(64) == min(available_cores(), 64 // THROWS_PER_THREAD)
+def test_the_vector_env_threads_follow_the_engine():
+    """One thread per throw at most with the compiled engine, one per 4 with mujoco.batch."""
+    per = 1 if compiled_available() else BATCH_THROWS_PER_THREAD
+    assert env_threads(1) == 1
+    assert env_threads(64) == min(available_cores(), 64 // per)
+    assert default_threads(2, compiled=False) == 1 == default_threads(5, compiled=False)
+    assert default_threads(2, compiled=True) == min(available_cores(), 2)
     assert env_threads(2, 3) == 3
-    assert wrappers.make_env(2).venv.venv.executor.n_threads == 1
+    assert wrappers.make_env(2).venv.venv.executor.n_threads == env_threads(2)
 
 
 def test_actions_reach_the_env_as_library_box_maps_them(box, monkeypatch):
