@@ -4,12 +4,18 @@
     python scripts/compare_policies.py --grid               # the paper's 13041 baskets
     python scripts/compare_policies.py --agent results/agents/ppo_k16_s1/best_model.pt
 
-Every policy (LWR paper / locally linear / Eq. 5 interpolation / nearest example / the
-agents) acts on BasketThrow-v0's own action space (an agent on the one it was trained
-on) for the same baskets; the actions are executed in MuJoCo by the env's own controller
-and judged by its error. Writes under --out: compare.csv (one row per policy),
-compare.md (table + the one-line answer), compare.json, error_maps.png (Fig. 3 for every
-policy) and learning_curve.png. A fresh agent is trained by scripts/train_rl.py.
+Every policy (LWR paper / locally linear / Eq. 5 interpolation / nearest example, LWR
+learning from its own throws from 15 and from 45 examples, the agents) acts on
+BasketThrow-v0's own action space (an agent on the one it was trained on) for the same
+baskets; the actions are executed in MuJoCo by the env's own controller and judged by its
+error. The learning-from-throws runs are made (or continued, or found done) under
+--out/learning/ exactly as scripts/learn_from_throws.py makes them (about a minute the
+first time; --no-learning leaves them out). Writes under --out: compare.csv (one row per
+policy), compare.md (table, the one-line answer and the "throws to reach 5 / 2 / 1 / 0.5
+cm" table), reach.csv (that table), compare.json, error_maps.png (Fig. 3 for every policy,
+logarithmic colour scale) and budget.png (every method's mean error against the throws it
+learned from, examples + env throws, log axis). A fresh agent is trained by
+scripts/train_rl.py.
 
 Agents are read in the safe format (``<name>.pt`` weights and their JSON record); an SB3
 zip needs --trust-agent, because loading one runs code from the file (SB3 zips hold
@@ -68,7 +74,10 @@ def main(argv: list[str] | None = None) -> int:
         help="also load SB3 zips; this runs code from the files (SB3 zips hold cloudpickled "
         "objects): only for files you trust",
     )
-    p.add_argument("--no-agent", action="store_true", help="compare the synthesizers only")
+    p.add_argument("--no-agent", action="store_true", help="leave the RL agents out")
+    p.add_argument(
+        "--no-learning", action="store_true", help="leave the learning-from-throws runs out"
+    )
     p.add_argument("--workers", type=int, default=2, help="physics worker processes")
     args = p.parse_args(argv)
 
@@ -81,7 +90,8 @@ def compare_policies(args: argparse.Namespace) -> int:
     """Run the comparison of the parsed ``args`` and write its files; return the exit code."""
     from tqdm import tqdm
 
-    from baselines.experiments import compare, plots, reports
+    from baselines.experiments import budget, compare, plots, reports
+    from baselines.experiments.compare_learned import LEARNED_RUNS, learned_results
     from baselines.rl.agent import UntrustedAgentError
     from throw_env.task import PAPER_AREA
 
@@ -103,7 +113,8 @@ def compare_policies(args: argparse.Namespace) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
 
-    steps = 4 + len(agents)
+    runs = () if args.no_learning else LEARNED_RUNS
+    steps = 4 + len(runs) + len(agents)
     bar = tqdm(total=steps, desc="policies", unit="policy")
     started: list[str] = []
 
@@ -115,6 +126,11 @@ def compare_policies(args: argparse.Namespace) -> int:
         bar.set_postfix_str(msg[:60])
 
     results = compare.run_comparison(goals, agents, n_workers=args.workers, progress=progress)
+    learned, learned_curves = learned_results(
+        runs, args.out / "learning", goals, args.workers, progress
+    )
+    n_synthesizers = sum(1 for r in results if r.n_examples)
+    results[n_synthesizers:n_synthesizers] = learned  # before the agents
     bar.update(steps - bar.n)
     bar.close()
 
@@ -125,16 +141,22 @@ def compare_policies(args: argparse.Namespace) -> int:
     plots.comparison_error_maps(
         results, goals, example_goals, args.out / "error_maps.png", args.grid
     )
-    if main_agent is not None:
-        plots.learning_curves(curves, results, args.out / "learning_curve.png")
-    wall = time.perf_counter() - t0
-    reports.write_comparison(results, answer, goals_desc, args.out, wall)
-    print(reports.comparison_markdown(results, answer, goals_desc, wall))
-    print(answer)
-    print(
-        f"wrote {args.out}/compare.csv, compare.md, compare.json, error_maps.png"
-        + (", learning_curve.png" if main_agent else "")
+    method_curves = (
+        [budget.synthesizer_point(r) for r in results if r.n_examples and not r.n_env_throws]
+        + [budget.learning_run_curve(name, rows) for name, rows in learned_curves.items()]
+        + [budget.agent_curve(name, rows) for name, rows in curves.items() if rows]
     )
+    plots.budget_curves(method_curves, args.out / "budget.png")
+    wall = time.perf_counter() - t0
+    reports.write_comparison(results, answer, goals_desc, args.out, wall, method_curves)
+    print(
+        reports.comparison_markdown(
+            results, answer, goals_desc, wall, budget.reach_markdown(method_curves)
+        )
+    )
+    print(answer)
+    print(f"wrote {args.out}/compare.csv, compare.md, compare.json, reach.csv, error_maps.png, "
+          "budget.png")  # fmt: skip
     return 0
 
 

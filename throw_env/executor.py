@@ -397,7 +397,7 @@ class BatchExecutor:
         active = (plan.n_total[None, :] > np.arange(k_max)[:, None]).sum(axis=1)
         ends = {int(k): np.flatnonzero((plan.n_full == k) & (plan.partial > 0)) for k in
                 np.unique(plan.n_full[plan.partial > 0])}  # fmt: skip
-        kp, kd, drive, ref_q = plan.kp, plan.kd, plan.drive, plan.ref_q
+        kp, kd, drive = plan.kp, plan.kd, plan.drive
         views = {  # per number m of throws still running: their state, gains and ids
             m: (
                 qpos[:m, :N_ARM],

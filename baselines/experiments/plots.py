@@ -15,9 +15,9 @@ from synthesis.library import MovementLibrary
 from throw_env.task import PAPER_AREA, SUCCESS_RADIUS, Area
 
 __all__ = [
+    "budget_curves",
     "comparison_error_maps",
     "error_maps",
-    "learning_curves",
     "line_errors",
     "speed_profiles",
     "timing_surface",
@@ -25,6 +25,9 @@ __all__ = [
 
 _AXIS_WORDS = {"x": "distance", "y": "sideways offset", "z": "height"}
 """How an area's axis is named on a figure: ``basket <word> <axis> (m)``."""
+MAP_FLOOR_CM = 0.01
+"""Bottom (cm) of the comparison's logarithmic error colour scale: below the best
+synthesizer's median error (learning from throws: about 0.01-0.03 cm)."""
 _TIMING_GRID = 0.05
 """Spacing (m) of the goals on which the timing surface is drawn."""
 
@@ -62,6 +65,7 @@ def error_maps(
     vmax_cm: float | None = None,
     grid: bool = True,
     ncols: int = 3,
+    vmin_cm: float | None = None,
 ) -> Path:
     """Fig. 3: throw error (cm) over the area, one panel per (title, errors (Q,) in m).
 
@@ -75,6 +79,9 @@ def error_maps(
         area: the goal area (its extent and axis names).
         vmax_cm: top of the shared colour scale (cm); default the 99.5th percentile of
             all panels' errors.
+        vmin_cm: bottom of a logarithmic colour scale (cm; smaller errors take its colour),
+            which shows differences well below 1 cm next to misses of several cm; None: a
+            linear scale from 0.
     """
     plt = _pyplot()
     goals = np.asarray(goals, dtype=float)
@@ -85,7 +92,12 @@ def error_maps(
     for ax in axes.ravel()[len(panels) :]:
         ax.set_visible(False)
     n_0, n_1 = len(np.unique(goals[:, 0])), len(np.unique(goals[:, 1]))
-    style = {"vmin": 0, "vmax": vmax, "cmap": "viridis"}
+    if vmin_cm is None:
+        style: dict[str, Any] = {"vmin": 0, "vmax": vmax, "cmap": "viridis"}
+    else:
+        from matplotlib.colors import LogNorm
+
+        style = {"norm": LogNorm(vmin_cm, max(vmax, 10 * vmin_cm), clip=True), "cmap": "viridis"}
     for ax, (title, errors) in zip(axes.ravel(), panels, strict=False):
         if grid:
             image = ax.imshow(
@@ -105,7 +117,8 @@ def error_maps(
         )
         ax.set_xlabel(_axis_label(area, 0))
         ax.set_ylabel(_axis_label(area, 1))
-        fig.colorbar(image, ax=ax, label="error (cm)", shrink=0.8, extend="max")
+        extend = "max" if vmin_cm is None else "both"
+        fig.colorbar(image, ax=ax, label="error (cm)", shrink=0.8, extend=extend)
     return _save(fig, path, 120)
 
 
@@ -118,62 +131,43 @@ def comparison_error_maps(
     area: Area = PAPER_AREA,
 ) -> Path:
     """:func:`error_maps` of the comparison: one panel per policy
-    (:class:`~baselines.experiments.compare.PolicyResult`), the colour scale shared and set
-    by the synthesizers' 99th percentile (the agents' larger errors saturate it)."""
-    synth = [r for r in results if r.n_examples] or list(results)
-    vmax = max(float(np.percentile(r.errors_m * 100, 99)) for r in synth)
+    (:class:`~baselines.experiments.compare.PolicyResult`), on one logarithmic colour scale
+    from :data:`MAP_FLOOR_CM` to the largest 99th percentile of any policy's errors, so
+    that 0.05 cm and 0.5 cm differ as much as 0.5 and 5 cm."""
+    vmax = max(float(np.percentile(r.errors_m * 100, 99)) for r in results)
     panels = [(r.policy, r.errors_m) for r in results]
-    return error_maps(panels, goals, example_goals, path, area, vmax_cm=vmax, grid=grid)
+    return error_maps(
+        panels, goals, example_goals, path, area, vmax_cm=vmax, grid=grid, vmin_cm=MAP_FLOOR_CM
+    )
 
 
-def learning_curves(
-    curves: Mapping[str, Sequence[Mapping[str, float]]], results: Sequence[Any], path: Path
+def budget_curves(
+    curves: Sequence[Any], path: Path, levels_cm: Sequence[float] = (5.0, 2.0, 1.0, 0.5)
 ) -> Path:
-    """Each agent's mean error (cm) on its fixed training-evaluation baskets vs env throws
-    (``curves``: agent name -> rows with ``timesteps`` and ``mean_error_cm``), a star at its
-    evaluated model's error on the comparison goals, the synthesizers' mean errors there
-    as lines (``results``: :class:`~baselines.experiments.compare.PolicyResult`) and the
-    task's success threshold."""
+    """Every method's mean error (cm) against the throws it used (examples + env throws,
+    log axis): synthesizers as points at their example count, learners as curves along
+    their budget (:class:`~baselines.experiments.budget.MethodCurve`), and the levels of
+    the "throws to reach" table as dotted lines."""
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(7.0, 4.2))
-    for (name, curve), color in zip(curves.items(), ["k", "C6", "C7", "C8"], strict=False):
-        if curve:
-            ax.plot(
-                [c["timesteps"] for c in curve],
-                [c["mean_error_cm"] for c in curve],
-                ".-",
-                color=color,
-                ms=3,
-                lw=1,
-                label=f"{name}: training evaluation",
-            )
-        agent = next((r for r in results if r.policy == name), None)
-        if agent is not None and agent.n_env_throws:
-            at = agent.extra.get("best_model_timesteps") or agent.n_env_throws
-            ax.plot([at], [agent.errors_m.mean() * 100], "*", color=color, mec="r", ms=12)
-    ax.plot([], [], "k*", mec="r", ms=10, label="evaluated (best) model, comparison goals")
-    colors = ["C0", "C1", "C2", "C3", "C4"]
-    for c, r in zip(colors, [r for r in results if r.n_examples], strict=False):
-        ax.axhline(
-            r.errors_m.mean() * 100,
-            color=c,
-            ls="--",
-            lw=1.2,
-            label=f"{r.policy} ({r.n_examples} examples)",
-        )
-    ax.set_yscale("log")
-    ax.set_xlim(left=0)
-    ax.set_title(
-        "Learning curve (training evaluation: its fixed baskets; lines: the comparison goals)",
-        fontsize=9,
-    )
-    ax.set_xlabel("env throws")
-    ax.set_ylabel("mean error (cm)")
+    fig, ax = plt.subplots(figsize=(11.5, 4.8))
+    markers = iter("osD^vP")
+    for i, c in enumerate(curves):
+        color = f"C{i % 10}"
+        label = f"{c.method} [{c.measured_on}]"
+        if c.is_point:
+            ax.plot(c.throws, c.mean_cm, next(markers, "o"), color=color, ms=7, label=label)
+        else:
+            ax.plot(c.throws, c.mean_cm, ".-", color=color, ms=3, lw=1.2, label=label)
+    for level in levels_cm:
+        ax.axhline(level, color="0.5", ls=":", lw=0.8)
     threshold = SUCCESS_RADIUS * 100
-    ax.axhline(
-        threshold, color="0.3", ls=":", lw=1, label=f"success threshold ({threshold:.1f} cm)"
-    )
-    ax.legend(fontsize=7, loc="upper right")
+    ax.axhline(threshold, color="0.2", ls="--", lw=0.8, label=f"success ({threshold:.1f} cm)")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("throws learned from: examples + env throws (log)")
+    ax.set_ylabel("mean error (cm)")
+    ax.set_title("Every method against its budget (dotted: 5 / 2 / 1 / 0.5 cm)", fontsize=9)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.grid(alpha=0.3, which="both")
     return _save(fig, path, 120)
 

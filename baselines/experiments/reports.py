@@ -173,10 +173,15 @@ def floor_markdown(rows: Sequence[dict[str, Any]]) -> str:
 
 # ------------------------------------------------------------------------ the comparison
 def comparison_markdown(
-    results: Sequence[PolicyResult], answer: str, goals_desc: str, wall_s: float | None = None
+    results: Sequence[PolicyResult],
+    answer: str,
+    goals_desc: str,
+    wall_s: float | None = None,
+    reach: str | None = None,
 ) -> str:
-    """The comparison as a markdown table with the one-line answer above it, each agent's
-    notes below, and the wall time (s) of the run if given."""
+    """The comparison as a markdown table with the one-line answer above it, each learner's
+    notes below, the "throws to reach" table (``reach``, markdown) if given, and the wall
+    time (s) of the run if given."""
     header = [
         "policy",
         "mean (cm)",
@@ -216,6 +221,14 @@ def comparison_markdown(
     for r in results:
         if r.n_env_throws:
             lines += ["", f"{r.policy}: {r.notes}."]
+    if reach:
+        lines += [
+            "",
+            "Throws to reach a mean error: budgets count the examples and the env throws "
+            "each method learned from (`budget.png`).",
+            "",
+            reach.rstrip("\n"),
+        ]
     if wall_s is not None:
         lines += ["", f"Wall time of this comparison: {wall_s:.0f} s."]
     return "\n".join(lines) + "\n"
@@ -227,14 +240,27 @@ def write_comparison(
     goals_desc: str,
     out: str | Path,
     wall_s: float | None = None,
+    curves: Sequence[Any] = (),
 ) -> list[Path]:
     """Write ``compare.csv`` (one row per policy, :data:`CSV_FIELDS`), ``compare.json``
-    (the answer and the rows) and ``compare.md`` (:func:`comparison_markdown`) under
-    ``out``; return their paths."""
+    (the answer, the rows and the "throws to reach" rows of ``curves``,
+    :class:`~baselines.experiments.budget.MethodCurve`), ``reach.csv`` (those rows, if
+    any) and ``compare.md`` (:func:`comparison_markdown`) under ``out``; return their
+    paths."""
+    from baselines.experiments.budget import reach_markdown, reach_rows
+
     out = Path(out)
     rows = [r.row() for r in results]
-    return [
+    reach = reach_rows(curves)
+    paths = [
         write_text(out / "compare.csv", _csv_text(rows, CSV_FIELDS)),
-        write_text(out / "compare.json", json.dumps({"answer": answer, "rows": rows}, indent=2)),
-        write_text(out / "compare.md", comparison_markdown(results, answer, goals_desc, wall_s)),
+        write_text(
+            out / "compare.json",
+            json.dumps({"answer": answer, "rows": rows, "throws_to_reach": reach}, indent=2),
+        ),
     ]
+    if reach:
+        paths.append(write_text(out / "reach.csv", _csv_text(reach, list(reach[0]))))
+    table = reach_markdown(curves) if curves else None
+    md = comparison_markdown(results, answer, goals_desc, wall_s, table)
+    return [*paths, write_text(out / "compare.md", md)]

@@ -39,6 +39,7 @@ INFO_KEYWORDS = ("is_success", "error_m")
 MONITOR_FILE = "monitor.csv"
 """The vector env's Monitor log in its folder (SB3's single envs write ``<i>.monitor.csv``)."""
 
+
 class VecActionBox(VecEnvWrapper):
     """Actions in [-1, 1] mapped through ``box`` onto the wrapped VecEnv's actions.
 

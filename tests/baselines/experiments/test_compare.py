@@ -136,7 +136,7 @@ def _rows(out):
 
 def test_compare_policies_without_agents_end_to_end(tmp_path):
     out = tmp_path / "cmp"
-    argv = ["--n-goals", "5", "--out", str(out), "--workers", "1", "--no-agent"]
+    argv = ["--n-goals", "5", "--out", str(out), "--workers", "1", "--no-agent", "--no-learning"]
     assert _script().main(argv) == 0
     rows = _rows(out)
     assert [r["policy"] for r in rows] == [n for n, _ in compare.synthesizers(np.zeros(12))]
@@ -145,14 +145,22 @@ def test_compare_policies_without_agents_end_to_end(tmp_path):
         assert float(r["max_error_cm"]) >= float(r["median_error_cm"]) >= 0
         assert 0.0 <= float(r["success_rate"]) <= 1.0 and float(r["s_per_decision"]) > 0
     assert (out / "compare.md").read_text().startswith("**No agent evaluated")
-    assert (out / "error_maps.png").stat().st_size > 10_000
-    assert not (out / "learning_curve.png").exists()
+    for png in ("error_maps.png", "budget.png"):
+        assert (out / png).stat().st_size > 10_000
+    with open(out / "reach.csv") as f:  # the synthesizers' points: reached at 45 or never
+        reach = list(csv.DictReader(f))
+    assert [r["method"] for r in reach] == [r["policy"] for r in rows]
+    for r, row in zip(reach, rows, strict=True):
+        hit = float(row["mean_error_cm"]) <= 0.5
+        assert r["reach_0.5cm"] == ("45" if hit else "") and r["budget"] == "45"
     # written atomically, under a lock released at the end: nothing else is left
     assert sorted(p.name for p in out.iterdir()) == [
+        "budget.png",
         "compare.csv",
         "compare.json",
         "compare.md",
         "error_maps.png",
+        "reach.csv",
     ]
 
 
@@ -161,7 +169,8 @@ def test_compare_policies_with_the_shipped_agents_end_to_end(tmp_path):
     from baselines.rl.agent import shipped_agent_paths
 
     out = tmp_path / "cmp"
-    assert _script().main(["--n-goals", "6", "--out", str(out), "--workers", "1"]) == 0
+    argv = ["--n-goals", "6", "--out", str(out), "--workers", "1", "--no-learning"]
+    assert _script().main(argv) == 0
     rows = _rows(out)
     agents = rows[4:]
     assert len(agents) == len(shipped_agent_paths())
@@ -169,5 +178,6 @@ def test_compare_policies_with_the_shipped_agents_end_to_end(tmp_path):
     assert all(int(r["n_env_throws"]) > 0 for r in agents)
     text = (out / "compare.md").read_text()
     assert text.startswith(("**Yes", "**No:")) and "45 examples" in text
-    for png in ("error_maps.png", "learning_curve.png"):
+    assert "throws to 2 cm" in text and "its fixed training-evaluation baskets" in text
+    for png in ("error_maps.png", "budget.png"):
         assert (out / png).stat().st_size > 10_000
