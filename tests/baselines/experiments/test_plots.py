@@ -51,27 +51,35 @@ def _result(name, err, n_examples=None, throws=None, best=None):
     )  # fmt: skip
 
 
-def test_learning_curves_mark_the_tasks_success_threshold(tmp_path, saved):
-    results = [_result("LWR", 0.014, n_examples=45), _result("agent", 0.05, throws=2000, best=1500)]
-    curve = [{"timesteps": 1000, "mean_error_cm": 20.0}, {"timesteps": 2000, "mean_error_cm": 6.0}]
-    plots.learning_curves({"agent": curve}, results, tmp_path / "curve.png")
+def test_the_budget_figure_draws_points_curves_levels_and_a_log_axis(tmp_path, saved):
+    from baselines.experiments.budget import MethodCurve
+
+    curves = [
+        MethodCurve("LWR", [45], [1.4], "comparison goals"),
+        MethodCurve("agent", [1000, 2000], [20.0, 6.0], "its baskets"),
+    ]
+    plots.budget_curves(curves, tmp_path / "budget.png", levels_cm=(5.0, 0.5))
     ax = saved[-1].axes[0]
-    levels = {round(line.get_ydata()[0], 9) for line in ax.get_lines() if len(line.get_ydata())}
-    assert round(SUCCESS_RADIUS * 100, 9) in levels and 1.4 in levels
-    labels = ax.get_legend_handles_labels()[1]
-    assert f"success threshold ({SUCCESS_RADIUS * 100:.1f} cm)" in labels
-    star = next(line for line in ax.get_lines() if line.get_marker() == "*" and line.get_xdata())
-    assert list(star.get_xdata()) == [1500]
+    assert ax.get_xscale() == "log" == ax.get_yscale()
+    levels = {round(line.get_ydata()[0], 9) for line in ax.get_lines() if len(line.get_ydata()) == 2
+              and line.get_ydata()[0] == line.get_ydata()[1]}  # fmt: skip
+    assert {5.0, 0.5, round(SUCCESS_RADIUS * 100, 9)} <= levels
+    drawn = {line.get_label(): list(line.get_xdata()) for line in ax.get_lines()}
+    assert drawn["LWR [comparison goals]"] == [45]
+    assert drawn["agent [its baskets]"] == [1000, 2000]
 
 
-def test_comparison_error_maps_share_the_synthesizers_scale(tmp_path, saved):
+def test_comparison_error_maps_share_one_log_scale(tmp_path, saved):
+    """Errors from 0.01 cm to the largest 99th percentile, one colour each decade apart."""
     goals = PAPER_AREA.grid(0.5)
     results = [_result("LWR", 0.0, n_examples=45), _result("agent", 0.0, throws=10)]
     results[0].errors_m = np.linspace(0.0, 0.02, len(goals))
     results[1].errors_m = np.full(len(goals), 0.5)
     plots.comparison_error_maps(results, goals, goals, tmp_path / "maps.png", grid=True)
-    vmax = [ax.images[0].get_clim()[1] for ax in saved[-1].axes if ax.images]
-    assert vmax == [pytest.approx(np.percentile(results[0].errors_m * 100, 99))] * 2
+    images = [ax.images[0] for ax in saved[-1].axes if ax.images]
+    assert [im.get_clim() for im in images] == [(plots.MAP_FLOOR_CM, pytest.approx(50.0))] * 2
+    norm = images[0].norm
+    assert norm(0.1) - norm(0.01) == pytest.approx(norm(1.0) - norm(0.1))
 
 
 def test_the_papers_figures_are_written(tmp_path, cartesian_library):
