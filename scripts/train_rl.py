@@ -3,6 +3,7 @@
     python scripts/train_rl.py --algo ppo --timesteps 400000 --seed 0 --out results/train_rl
     python scripts/train_rl.py ... --resume          # continue from the last checkpoint
     python scripts/train_rl.py ... --interior-knots 16   # 156 action dims instead of 338
+    python scripts/train_rl.py ... --residual   # residual RL: correct the paper's LWR
     tensorboard --logdir results/train_rl/tb
 
 Hyperparameters come from ``baselines/hyperparams/<algo>.yml`` (RL Zoo format). One
@@ -67,7 +68,16 @@ def main(argv: list[str] | None = None) -> int:
         action="store_false",
         help="act on the raw action box of BasketThrow-v0",
     )
-    p.add_argument("--hyperparams", type=Path, default=None, help="another RL-Zoo-format YAML file")
+    hp = p.add_mutually_exclusive_group()
+    hp.add_argument(
+        "--hyperparams", type=Path, default=None, help="another RL-Zoo-format YAML file"
+    )
+    hp.add_argument(
+        "--residual",
+        action="store_true",
+        help="residual RL on the paper's LWR: the hyperparameters of "
+        "baselines/hyperparams/<algo>_residual.yml (the agent corrects LWR's action)",
+    )
     p.add_argument("--eval-freq", type=int, default=10_000, help="throws between evaluations")
     p.add_argument("--n-eval-baskets", type=int, default=N_EVAL_BASKETS)
     p.add_argument("--checkpoint-freq", type=int, default=20_000, help="throws between checkpoints")
@@ -119,8 +129,15 @@ def run(args: argparse.Namespace, command: str, started: float | None = None) ->
     ``started``: ``time.perf_counter()`` at the start (the run's wall and set-up times count
     from there)."""
     from baselines.rl.curves import write_curve
+    from baselines.rl.hyperparams import hyperparams_path
     from baselines.rl.train import coarse_knots, train
 
+    hyperparams = args.hyperparams
+    if args.residual:
+        hyperparams = hyperparams_path(args.algo).with_name(f"{args.algo}_residual.yml")
+        if not hyperparams.exists():
+            print(f"error: --residual: there is no {hyperparams}", file=sys.stderr)
+            return 2
     result = train(
         args.algo,
         args.timesteps,
@@ -128,7 +145,7 @@ def run(args: argparse.Namespace, command: str, started: float | None = None) ->
         args.out,
         n_envs=args.n_envs,
         narrow=args.narrow,
-        hyperparams=args.hyperparams,
+        hyperparams=hyperparams,
         eval_freq=args.eval_freq,
         n_eval_baskets=args.n_eval_baskets,
         checkpoint_freq=args.checkpoint_freq,

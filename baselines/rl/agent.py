@@ -98,17 +98,22 @@ class ThrowAgent:
         box: ActionBox | None = None,
         metadata: dict[str, Any] | None = None,
     ) -> None:
+        self.codec = codec
         n_actions = int(np.prod(model.action_space.shape))
-        if n_actions != codec.size:
+        if n_actions != self._policy_actions():
             raise ValueError(
-                f"the model outputs {n_actions} action entries, the codec's action has {codec.size}"
+                f"the model outputs {n_actions} action entries, the agent acts with "
+                f"{self._policy_actions()} (its codec's action has {codec.size})"
             )
         if box is not None and box.low.size != codec.size:
             raise ValueError(f"the box has {box.low.size} entries, the codec's action {codec.size}")
         self.model = model
-        self.codec = codec
         self.box = box
         self.metadata = dict(metadata or {})
+
+    def _policy_actions(self) -> int:
+        """Entries of the policy network's action: the codec's (a residual agent's fewer)."""
+        return self.codec.size
 
     def __repr__(self) -> str:
         algo = self.metadata.get("algo", "rl")
@@ -228,7 +233,7 @@ def _load_safe(p: Path, given: bool) -> ThrowAgent:
     box = None if meta["box"] is None else ActionBox.from_dict(meta["box"])
     if not meta.get("curve") and (p.parent / "evaluations.npz").exists():
         meta["curve"] = read_curve(p.parent / "evaluations.npz")
-    return ThrowAgent(policy, codec, box, meta)
+    return _agent(policy, codec, box, meta)
 
 
 def load(
@@ -313,7 +318,21 @@ def load(
         meta["policy"] = policy_spec(model)
     except ValueError:  # a network the safe format cannot describe: save_agent refuses it
         meta.pop("policy", None)
-    return ThrowAgent(model.policy, codec, box, meta)
+    return _agent(model.policy, codec, box, meta)
+
+
+def _agent(policy: Any, codec: SplineActionCodec, box: ActionBox | None, meta: dict) -> ThrowAgent:
+    """The agent of a loaded policy and its record: a
+    :class:`~baselines.rl.residual.ResidualAgent` (LWR refitted from the record's
+    ``"residual"`` settings) if the record has them, else a :class:`ThrowAgent`."""
+    if meta.get("residual") is None:
+        return ThrowAgent(policy, codec, box, meta)
+    from baselines.rl.residual import ResidualAgent, ResidualMap, ResidualSpec
+
+    if box is not None:
+        raise ValueError("a residual agent's record has no action box (box must be null)")
+    residual = ResidualMap.for_codec(ResidualSpec.from_dict(meta["residual"]), codec)
+    return ResidualAgent(policy, residual, meta)
 
 
 # ------------------------------------------------------------------------- save

@@ -32,6 +32,8 @@ from throw_env.task import PAPER_AREA
 if TYPE_CHECKING:
     from stable_baselines3.common.base_class import BaseAlgorithm
 
+    from baselines.rl.residual import ResidualSpec
+
 __all__ = [
     "EVAL_SEED",
     "N_EVAL_BASKETS",
@@ -96,6 +98,8 @@ class TrainConfig:
         eval_freq, checkpoint_freq: env throws between evaluations / checkpoints.
         n_eval_baskets: number of fixed evaluation baskets.
         torch_threads: torch's intra-op threads in the learner process.
+        residual: the agent acts as a correction of LWR's action
+            (:mod:`baselines.rl.residual`, the YAML's ``env_wrapper``), or None.
     """
 
     algo: str
@@ -112,6 +116,7 @@ class TrainConfig:
     checkpoint_freq: int
     n_eval_baskets: int
     torch_threads: int
+    residual: ResidualSpec | None = None
 
     @property
     def off_policy(self) -> bool:
@@ -144,10 +149,20 @@ def resolve_config(
     torch_threads: int = 1,
 ) -> TrainConfig:
     """The :class:`TrainConfig` of :func:`train`'s arguments (see there); builds the
-    example library for the ``LibraryBox`` when ``narrow``."""
+    example library for the ``LibraryBox`` when ``narrow``.
+
+    Raises:
+        ValueError: for a residual agent (:mod:`baselines.rl.residual`) asked to act in
+            the ``LibraryBox`` too.
+    """
+    from baselines.rl.residual import residual_spec
+
     hp = load_hyperparams(algo, hyperparams)
     box_kwargs = library_box_kwargs(hp)
     narrow = box_kwargs is not None if narrow is None else bool(narrow)
+    residual = residual_spec(hp)
+    if residual is not None and narrow:
+        raise ValueError("a residual agent corrects LWR's action: it cannot act in LibraryBox too")
     if narrow and box_kwargs is None:
         box_kwargs = {
             "grid": DEFAULT_GRID,
@@ -177,6 +192,7 @@ def resolve_config(
         checkpoint_freq=_positive("checkpoint_freq", checkpoint_freq),
         n_eval_baskets=_positive("n_eval_baskets", n_eval_baskets),
         torch_threads=_positive("torch_threads", torch_threads),
+        residual=residual,
     )
 
 

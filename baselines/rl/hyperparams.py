@@ -43,6 +43,8 @@ __all__ = [
 
 LIBRARY_BOX = "baselines.rl.wrappers.LibraryBox"
 """The dotted name under which a YAML file's ``env_wrapper`` lists :class:`LibraryBox`."""
+RESIDUAL_LWR = "baselines.rl.residual.ResidualLWR"
+"""The dotted name of :class:`baselines.rl.residual.ResidualLWR` in ``env_wrapper``."""
 ACTIVATIONS = ("ELU", "GELU", "Identity", "LeakyReLU", "ReLU", "SELU", "SiLU", "Sigmoid", "Tanh")
 """The ``torch.nn`` classes ``policy_kwargs`` may name (as ``nn.X``, ``th.nn.X`` or
 ``torch.nn.X``)."""
@@ -339,9 +341,12 @@ def library_box_kwargs(hp: dict[str, Any]) -> dict[str, float] | None:
     found = None
     for w in wrappers:
         name = w if isinstance(w, str) else next(iter(w))
+        if name == RESIDUAL_LWR:  # read by baselines.rl.residual.residual_spec
+            continue
         if name != LIBRARY_BOX:
             raise ValueError(
-                f"env_wrapper {name!r} is not supported; the only one is {LIBRARY_BOX}"
+                f"env_wrapper {name!r} is not supported; the only ones are {LIBRARY_BOX} "
+                f"and {RESIDUAL_LWR}"
             )
         kwargs = {} if isinstance(w, str) else dict(w[name] or {})
         unknown = set(kwargs) - {"grid", "margin", "min_half_width"}

@@ -92,6 +92,7 @@ def run_record(cfg: TrainConfig, model: BaseAlgorithm, total: int, **facts: Any)
         cfg.codec,
         cfg.box,
         box_made_by=cfg.box_made_by,
+        residual=None if cfg.residual is None else cfg.residual.to_dict(),
         env_id=ENV_ID,
         n_envs=cfg.n_envs,
         requested_timesteps=cfg.total_timesteps,

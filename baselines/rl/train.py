@@ -95,6 +95,7 @@ def build_envs(
         monitor_dir=str(monitor_dir),
         env_kwargs=cfg.env_kwargs,
         n_threads=env_threads,
+        residual=cfg.residual,
     )
     eval_env = make_env(
         1,
@@ -103,6 +104,7 @@ def build_envs(
         vec_env="dummy",
         baskets=eval_baskets(cfg.n_eval_baskets),
         env_kwargs=cfg.env_kwargs,
+        residual=cfg.residual,
     )
     return env, eval_env
 

@@ -109,6 +109,7 @@ def vector_vec_env(
     monitor_dir: str | Path | None = None,
     env_kwargs: dict[str, Any] | None = None,
     n_threads: int | None = None,
+    residual: Any = None,
 ) -> VecEnv:
     """``VecMonitor(VecActionBox(make_sb3_vec_env(...)))``: N throws per step on the cores.
 
@@ -121,6 +122,9 @@ def vector_vec_env(
         env_kwargs: the env's arguments (``render_mode`` must be None or absent).
         n_threads: simulating threads (None: :func:`env_threads`: every available core, at
             most one per :data:`THROWS_PER_THREAD` sub-envs).
+        residual: a :class:`~baselines.rl.residual.ResidualSpec`: the actions are
+            corrections of LWR's (:class:`~baselines.rl.residual.VecResidual`; ``box`` is
+            then not used), or None.
     """
     from throw_env.sb3_vec import make_sb3_vec_env
 
@@ -132,7 +136,11 @@ def vector_vec_env(
         env_id, n_envs, seed, monitor=False, n_threads=threads, **kwargs
     )
     venv.spec = venv.venv.spec  # VecMonitor's log header names the env from it
-    if box is not None:
+    if residual is not None:
+        from baselines.rl.residual import ResidualMap, VecResidual
+
+        venv = VecResidual(venv, ResidualMap.for_codec(residual, venv.venv.codec))
+    elif box is not None:
         venv = VecActionBox(venv, box)
     return VecMonitor(venv, _monitor_path(monitor_dir), info_keywords=INFO_KEYWORDS)
 

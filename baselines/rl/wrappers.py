@@ -23,6 +23,8 @@ from throw_env.codec import ActionBox, SplineActionCodec
 if TYPE_CHECKING:
     from stable_baselines3.common.vec_env import VecEnv
 
+    from baselines.rl.residual import ResidualSpec
+
 __all__ = [
     "DEFAULT_GRID",
     "DEFAULT_MARGIN",
@@ -208,6 +210,7 @@ def make_env(
     monitor_dir: str | None = None,
     env_kwargs: dict[str, Any] | None = None,
     n_threads: int | None = None,
+    residual: ResidualSpec | None = None,
 ) -> VecEnv:
     """A SB3 ``VecEnv`` of ``n_envs`` copies of ``BasketThrow-v0``, env i seeded ``seed + i``.
 
@@ -236,8 +239,14 @@ def make_env(
             None: SB3's ``make_vec_env`` would otherwise render every throw).
         n_threads: the vector env's simulating threads (None: every available core, at
             most one per 4 sub-envs: :func:`baselines.rl.vecenv.env_threads`).
+        residual: act as a bounded correction of LWR's action instead
+            (:mod:`baselines.rl.residual`: ``VecResidual`` on the vector env,
+            ``ResidualLWR`` on single envs); not with ``box``.
     """
     from baselines.rl.vecenv import sb3_vec_env, vector_vec_env
+
+    if residual is not None and box is not None:
+        raise ValueError("a residual agent acts on LWR's action, not in a box: pass one of them")
 
     if int(n_envs) < 1:
         raise ValueError(f"n_envs must be a positive integer, got {n_envs}")
@@ -247,7 +256,9 @@ def make_env(
     if vec_env == "vector":
         if baskets is not None:
             raise ValueError("fixed baskets need single envs: vec_env='dummy' or 'subproc'")
-        return vector_vec_env(ENV_ID, int(n_envs), int(seed), box, monitor_dir, kwargs, n_threads)
+        return vector_vec_env(
+            ENV_ID, int(n_envs), int(seed), box, monitor_dir, kwargs, n_threads, residual
+        )
     fixed = None if baskets is None else np.asarray(baskets, dtype=float)
 
     def wrap(env: gym.Env) -> gym.Env:
@@ -255,6 +266,10 @@ def make_env(
             env = FixedBaskets(env, fixed)
         if box is not None:
             env = LibraryBox(env, box=box)
+        if residual is not None:
+            from baselines.rl.residual import ResidualLWR
+
+            env = ResidualLWR(env, spec=residual)
         return env
 
     return sb3_vec_env(
