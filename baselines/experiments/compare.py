@@ -183,6 +183,12 @@ def _agent_result(
         if meta.get("narrow")
         else "none (raw action box)"
     )
+    if meta.get("residual"):
+        spec = meta["residual"]
+        prior = (
+            f"a residual (entries: {spec['entries']}, scale {spec['scale']}) on "
+            f"{spec['method']} fitted on the {spec['grid']} m grid's examples"
+        )
     if not _same_knots(agent.codec, env_codec):
         prior += (
             f"; its {interior_knots(agent.codec.knots)} interior knots "
@@ -218,6 +224,9 @@ def _agent_result(
 def agent_name(agent: Any, label: str) -> str:
     """Row label of an agent: algorithm, action size and where it comes from."""
     algo = agent.metadata.get("algo", "rl").upper()
+    residual = agent.metadata.get("residual")
+    if residual:
+        return f"{algo} residual agent on LWR, entries {residual['entries']} ({label})"
     return f"{algo} agent, {agent.codec.size} action dims ({label})"
 
 

@@ -9,6 +9,8 @@
 #       --out results/agents/ppo_residual_s0 --no-progress
 # One episode = one throw: gamma / gae_lambda do not matter. 128 steps x 8 envs = 1024
 # throws per rollout (about 98 updates in 100k throws); pi [64, 64] for a 2-D -> 1-D map.
+# scale 0.05 (T's action units, +-32.5 ms) is 14x the mean T correction LWR needs
+# (scripts/probe_residual.py); the exploration std starts at e^-2 = 0.135 of the scale.
 BasketThrow-v0:
   n_envs: 8
   n_timesteps: !!float 1e5

@@ -35,6 +35,7 @@ from baselines.rl.agent import ThrowAgent
 from baselines.rl.hyperparams import RESIDUAL_LWR
 from baselines.rl.wrappers import DEFAULT_GRID, ENV_ID
 from throw_env.codec import SplineActionCodec
+from throw_env.demos import DESIGN_VERSION
 
 __all__ = [
     "DEFAULT_ENTRIES",
@@ -55,14 +56,16 @@ PAPER_LWR = METHODS[0].name
 ENTRIES = ("duration", "timing", "all")
 """Which action entries the residual corrects: T only, T and s_r, or every entry."""
 DEFAULT_ENTRIES = "duration"
-"""T only. Measured (``results``-free: README, "Residual RL"): LWR's miss is along the
-throwing direction only (lateral < 1e-8 m), and d(landing x)/d(T action) has one sign over
-the whole area, so one entry can cancel it."""
+"""T only. Measured by ``scripts/probe_residual.py`` (1500 random baskets, seed 0): LWR's
+miss lies along the throwing direction (across it < 1e-8 m), and d(miss)/d(T's action
+entry) has one sign over the whole area (-16.4 to -1.2 m per action unit), so this one
+entry can cancel it: LWR plus the first-order T correction misses by 0.013 cm on average
+(LWR alone: 1.36 cm)."""
 DEFAULT_SCALE = 0.05
-"""Residual bound (env action units): ±0.05 of T's half-range = ±32.5 ms, about ±30 cm at
-the basket near the robot and ±75 cm far away (measured d x / d a_T: 1.2-15 m per action
-unit), 20x LWR's mean miss: large enough for every basket, small enough that PPO's
-initial exploration (std e^-2 = 0.135) stays within a few cm of LWR's throw."""
+"""Residual bound (env action units; ±32.5 ms on T), the shipped agent's. The T corrections
+that cancel LWR's misses on those baskets are 0.0035 action units on average (14x less)
+and 0.0725 at most: 0.05 reaches the correction of 99.7 % of them (``share_within_scale``
+of the probe); the rest, at the area's edges, it can only reduce."""
 
 
 @dataclass(frozen=True)
@@ -76,6 +79,8 @@ class ResidualSpec:
             (``throw_env.demos.make_library(grid, space="joint")``; 0.5: 45 examples).
         method: the base synthesizer, a name of ``baselines.experiments.methods.METHODS``.
         velocities: whether its criterion includes the examples' velocities (Table I).
+        design: the version of the example throws' design (``throw_env.demos.DESIGN_VERSION``
+            when the agent was trained): LWR is refitted on them when an agent loads.
     """
 
     scale: float = DEFAULT_SCALE
@@ -83,6 +88,7 @@ class ResidualSpec:
     grid: float = DEFAULT_GRID
     method: str = PAPER_LWR
     velocities: bool = True
+    design: str = DESIGN_VERSION
 
     def __post_init__(self) -> None:
         scale = float(self.scale)
@@ -134,6 +140,9 @@ class ResidualMap:
         spec: the residual's settings.
         env: a ``BasketThrow-v0`` env (only its codec and spaces are used).
 
+    Raises:
+        ValueError: if this package's example design is not the one ``spec`` names.
+
     Attributes:
         spec, codec, indices: the settings, the env's codec, the corrected entries.
         base_policy: the fitted synthesizer as a :class:`~baselines.policies.SynthesisPolicy`.
@@ -144,6 +153,11 @@ class ResidualMap:
 
         if not isinstance(spec, ResidualSpec):
             raise TypeError(f"spec must be a ResidualSpec, got {type(spec).__name__}")
+        if spec.design != DESIGN_VERSION:
+            raise ValueError(
+                f"the residual was learned on LWR of the example design {spec.design!r}; this "
+                f"package designs {DESIGN_VERSION!r}: the base throws would differ"
+            )
         self.spec = spec
         self.codec: SplineActionCodec = env.unwrapped.codec
         library = make_library(spec.grid, space="joint")

@@ -22,7 +22,9 @@ from .conftest import train_tiny_ppo
 ROOT = Path(__file__).resolve().parents[2]
 TINY_PPO = {"n_steps": 64, "batch_size": 64, "n_epochs": 2}
 TINY_SAC = {"learning_starts": 64, "batch_size": 32, "buffer_size": 2000}
-SHIPPED = rl_agent.shipped_agent_paths()
+SHIPPED_ALL = rl_agent.shipped_agent_paths()
+SHIPPED = [p for p in SHIPPED_ALL if "residual" not in rl_agent.read_record(p.with_suffix(".json"))]
+"""The shipped agents that act in the LibraryBox (the residual one: test_residual.py)."""
 SHIPPED_ACTIONS = Path(__file__).with_name("shipped_agent_actions.npz")
 """Actions of the shipped agents on 10 baskets, as they acted when they were trained."""
 
@@ -275,10 +277,14 @@ def test_export_copies_the_weights_and_writes_the_record(tmp_path):
 
 # ------------------------------------------------------------------ shipped agents
 def test_the_default_agent_comes_first_and_is_the_156_dim_one():
-    assert [p.stem for p in SHIPPED] == ["ppo_basket_throw", "ppo_basket_throw_338"]
-    assert rl_agent.shipped_agent_path() == SHIPPED[0]
+    assert [p.stem for p in SHIPPED_ALL] == [
+        "ppo_basket_throw",
+        "ppo_basket_throw_338",
+        "ppo_residual_basket_throw",
+    ]
+    assert rl_agent.shipped_agent_path() == SHIPPED_ALL[0]
     # shipped in the safe format only: weights and their records, no SB3 zip
-    assert all(p.suffix == ".pt" for p in SHIPPED)
+    assert all(p.suffix == ".pt" for p in SHIPPED_ALL)
     assert not list(SHIPPED[0].parent.glob("*.zip"))
 
 
