@@ -113,6 +113,10 @@ def test_the_shipped_agents_load_without_unpickling_anything(monkeypatch):
     def refuse(*args, **kwargs):
         raise AssertionError("an unrestricted unpickler was called")
 
+    # The residual agent runs LWR, whose compiled kernels numba reads from its own on-disk
+    # cache (this machine's, with pickle) the first time in a process: warm it first.
+    for path in rl_agent.shipped_agent_paths():
+        rl_agent.load(path).predict(np.array([[3.0, 1.0]], dtype=np.float32))
     monkeypatch.setattr(pickle, "loads", refuse)
     monkeypatch.setattr(pickle, "load", refuse)
     import cloudpickle
