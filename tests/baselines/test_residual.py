@@ -121,22 +121,26 @@ def test_spec_yaml_and_record():
 
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
-    """Residual PPO for 2048 throws (two rollouts of the YAML's 8 x 128), seed 0."""
+    """Residual PPO for 2048 throws (two rollouts of the YAML's 8 x 128), seed 0, the second
+    one resumed from the first one's checkpoint."""
     out = tmp_path_factory.mktemp("residual") / "run"
-    train(
-        "ppo",
-        2048,
+    settings = dict(
         seed=0,
         out=out,
         hyperparams=YAML,
         eval_freq=1024,
         n_eval_baskets=20,
-        checkpoint_freq=2048,
+        checkpoint_freq=1024,
         progress_bar=False,
     )
+    train("ppo", 1024, **settings)
+    result = train("ppo", 2048, resume=True, **settings)
+    assert result.resumed_from is not None and result.total_timesteps == 2048
+    assert result.metadata["residual"] == ResidualSpec().to_dict()
     return out
 
 
+@pytest.mark.slow  # 2048 training throws: about 20 s of CPU
 def test_a_tiny_residual_run_improves_on_lwr_and_reloads(tiny_run, lwr_policy, tmp_path):
     goals = comparison_goals(100)  # the comparison's held-out baskets, not the training ones
     lwr_errors, _ = evaluate_policy_physics(lwr_policy, lwr_policy.codec, goals)
@@ -144,8 +148,8 @@ def test_a_tiny_residual_run_improves_on_lwr_and_reloads(tiny_run, lwr_policy, t
     assert isinstance(agent, ResidualAgent) and agent.box is None
     assert agent.metadata["residual"] == ResidualSpec().to_dict()
     errors, _ = evaluate_policy_physics(agent, agent.codec, goals)
-    # 2048 throws of seed 0 take a fifth off LWR's mean miss on baskets it never saw
-    # (measured: 1.39 -> 1.09 cm); an agent that learnt nothing would stay at LWR's
+    # 2048 throws of seed 0 (1024 + 1024 resumed) take a quarter off LWR's mean miss on baskets
+    # it never saw (measured: 1.39 -> 1.05 cm); an agent that learnt nothing stays at LWR's
     assert errors.mean() < 0.9 * lwr_errors.mean()
     # its action is LWR's plus a residual of at most scale, on T only
     full, _ = agent.predict(goals[:5].astype(np.float32))
