@@ -197,7 +197,7 @@ class ResidualMap:
         return np.clip(out, -1.0, 1.0).astype(np.float32)
 
 
-class ResidualLWR(gym.Wrapper):
+class ResidualLWR(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """``BasketThrow-v0`` whose action is a bounded correction of LWR's action.
 
     Action space ``Box(-1, 1, (d,), float32)``; the env receives :meth:`ResidualMap.to_env`
@@ -221,7 +221,16 @@ class ResidualLWR(gym.Wrapper):
         velocities: bool = True,
         spec: ResidualSpec | None = None,
     ) -> None:
-        super().__init__(env)
+        gym.utils.RecordConstructorArgs.__init__(
+            self,
+            scale=scale,
+            entries=entries,
+            grid=grid,
+            method=method,
+            velocities=velocities,
+            spec=spec,
+        )
+        gym.Wrapper.__init__(self, env)
         spec = ResidualSpec(scale, entries, grid, method, velocities) if spec is None else spec
         self.residual = ResidualMap(spec, env)
         self.action_space = self.residual.action_space

@@ -194,3 +194,14 @@ def test_the_shipped_residual_agent_is_lwr_plus_a_bounded_t_correction(lwr_polic
     t = spec.indices(agent.codec)
     assert np.all(np.delete(delta, t, axis=1) == 0)
     assert np.all(np.abs(delta[:, t]) <= spec.scale + 2**-24)
+
+
+@pytest.mark.filterwarnings("ignore:.*different from the unwrapped version")
+def test_the_wrapper_passes_both_env_checkers():
+    from gymnasium.utils.env_checker import check_env as gym_check
+    from stable_baselines3.common.env_checker import check_env as sb3_check
+
+    env = ResidualLWR(gym.make("BasketThrow-v0"), scale=0.02, entries="timing")
+    sb3_check(env, warn=True)
+    gym_check(env, skip_render_check=True)  # recreates it from env.spec: its arguments
+    assert env.spec.make().residual.spec == env.residual.spec
