@@ -144,7 +144,11 @@ def compare_policies(args: argparse.Namespace) -> int:
     method_curves = (
         [budget.synthesizer_point(r) for r in results if r.n_examples and not r.n_env_throws]
         + [budget.learning_run_curve(name, rows) for name, rows in learned_curves.items()]
-        + [budget.agent_curve(name, rows) for name, rows in curves.items() if rows]
+        + [
+            budget.agent_curve(name, curves[name], budget.agent_examples(agent))
+            for name, agent in agents
+            if curves.get(name)
+        ]
     )
     plots.budget_curves(method_curves, args.out / "budget.png")
     wall = time.perf_counter() - t0

@@ -24,6 +24,7 @@ __all__ = [
     "REACH_CM",
     "MethodCurve",
     "agent_curve",
+    "agent_examples",
     "learning_run_curve",
     "reach_markdown",
     "reach_rows",
@@ -99,6 +100,16 @@ def agent_curve(name: str, rows: Sequence[Mapping[str, float]], n_examples: int 
         np.array([float(r["mean_error_cm"]) for r in rows]),
         "its fixed training-evaluation baskets",
     )
+
+
+def agent_examples(agent: Any) -> int:
+    """The example throws an RL agent starts from: a residual agent's LWR examples (the
+    paper's grid of its record's ``residual.grid``), else 0 (a ``LibraryBox`` uses the
+    examples' range as prior knowledge, not as throws)."""
+    from throw_env.task import PAPER_AREA
+
+    spec = agent.metadata.get("residual")
+    return len(PAPER_AREA.grid(float(spec["grid"]))) if spec else 0
 
 
 def learning_run_curve(name: str, rows: Sequence[Mapping[str, float]]) -> MethodCurve:
