@@ -224,6 +224,8 @@ def _agent_result(
 def agent_name(agent: Any, label: str) -> str:
     """Row label of an agent: algorithm, action size and where it comes from."""
     algo = agent.metadata.get("algo", "rl").upper()
+    if getattr(agent, "goal_conditioned", False):
+        algo += "+HER"
     residual = agent.metadata.get("residual")
     if residual:
         return f"{algo} residual agent on LWR, entries {residual['entries']} ({label})"

@@ -100,6 +100,7 @@ class TrainConfig:
         torch_threads: torch's intra-op threads in the learner process.
         residual: the agent acts as a correction of LWR's action
             (:mod:`baselines.rl.residual`, the YAML's ``env_wrapper``), or None.
+        env_id: the env trained on (``BasketThrow-v0``, or ``BasketThrowGoal-v0`` for HER).
     """
 
     algo: str
@@ -117,6 +118,7 @@ class TrainConfig:
     n_eval_baskets: int
     torch_threads: int
     residual: ResidualSpec | None = None
+    env_id: str = ENV_ID
 
     @property
     def off_policy(self) -> bool:
@@ -147,6 +149,7 @@ def resolve_config(
     n_eval_baskets: int = N_EVAL_BASKETS,
     overrides: dict[str, Any] | None = None,
     torch_threads: int = 1,
+    env_id: str = ENV_ID,
 ) -> TrainConfig:
     """The :class:`TrainConfig` of :func:`train`'s arguments (see there); builds the
     example library for the ``LibraryBox`` when ``narrow``.
@@ -157,7 +160,7 @@ def resolve_config(
     """
     from baselines.rl.residual import residual_spec
 
-    hp = load_hyperparams(algo, hyperparams)
+    hp = load_hyperparams(algo, hyperparams, env_id)
     box_kwargs = library_box_kwargs(hp)
     narrow = box_kwargs is not None if narrow is None else bool(narrow)
     residual = residual_spec(hp)
@@ -170,7 +173,7 @@ def resolve_config(
             "min_half_width": DEFAULT_MIN_HALF_WIDTH,
         }
     env_kwargs = {} if knots is None else {"knots": np.asarray(knots, dtype=float)}
-    probe = gym.make(ENV_ID, **env_kwargs)
+    probe = gym.make(env_id, **env_kwargs)
     codec = probe.unwrapped.codec
     probe.close()
     box = library_box(codec, **box_kwargs) if narrow else None
@@ -193,6 +196,7 @@ def resolve_config(
         n_eval_baskets=_positive("n_eval_baskets", n_eval_baskets),
         torch_threads=_positive("torch_threads", torch_threads),
         residual=residual,
+        env_id=str(env_id),
     )
 
 
