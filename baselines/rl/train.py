@@ -104,6 +104,7 @@ def build_envs(
         monitor_dir=str(monitor_dir),
         env_kwargs=cfg.env_kwargs,
         n_threads=env_threads,
+        residual=cfg.residual,
         env_id=cfg.env_id,
     )
     eval_env = make_env(
@@ -113,6 +114,7 @@ def build_envs(
         vec_env="dummy",
         baskets=eval_baskets(cfg.n_eval_baskets),
         env_kwargs=cfg.env_kwargs,
+        residual=cfg.residual,
         env_id=cfg.env_id,
     )
     return env, eval_env
@@ -186,9 +188,9 @@ def continue_model(
             model.load_replay_buffer(buffer)
         except (EOFError, OSError, ValueError, pickle.UnpicklingError) as exc:
             print(f"replay buffer {buffer} is unreadable ({exc}); resuming without it")
-    her = getattr(model, "replay_buffer", None)
-    if getattr(her, "env", None) is not None:  # HerReplayBuffer: rewards from this env
-        her.env = model.get_env()
+    buffer_obj = getattr(model, "replay_buffer", None)  # PPO has none
+    if getattr(buffer_obj, "env", None) is not None:  # HER: rewards from this env
+        buffer_obj.env = model.get_env()
 
 
 def make_callbacks(
@@ -301,10 +303,10 @@ def train(
             per env) or ``"dummy"`` (``DummyVecEnv``); the same seed trains the same agent
             on each. None: ``"vector"``, or ``"dummy"`` for an env without a native vector
             env (:func:`default_vec_env`).
-        env_threads: threads the vector env simulates on (None: every available core, at
-            most one per 4 sub-envs, :func:`baselines.rl.vecenv.env_threads`: one for the
-            packaged n_envs = 2). On a machine whose cores are busy with other work, fewer
-            threads can be faster (the threads' Python parts wait for each other).
+        env_threads: threads the vector env simulates on (None:
+            :func:`baselines.rl.vecenv.env_threads`: every available core, at most one per
+            sub-env with numba, one per 4 without). On a machine whose cores are busy with
+            other work, fewer threads can be faster.
         overrides: algorithm keyword arguments replacing the YAML file's.
         verbose: SB3 verbosity.
         command: the command line to record.

@@ -23,6 +23,8 @@ from throw_env.codec import ActionBox, SplineActionCodec
 if TYPE_CHECKING:
     from stable_baselines3.common.vec_env import VecEnv
 
+    from baselines.rl.residual import ResidualSpec
+
 __all__ = [
     "DEFAULT_GRID",
     "DEFAULT_MARGIN",
@@ -213,6 +215,7 @@ def make_env(
     monitor_dir: str | None = None,
     env_kwargs: dict[str, Any] | None = None,
     n_threads: int | None = None,
+    residual: ResidualSpec | None = None,
     env_id: str = ENV_ID,
 ) -> VecEnv:
     """A SB3 ``VecEnv`` of ``n_envs`` copies of ``env_id`` (``BasketThrow-v0``), env i seeded
@@ -241,12 +244,18 @@ def make_env(
             the throw's ``is_success`` and ``error_m``.
         env_kwargs: keyword arguments of ``BasketThrowEnv`` (``render_mode`` defaults to
             None: SB3's ``make_vec_env`` would otherwise render every throw).
-        n_threads: the vector env's simulating threads (None: every available core, at
-            most one per 4 sub-envs: :func:`baselines.rl.vecenv.env_threads`).
+        n_threads: the vector env's simulating threads (None:
+            :func:`baselines.rl.vecenv.env_threads`).
+        residual: act as a bounded correction of LWR's action instead
+            (:mod:`baselines.rl.residual`: ``VecResidual`` on the vector env,
+            ``ResidualLWR`` on single envs); not with ``box``.
         env_id: ``"BasketThrow-v0"`` or :data:`GOAL_ENV_ID` (its Dict observations have no
             native vector env: ``"subproc"`` or ``"dummy"`` only).
     """
     from baselines.rl.vecenv import sb3_vec_env, vector_vec_env
+
+    if residual is not None and box is not None:
+        raise ValueError("a residual agent acts on LWR's action, not in a box: pass one of them")
 
     if int(n_envs) < 1:
         raise ValueError(f"n_envs must be a positive integer, got {n_envs}")
@@ -261,7 +270,9 @@ def make_env(
                 f"{env_id} has no native vector env (only {VECTOR_ENV_IDS}): use "
                 f"vec_env='dummy' or 'subproc'"
             )
-        return vector_vec_env(env_id, int(n_envs), int(seed), box, monitor_dir, kwargs, n_threads)
+        return vector_vec_env(
+            env_id, int(n_envs), int(seed), box, monitor_dir, kwargs, n_threads, residual
+        )
     fixed = None if baskets is None else np.asarray(baskets, dtype=float)
 
     def wrap(env: gym.Env) -> gym.Env:
@@ -269,6 +280,10 @@ def make_env(
             env = FixedBaskets(env, fixed)
         if box is not None:
             env = LibraryBox(env, box=box)
+        if residual is not None:
+            from baselines.rl.residual import ResidualLWR
+
+            env = ResidualLWR(env, spec=residual)
         return env
 
     return sb3_vec_env(
