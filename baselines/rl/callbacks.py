@@ -17,6 +17,7 @@ import os
 import re
 import warnings
 import zipfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -140,10 +141,18 @@ class ThrowEvalCallback(EvalCallback):
     Args:
         eval_env: the evaluation env (fixed baskets).
         run: the run's record; the run's folder holds the outputs.
+        on_evaluation: called after each evaluation (its history already on disk) with
+            ``{"throws", "mean_error_cm", "median_error_cm", "success_rate"}``.
         **kwargs: ``EvalCallback``'s (``n_eval_episodes``, ``eval_freq`` in calls, ...).
     """
 
-    def __init__(self, eval_env: Any, run: RunLog | None = None, **kwargs: Any) -> None:
+    def __init__(
+        self,
+        eval_env: Any,
+        run: RunLog | None = None,
+        on_evaluation: Callable[[dict[str, float]], None] | None = None,
+        **kwargs: Any,
+    ) -> None:
         out = None if run is None else run.out
         super().__init__(
             eval_env,
@@ -152,6 +161,7 @@ class ThrowEvalCallback(EvalCallback):
             **kwargs,
         )
         self.run = run
+        self.on_evaluation = on_evaluation
         if out is not None:
             # SB3 writes the history with np.savez at log_path (".npz" added) after each
             # evaluation; it writes it to a temporary name here, moved into place after.
@@ -206,4 +216,14 @@ class ThrowEvalCallback(EvalCallback):
             rewards = np.asarray(self.evaluations_results[-1])
             self.logger.record("eval/mean_error_cm", float(-rewards.mean() * 100))
             self.logger.record("eval/median_error_cm", float(-np.median(rewards) * 100))
+            if self.on_evaluation is not None:
+                successes = self.evaluations_successes[-1] if self.evaluations_successes else []
+                self.on_evaluation(
+                    {
+                        "throws": int(self.num_timesteps),
+                        "mean_error_cm": float(-rewards.mean() * 100),
+                        "median_error_cm": float(-np.median(rewards) * 100),
+                        "success_rate": float(np.mean(successes)) if len(successes) else 0.0,
+                    }
+                )
         return continue_training

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import pickle
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -163,9 +164,15 @@ def continue_model(
 
 
 def make_callbacks(
-    cfg: TrainConfig, eval_env: VecEnv, run: RunLog, resumed_at: int | None, verbose: int
+    cfg: TrainConfig,
+    eval_env: VecEnv,
+    run: RunLog,
+    resumed_at: int | None,
+    verbose: int,
+    on_evaluation: Callable[[dict[str, float]], None] | None = None,
 ) -> CallbackList:
-    """The evaluation (with the earlier history up to ``resumed_at`` throws when resuming)
+    """The evaluation (with the earlier history up to ``resumed_at`` throws when resuming;
+    ``on_evaluation`` called after each, :class:`~baselines.rl.callbacks.ThrowEvalCallback`)
     and checkpoint callbacks. Checkpoints are saved between rollouts, so the evaluation at a
     checkpoint's throw count is in the history it resumes with."""
     from stable_baselines3.common.callbacks import CallbackList
@@ -175,6 +182,7 @@ def make_callbacks(
     eval_cb = ThrowEvalCallback(
         eval_env,
         run,
+        on_evaluation,
         n_eval_episodes=cfg.n_eval_baskets,
         eval_freq=max(1, cfg.eval_freq // cfg.n_envs),
         deterministic=True,
@@ -226,6 +234,7 @@ def train(
     knots: np.ndarray | None = None,
     torch_threads: int = 1,
     started: float | None = None,
+    on_evaluation: Callable[[dict[str, float]], None] | None = None,
 ) -> TrainResult:
     """Train a SB3 agent on ``BasketThrow-v0`` and save it under ``out``.
 
@@ -288,6 +297,9 @@ def train(
         started: ``time.perf_counter()`` when this part of the run began (default: now);
             its wall time and set-up time (``setup_s`` of the record's segment: seconds
             until learning starts) count from there.
+        on_evaluation: called after each evaluation, once ``evaluations.npz`` holds it,
+            with ``{"throws", "mean_error_cm", "median_error_cm", "success_rate"}`` (a
+            study reports these to Ray Tune, :mod:`baselines.study`).
 
     Raises:
         baselines.outputs.OutputLockedError: if another run holds ``out``.
@@ -312,7 +324,15 @@ def train(
     out = Path(out)
     with output_lock(out):
         return _train(
-            cfg, out, resume, progress_bar, (vec_env, env_threads), verbose, command, started
+            cfg,
+            out,
+            resume,
+            progress_bar,
+            (vec_env, env_threads),
+            verbose,
+            command,
+            started,
+            on_evaluation,
         )
 
 
@@ -325,6 +345,7 @@ def _train(
     verbose: int,
     command: str | None,
     started: float | None,
+    on_evaluation: Callable[[dict[str, float]], None] | None = None,
 ) -> TrainResult:
     """:func:`train` once its settings are resolved and it holds the lock of ``out``;
     ``venv`` is (``vec_env``, ``env_threads``)."""
@@ -356,7 +377,8 @@ def _train(
     facts = {"command": command, "resumed_from": resumed}
     facts.update(vec_env=venv[0], env_threads=venv[1])
     run.begin(run_record(cfg, model, total, complete=False, **facts))
-    callbacks = make_callbacks(cfg, eval_env, run, None if resumed_from is None else start, verbose)
+    resumed_at = None if resumed_from is None else start
+    callbacks = make_callbacks(cfg, eval_env, run, resumed_at, verbose, on_evaluation)
     run.segment["setup_s"] = run.wall_time_s
     run.write(start)
     if total > model.num_timesteps:

@@ -1,0 +1,155 @@
+"""A multi-seed study on Ray Tune, reported with rliable (needs the `study` extra).
+
+    python scripts/study.py                                 # every method x seeds 0-4, locally
+    python scripts/study.py --methods learn15 learn45 --seeds 0 1 2 3 4 --out results/study
+    python scripts/study.py --resume --out results/study    # after an interruption (same args)
+    python scripts/study.py --address HEAD:6379 ...         # on a Ray cluster
+    python scripts/study.py --report --out results/study    # the report from study.csv only
+    python scripts/study.py --tune ppo --trials 8 --budget ppo=20000 --out results/search
+
+Each (method, seed) is one Ray Tune trial that runs the method until its budget of env
+throws (--budget METHOD=THROWS; defaults: ppo 50000, learn15 500, learn45 1000) in its
+run folder <out>/runs/<method>/seed_<seed>, reporting each evaluation to Tune. Without
+--address Ray starts on this machine's cores (no set-up); with --address the same
+command runs on a Ray cluster (its head's address; <out> must then be on storage every
+node sees, and the package installed on every node). Kill the study at any time and rerun
+the same command with --resume: finished trials stay finished, the others continue from
+their run folders' last checkpoint (PPO: every --option ppo:checkpoint_freq throws,
+default 20000; learning from throws: every round).
+
+Writes <out>/study.csv (the tidy CSV: method, seed, budget, throws, mean/median error
+(cm), success rate), <out>/study.json (the study and its parts' wall times),
+<out>/tune/study (Ray Tune's experiment) and the report under <out>/report (report.md,
+final.csv, reach.csv, curves.csv, curves.png, profiles.png: IQM and 95 %
+stratified-bootstrap CIs over seeds).
+
+--tune METHOD searches METHOD's hyperparameters with Optuna through Ray Tune (--trials
+trials of --seeds' first seed at METHOD's --budget) and writes the best as
+baselines/hyperparams/<algo>_tuned.yml (RL Zoo format; --tuned-out to write elsewhere).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+DEFAULT_METHODS = ("ppo", "learn15", "learn45")
+
+
+def _options(items: list[str]) -> dict[str, dict]:
+    """``["ppo:eval_freq=5000"]`` -> ``{"ppo": {"eval_freq": 5000}}`` (values as JSON,
+    else strings)."""
+    from baselines.study.run import parse_assignments
+
+    options: dict[str, dict] = {}
+    for key, value in parse_assignments(items, "--option").items():
+        method, sep, name = key.partition(":")
+        if not sep or not name:
+            raise ValueError(f"--option: expected METHOD:NAME=VALUE, got {key}={value}")
+        try:
+            parsed = json.loads(value)
+        except ValueError:
+            parsed = value
+        options.setdefault(method, {})[name] = parsed
+    return options
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse arguments; run, resume or report the study, or search; return the exit code."""
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument("--methods", nargs="+", default=list(DEFAULT_METHODS))
+    p.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4])
+    p.add_argument("--budget", nargs="*", default=[], metavar="METHOD=THROWS")
+    p.add_argument("--option", nargs="*", default=[], metavar="METHOD:NAME=VALUE")
+    p.add_argument("--out", type=Path, default=Path("results/study"))
+    p.add_argument("--address", default=None, help="a Ray cluster's head; default: local")
+    p.add_argument("--resume", action="store_true", help="continue the study in --out")
+    p.add_argument("--report", action="store_true", help="only the report, from study.csv")
+    p.add_argument("--cpus-per-trial", type=float, default=1.0)
+    p.add_argument("--num-cpus", type=int, default=None, help="local Ray's CPUs (default all)")
+    p.add_argument("--tune", default=None, metavar="METHOD", help="search METHOD's hyperparameters")
+    p.add_argument("--trials", type=int, default=8, help="--tune: trials")
+    p.add_argument("--tuned-out", type=Path, default=None, help="--tune: the yml to write")
+    p.add_argument("--no-figures", action="store_true", help="report tables and CSVs only")
+    args = p.parse_args(argv)
+    command = "python scripts/study.py " + shlex.join(argv if argv is not None else sys.argv[1:])
+
+    from baselines.study.methods import get_method
+    from baselines.study.run import StudyError, StudySpec, parse_assignments, run_study
+
+    try:
+        budgets = {m: int(v) for m, v in parse_assignments(args.budget, "--budget").items()}
+        options = _options(args.option)
+        if args.report:
+            return report(args.out, args.no_figures)
+        if args.tune:
+            from baselines.study.search import tune_hyperparams
+
+            path = tune_hyperparams(
+                args.tune,
+                args.out,
+                n_trials=args.trials,
+                budget=budgets.get(args.tune, get_method(args.tune).budget),
+                seed=args.seeds[0],
+                options=options.get(args.tune, {}),
+                address=args.address,
+                cpus_per_trial=args.cpus_per_trial,
+                num_cpus=args.num_cpus,
+                tuned_out=args.tuned_out,
+                command=command,
+            )
+            print(f"wrote {path}")
+            return 0
+        spec = StudySpec(tuple(args.methods), tuple(args.seeds), budgets, options)
+        run_study(
+            spec,
+            args.out,
+            address=args.address,
+            resume=args.resume,
+            cpus_per_trial=args.cpus_per_trial,
+            num_cpus=args.num_cpus,
+            command=command,
+        )
+    except (StudyError, ValueError, RuntimeError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(f"wrote {args.out / 'study.csv'}")
+    return report(args.out, args.no_figures)
+
+
+def report(out: Path, no_figures: bool) -> int:
+    """Write the report of the study in ``out`` from its ``study.csv``; return 0."""
+    from baselines.study.methods import get_method
+    from baselines.study.report import write_report
+    from baselines.study.run import study_wall_s
+    from baselines.study.tidy import read_tidy
+
+    rows = read_tidy(out / "study.csv")
+    record = json.loads((out / "study.json").read_text())
+    methods = record["spec"]["methods"]
+    commands = [part["command"] for part in record["parts"] if part["command"]]
+    header = (
+        f"Study: methods {', '.join(methods)}; seeds {record['spec']['seeds']}; budgets "
+        f"{record['spec']['budgets']} env throws; {len(record['parts'])} part(s), "
+        f"{study_wall_s(out):.0f} s wall time in all; commands: "
+        + "; ".join(f"`{c}`" for c in commands)
+        + ".\n\nEvaluation: "
+        + "; ".join(f"{m}: {get_method(m).evaluation}" for m in methods)
+        + ".\n\n"
+    )
+    descriptions = {m: get_method(m).description for m in methods}
+    paths = write_report(rows, out / "report", descriptions, header, figures=not no_figures)
+    print((out / "report" / "report.md").read_text())
+    print("wrote " + ", ".join(str(p) for p in paths))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
