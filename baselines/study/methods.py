@@ -63,6 +63,7 @@ class Method:
             for RL, ``n_held_out`` for learning from throws).
         curve: ``curve(folder)`` -> the trial's rows so far, fewest throws first.
         evaluation: the baskets the rows are measured on.
+        algo: the SB3 algorithm of an RL method (its hyperparameter file), else None.
     """
 
     name: str
@@ -71,6 +72,7 @@ class Method:
     run: Callable[[Path, int, int, Mapping[str, Any], Reporter], None]
     curve: Callable[[Path], list[dict[str, float]]]
     evaluation: str
+    algo: str | None = None
 
 
 # ------------------------------------------------------------------------- RL
@@ -155,6 +157,7 @@ def rl_method(
         curve=_rl_curve,
         evaluation="the training run's fixed evaluation baskets (baselines.rl.config."
         "eval_baskets: 200, seed 12345, the same for every seed)",
+        algo=algo,
     )
 
 

@@ -1,0 +1,173 @@
+"""Hyperparameter search on the study's engine: Optuna's sampler through Ray Tune.
+
+:func:`tune_hyperparams` runs ``n_trials`` trials of one RL method, each with a set of
+hyperparameters from :data:`SEARCH_SPACES` written into a copy of the method's packaged
+YAML file (RL Zoo format) and trained at the method's budget, every trial with the same
+seed (so the trials differ by their hyperparameters only); Tune's ``OptunaSearch`` picks
+each next set from the final mean errors so far (minimized). The best trial's YAML file
+is written as ``baselines/hyperparams/<algo>_tuned.yml`` with a header saying how it was
+found; :func:`baselines.rl.hyperparams.load_hyperparams` reads it
+(``train_rl.py --hyperparams``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from baselines.outputs import output_lock, write_text
+from baselines.study.methods import get_method
+
+__all__ = ["SEARCH_SPACES", "search_trial", "tune_hyperparams", "tuned_entry", "tuned_yaml"]
+
+SEARCH_SPACES: dict[str, dict[str, tuple[str, float, float]]] = {
+    "ppo": {"learning_rate": ("log", 5e-5, 2e-3), "log_std_init": ("uniform", -3.0, -0.5)},
+}
+"""Per method: hyperparameter -> (``"log"`` or ``"uniform"``, low, high). Keys of
+``policy_kwargs`` (``log_std_init``) go into the YAML file's ``policy_kwargs`` string."""
+
+_POLICY_KWARGS = ("log_std_init",)
+
+
+def tuned_entry(entry: Mapping[str, Any], params: Mapping[str, float]) -> dict[str, Any]:
+    """The YAML entry ``entry`` (:func:`~baselines.rl.hyperparams.load_hyperparams`) with
+    ``params`` set: ``policy_kwargs`` keys inside its ``policy_kwargs`` string."""
+    from baselines.rl.hyperparams import format_policy_kwargs, parse_policy_kwargs
+
+    out = dict(entry)
+    policy_kwargs = parse_policy_kwargs(out.get("policy_kwargs", "dict()"))
+    for key, value in params.items():
+        if key in _POLICY_KWARGS:
+            policy_kwargs[key] = float(value)
+        else:
+            out[key] = float(value)
+    out["policy_kwargs"] = format_policy_kwargs(policy_kwargs)
+    return out
+
+
+def tuned_yaml(entry: Mapping[str, Any], comment: str = "") -> str:
+    """The RL Zoo YAML text of the ``BasketThrow-v0`` entry ``entry``, after ``comment``
+    (each line prefixed ``# ``)."""
+    import yaml
+
+    from baselines.rl.hyperparams import ENV_ID
+
+    head = "".join(f"# {line}\n" for line in comment.splitlines())
+    return head + yaml.safe_dump({ENV_ID: dict(entry)}, sort_keys=False, width=1000)
+
+
+def search_trial(config: Mapping[str, Any]) -> None:
+    """Ray Tune's trainable of a search: write the trial's YAML file into its run folder
+    (``config["runs"]/<trial id>``) and run the method with it, reporting to Tune."""
+    from ray import tune
+
+    from baselines.rl.hyperparams import load_hyperparams
+
+    method = get_method(config["method"])
+    folder = Path(config["runs"]) / tune.get_context().get_trial_id()
+    folder.mkdir(parents=True, exist_ok=True)
+    entry = tuned_entry(load_hyperparams(config["algo"]), config["params"])
+    path = write_text(folder / "hyperparams.yml", tuned_yaml(entry))
+    options = {**config["options"], "hyperparams": str(path)}
+    method.run(folder / "run", int(config["seed"]), int(config["budget"]), options, tune.report)
+
+
+def _space(method: str) -> dict[str, Any]:
+    """Tune's search space of ``method`` (:data:`SEARCH_SPACES`)."""
+    from ray import tune
+
+    if method not in SEARCH_SPACES:
+        raise ValueError(
+            f"no search space for {method!r}; spaces exist for {sorted(SEARCH_SPACES)}"
+        )
+    kinds = {"log": tune.loguniform, "uniform": tune.uniform}
+    return {k: kinds[kind](low, high) for k, (kind, low, high) in SEARCH_SPACES[method].items()}
+
+
+def tune_hyperparams(
+    method: str,
+    out: str | Path,
+    *,
+    n_trials: int,
+    budget: int,
+    seed: int = 0,
+    options: Mapping[str, Any] | None = None,
+    address: str | None = None,
+    cpus_per_trial: float = 1,
+    num_cpus: int | None = None,
+    tuned_out: str | Path | None = None,
+    command: str | None = None,
+) -> Path:
+    """Search ``method``'s hyperparameters (``n_trials`` trials at ``budget`` env throws,
+    seed ``seed``, the method's ``options``) with Optuna through Ray Tune in ``out``;
+    write the best trial's YAML file to ``tuned_out`` (default
+    ``baselines/hyperparams/<algo>_tuned.yml``) and return its path.
+
+    Raises:
+        ValueError: for a method without a search space or ``n_trials < 1``.
+        RuntimeError: if no trial reported a result.
+    """
+    from ray import tune
+    from ray.tune.search.optuna import OptunaSearch
+
+    from baselines.rl.hyperparams import hyperparams_path
+    from baselines.study.run import start_ray
+
+    space = _space(method)
+    if n_trials < 1:
+        raise ValueError(f"n_trials must be at least 1, got {n_trials}")
+    algo = get_method(method).algo
+    if algo is None:
+        raise ValueError(f"{method!r} is not an RL method: it has no hyperparameter file")
+    out = Path(out).resolve()
+    with output_lock(out):
+        own_ray = start_ray(address, num_cpus)
+        try:
+            tuner = tune.Tuner(
+                tune.with_resources(search_trial, {"cpu": cpus_per_trial}),
+                param_space={
+                    "params": space,
+                    "method": method,
+                    "algo": algo,
+                    "budget": int(budget),
+                    "seed": int(seed),
+                    "options": dict(options or {}),
+                    "runs": str(out / "runs"),
+                },
+                tune_config=tune.TuneConfig(
+                    search_alg=OptunaSearch(seed=seed),
+                    metric="mean_error_cm",
+                    mode="min",
+                    num_samples=n_trials,
+                ),
+                run_config=tune.RunConfig(name="search", storage_path=str(out / "tune"), verbose=1),
+            )
+            results = tuner.fit()
+        finally:
+            if own_ray:
+                import ray
+
+                ray.shutdown()
+    scored = [
+        r for r in results if r.metrics and math.isfinite(r.metrics.get("mean_error_cm", math.nan))
+    ]
+    if not scored:
+        raise RuntimeError(f"no trial of the search in {out} reported a result")
+    best = min(scored, key=lambda r: r.metrics["mean_error_cm"])
+    params = best.config["params"]
+    comment = (
+        f"{algo.upper()} on BasketThrow-v0, tuned: the best of {len(scored)} trials "
+        f"(Optuna's TPE sampler through Ray Tune, seed {seed}) at {budget} env throws each,\n"
+        f"final mean error {best.metrics['mean_error_cm']:.3f} cm on the evaluation baskets;\n"
+        f"searched {dict(SEARCH_SPACES[method])}, found "
+        f"{ {k: float(v) for k, v in params.items()} }; the trials' other options: "
+        f"{dict(options or {})}.\n"
+        f"Made by: {command or 'baselines.study.search.tune_hyperparams'}"
+    )
+    path = Path(tuned_out) if tuned_out else hyperparams_path(algo).with_name(f"{algo}_tuned.yml")
+    from baselines.rl.hyperparams import load_hyperparams
+
+    write_text(path, tuned_yaml(tuned_entry(load_hyperparams(algo), params), comment))
+    return path

@@ -1,0 +1,218 @@
+"""The study's pieces that need no Ray: the report's statistics (rliable), the tidy CSV,
+the method registry, and that Ray stays optional."""
+
+from __future__ import annotations
+
+import importlib.util
+import itertools
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from baselines.study import report
+from baselines.study.methods import METHODS, get_method
+from baselines.study.tidy import TIDY_FIELDS, read_tidy, run_folder, study_rows, write_tidy
+
+
+def test_importing_the_package_and_env_does_not_import_ray():
+    code = (
+        "import sys, throw_env, baselines, baselines.study, baselines.study.methods, "
+        "baselines.study.tidy, baselines.rl.train; "
+        "print(sorted(m for m in ('ray', 'rliable', 'optuna') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+def test_unknown_method_is_refused_with_the_list():
+    with pytest.raises(ValueError, match="learn15"):
+        get_method("nope")
+    assert {"ppo", "learn15", "learn45"} <= set(METHODS)
+
+
+# ------------------------------------------------------------------ tidy CSV
+def _learning_folder(folder, curve):
+    folder.mkdir(parents=True)
+    rows = [
+        {"round": i, "throws": t, "mean_cm": m, "median_cm": m / 2, "success_rate": s}
+        for i, (t, m, s) in enumerate(curve)
+    ]
+    (folder / "state.json").write_text(json.dumps({"curve": rows}))
+
+
+def _rl_folder(folder, throws, errors_m, successes):
+    folder.mkdir(parents=True)
+    np.savez(
+        folder / "evaluations.npz",
+        timesteps=np.asarray(throws),
+        results=-np.asarray(errors_m),
+        ep_lengths=np.ones_like(errors_m),
+        successes=np.asarray(successes),
+    )
+
+
+def test_tidy_rows_come_from_the_run_folders_and_round_trip(tmp_path):
+    runs = tmp_path / "runs"
+    _learning_folder(run_folder(runs, "learn15", 3), [(0, 2.5, 0.9), (50, 0.75, 1.0)])
+    errors = [[0.10, 0.30, 0.20], [0.01, 0.02, 0.06]]  # m, 3 evaluation baskets
+    _rl_folder(run_folder(runs, "ppo", 1), [10, 20], errors, [[0, 0, 0], [1, 1, 0]])
+    trials = [
+        {"method": "learn15", "seed": 3, "budget": 50},
+        {"method": "ppo", "seed": 1, "budget": 20},
+        {"method": "ppo", "seed": 2, "budget": 20},  # no folder yet: no rows
+    ]
+    rows = study_rows(runs, trials)
+    assert [(r["method"], r["seed"], r["throws"]) for r in rows] == [
+        ("learn15", 3, 0),
+        ("learn15", 3, 50),
+        ("ppo", 1, 10),
+        ("ppo", 1, 20),
+    ]
+    assert rows[1]["median_error_cm"] == pytest.approx(0.375)
+    assert rows[2]["mean_error_cm"] == pytest.approx(20.0)  # mean of 10, 30, 20 cm
+    assert rows[2]["median_error_cm"] == pytest.approx(20.0)
+    assert rows[3]["mean_error_cm"] == pytest.approx(3.0)
+    assert rows[3]["success_rate"] == pytest.approx(2 / 3)
+    path = write_tidy(tmp_path / "study.csv", rows)
+    assert path.read_text().splitlines()[0] == ",".join(TIDY_FIELDS)
+    back = read_tidy(path)
+    assert back == rows  # floats written by repr: exact
+
+
+def test_a_tidy_csv_with_another_header_is_refused(tmp_path):
+    path = tmp_path / "bad.csv"
+    path.write_text("method,seed\nppo,0\n")
+    with pytest.raises(ValueError, match="header"):
+        read_tidy(path)
+
+
+# -------------------------------------------------------------- report math
+needs_rliable = pytest.mark.skipif(
+    importlib.util.find_spec("rliable") is None, reason="rliable (the study extra) not installed"
+)
+
+
+def test_iqm_is_the_mean_of_the_middle_half():
+    # 8 values: the middle half is the 3rd..6th smallest
+    x = np.array([100.0, 1.0, 7.0, 3.0, 5.0, 2.0, 50.0, 4.0])
+    assert report.iqm(x) == pytest.approx(np.mean([3.0, 4.0, 5.0, 7.0]))
+    # 5 values: scipy's trim_mean cuts int(0.25 * 5) = 1 at each end
+    assert report.iqm(np.array([9.0, 1.0, 2.0, 3.0, 4.0])) == pytest.approx(3.0)
+
+
+@needs_rliable
+def test_bootstrap_interval_matches_the_exact_bootstrap_distribution():
+    """With 4 seeds and one task, the stratified bootstrap resamples the 4 seeds with
+    replacement: 4**4 equally likely resamples, so the bootstrap distribution of the IQM is
+    known exactly. rliable's percentile interval (Monte Carlo, 20000 resamples) must give
+    its 2.5 % and 97.5 % quantiles where they lie well inside an atom of the distribution
+    (checked: more than 5 Monte Carlo standard errors from the atom's ends)."""
+    scores = np.array([1.0, 2.0, 4.0, 8.0])
+    values = np.array([report.iqm(scores[list(i)]) for i in itertools.product(range(4), repeat=4)])
+    atoms, counts = np.unique(values, return_counts=True)
+    cdf = np.cumsum(counts) / counts.sum()
+    reps = 20000
+    sigma = np.sqrt(0.025 * 0.975 / reps)
+    expected = []
+    for q in (0.025, 0.975):
+        k = int(np.searchsorted(cdf, q))
+        low_end = cdf[k - 1] if k else 0.0
+        assert q - low_end > 5 * sigma and cdf[k] - q > 5 * sigma
+        expected.append(atoms[k])
+    point, ci = report.interval(scores.reshape(-1, 1), reps=reps, seed=3)
+    assert float(point) == pytest.approx(report.iqm(scores))
+    np.testing.assert_allclose(np.ravel(ci), expected)
+
+
+@needs_rliable
+def test_interval_is_seeded_and_leaves_the_global_rng_alone():
+    scores = np.array([[1.0], [5.0], [2.0], [9.0], [4.0]])
+    np.random.seed(123)  # noqa: NPY002
+    before = np.random.get_state()[1].copy()  # noqa: NPY002
+    a = report.interval(scores, reps=500, seed=7)[1]
+    after = np.random.get_state()[1]  # noqa: NPY002
+    b = report.interval(scores, reps=500, seed=7)[1]
+    np.testing.assert_array_equal(before, after)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, report.interval(scores, reps=500, seed=8)[1])
+
+
+@needs_rliable
+def test_equal_seeds_give_a_zero_width_interval():
+    point, ci = report.interval(np.full((5, 1), 2.5), reps=200)
+    assert float(point) == 2.5
+    np.testing.assert_array_equal(np.ravel(ci), [2.5, 2.5])
+
+
+def test_throws_to_reach_and_median_seed():
+    throws = np.array([0, 50, 100, 150])
+    errors = np.array([3.0, 1.5, 0.9, 1.1])
+    assert report.throws_to_reach(throws, errors, 1.0) == 100
+    assert report.throws_to_reach(throws, errors, 3.0) == 0
+    assert report.throws_to_reach(throws, errors, 0.5) == float("inf")
+    assert report.median_seed([0, 1, 2, 3, 4], [5.0, 1.0, 3.0, 9.0, 2.0]) == 2
+    assert report.median_seed([7, 8, 9, 10], [4.0, 1.0, 3.0, 2.0]) == 10  # lower middle
+
+
+def _synthetic_rows(n_seeds=5, budget=100):
+    """Seed s's mean error falls from 8 cm as 8 / (1 + throws / 10) / (1 + s)."""
+    rows = []
+    for s in range(n_seeds):
+        for t in (0, 25, 50, 100):
+            err = 8.0 / (1 + t / 10) / (1 + s)
+            rows.append(
+                {
+                    "method": "m",
+                    "seed": s,
+                    "budget": budget,
+                    "throws": t,
+                    "mean_error_cm": err,
+                    "median_error_cm": err / 2,
+                    "success_rate": min(1.0, t / 100),
+                }
+            )
+    return rows
+
+
+@needs_rliable
+def test_summary_of_synthetic_study(tmp_path):
+    rows = _synthetic_rows()
+    rows += [{**rows[0], "seed": 9}]  # an unfinished seed (only its 0-throw row)
+    (s,) = report.summarize(rows, reps=400)
+    final = np.array([8.0 / 11 / (1 + k) for k in range(5)])
+    assert s.seeds == [0, 1, 2, 3, 4] and s.incomplete == [9]
+    np.testing.assert_allclose(s.final_mean_cm, final)
+    assert s.error_iqm[0] == pytest.approx(np.mean(np.sort(final)[1:4]))
+    assert s.error_iqm[1] <= s.error_iqm[0] <= s.error_iqm[2]
+    assert s.selected_seed == 2  # the median final error
+    # throws to reach 2 cm: seed 0 at 50 (8/6 = 1.33 cm), seed 1 at 25 (8/3.5/2 = 1.14)
+    point, low, high, reached = s.reach[2.0]
+    # (seeds 2-4 at 25, 0, 0): IQM of {0, 0, 25, 25, 50} = mean of the middle three
+    assert reached == 5 and point == pytest.approx(np.mean([0, 25, 25]))
+    assert low <= point <= high <= 50
+    # 0.5 cm: seed 0 never (0.727 cm at 100), seeds 1-4 at 100, 50, 50, 25 throws
+    assert s.reach[0.5][3] == 4
+    assert s.reach[0.5][0] == pytest.approx(np.mean([50, 50, 100]))
+    assert s.reach[0.5][2] == float("inf")  # resamples with 2+ "never" seeds: beyond budget
+    np.testing.assert_array_equal(s.curve_throws, [0, 25, 50, 100])
+    assert np.all(np.diff(s.curve_error[0]) < 0)
+    # profile: fraction of seeds with final error <= tau
+    taus = report.TAUS_CM
+    np.testing.assert_allclose(s.profile[0], [np.mean(final <= t) for t in taus])
+    paths = report.write_report(rows, tmp_path / "r", {"m": "synthetic"}, "head\n", figures=False)
+    text = (tmp_path / "r" / "report.md").read_text()
+    assert text.startswith("head\n") and "m: synthetic" in text and "(+1 unfinished)" in text
+    assert {p.name for p in paths} == {"report.md", "final.csv", "reach.csv", "curves.csv"}
+    lines = (tmp_path / "r" / "final.csv").read_text().splitlines()
+    assert lines[0].split(",")[-1] == "selected" and lines[3].endswith(",1")  # seed 2
+
+
+@needs_rliable
+def test_mixed_budgets_are_refused():
+    rows = _synthetic_rows()
+    rows[0] = {**rows[0], "budget": 50}
+    with pytest.raises(ValueError, match="budgets"):
+        report.summarize(rows, reps=100)
