@@ -70,6 +70,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--no-agent", action="store_true", help="compare the synthesizers only")
     p.add_argument("--workers", type=int, default=2, help="physics worker processes")
+    p.add_argument(
+        "--study",
+        type=Path,
+        default=Path(__file__).resolve().parents[1] / "docs" / "results" / "study",
+        help="a multi-seed study's folder (scripts/study.py) whose report (IQM over seeds, "
+        "95%% CIs) is added to compare.md (default: the repository's docs/results/study)",
+    )
     args = p.parse_args(argv)
 
     from baselines.outputs import run_locked
@@ -131,6 +138,13 @@ def compare_policies(args: argparse.Namespace) -> int:
     reports.write_comparison(results, answer, goals_desc, args.out, wall)
     print(reports.comparison_markdown(results, answer, goals_desc, wall))
     print(answer)
+    study = args.study / "report" / "report.md"
+    if study.exists():
+        from baselines.outputs import write_text
+
+        text = f"\n## Multi-seed study ({study})\n\n{study.read_text()}"
+        write_text(args.out / "compare.md", (args.out / "compare.md").read_text() + text)
+        print(text)
     print(
         f"wrote {args.out}/compare.csv, compare.md, compare.json, error_maps.png"
         + (", learning_curve.png" if main_agent else "")

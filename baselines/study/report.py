@@ -45,6 +45,7 @@ __all__ = [
     "median_seed",
     "summarize",
     "throws_to_reach",
+    "unfinished_methods",
     "write_report",
 ]
 
@@ -169,9 +170,11 @@ def summarize(
     """Per method (in order of first appearance in the tidy ``rows``), its summary;
     bootstraps seeded ``seed`` with ``reps`` resamples.
 
+    Methods none of whose trials reached the budget are left out
+    (:func:`unfinished_methods`).
+
     Raises:
-        ValueError: if a method has trials with different budgets, or no trial that
-            reached its budget.
+        ValueError: if a method has trials with different budgets.
     """
     from rliable import library
 
@@ -187,8 +190,8 @@ def summarize(
         for r in sorted(mine, key=lambda r: (r["seed"], r["throws"])):
             by_seed.setdefault(int(r["seed"]), []).append(r)
         done = {s: rs for s, rs in by_seed.items() if rs[-1]["throws"] == budget}
-        if not done:
-            raise ValueError(f"method {method!r}: no trial reached its budget of {budget} throws")
+        if not done:  # listed by unfinished_methods
+            continue
         seeds = sorted(done)
         final_err = np.array([done[s][-1]["mean_error_cm"] for s in seeds])
         final_success = np.array([done[s][-1]["success_rate"] for s in seeds])
@@ -237,6 +240,19 @@ def summarize(
             )
         )
     return summaries
+
+
+def unfinished_methods(rows: Sequence[Mapping[str, Any]]) -> dict[str, tuple[int, int, int]]:
+    """Methods of the tidy ``rows`` none of whose trials reached the budget yet: method ->
+    (trials with rows, the most throws any of them evaluated at, budget)."""
+    out = {}
+    for method in dict.fromkeys(r["method"] for r in rows):
+        mine = [r for r in rows if r["method"] == method]
+        budget = max(int(r["budget"]) for r in mine)
+        if all(r["throws"] < int(r["budget"]) for r in mine):
+            seeds = {r["seed"] for r in mine}
+            out[method] = (len(seeds), max(int(r["throws"]) for r in mine), budget)
+    return out
 
 
 # ----------------------------------------------------------------------- outputs
@@ -344,14 +360,26 @@ def write_report(
     header: str = "",
     seed: int = 0,
     figures: bool = True,
+    reps: int = 5000,
 ) -> list[Path]:
     """Write the report of the tidy ``rows`` into ``out``: ``report.md`` (``header``, then
     :func:`report_markdown`), ``final.csv`` (per method and seed: final mean error,
     success), ``reach.csv``, ``curves.csv`` and, with ``figures``, ``curves.png`` and
-    ``profiles.png``. Return the paths written."""
+    ``profiles.png``; bootstraps of ``reps`` resamples seeded ``seed``. Return the paths
+    written."""
     out = Path(out)
-    summaries = summarize(rows, seed=seed)
+    summaries = summarize(rows, seed=seed, reps=reps)
     text = report_markdown(summaries, descriptions or {})
+    waiting = unfinished_methods(rows)
+    if waiting:
+        text += (
+            "\nNot finished yet (no trial at its budget): "
+            + "; ".join(
+                f"{m}: {n} trial(s), furthest at {t:,} of {b:,} throws"
+                for m, (n, t, b) in waiting.items()
+            )
+            + ".\n"
+        )
     paths = [write_text(out / "report.md", f"{header}{text}")]
     final = [
         [s.method, seed_, f"{e:.6g}", f"{p:.6g}", int(seed_ == s.selected_seed)]

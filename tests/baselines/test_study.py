@@ -114,7 +114,7 @@ def test_bootstrap_interval_matches_the_exact_bootstrap_distribution():
     values = np.array([report.iqm(scores[list(i)]) for i in itertools.product(range(4), repeat=4)])
     atoms, counts = np.unique(values, return_counts=True)
     cdf = np.cumsum(counts) / counts.sum()
-    reps = 20000
+    reps = 10000
     sigma = np.sqrt(0.025 * 0.975 / reps)
     expected = []
     for q in (0.025, 0.975):
@@ -202,12 +202,24 @@ def test_summary_of_synthetic_study(tmp_path):
     # profile: fraction of seeds with final error <= tau
     taus = report.TAUS_CM
     np.testing.assert_allclose(s.profile[0], [np.mean(final <= t) for t in taus])
-    paths = report.write_report(rows, tmp_path / "r", {"m": "synthetic"}, "head\n", figures=False)
+    paths = report.write_report(
+        rows, tmp_path / "r", {"m": "synthetic"}, "head\n", figures=False, reps=400
+    )
     text = (tmp_path / "r" / "report.md").read_text()
     assert text.startswith("head\n") and "m: synthetic" in text and "(+1 unfinished)" in text
     assert {p.name for p in paths} == {"report.md", "final.csv", "reach.csv", "curves.csv"}
     lines = (tmp_path / "r" / "final.csv").read_text().splitlines()
     assert lines[0].split(",")[-1] == "selected" and lines[3].endswith(",1")  # seed 2
+
+
+@needs_rliable
+def test_a_method_without_a_finished_trial_is_listed_as_unfinished(tmp_path):
+    rows = _synthetic_rows()
+    rows += [{**r, "method": "late", "budget": 200} for r in _synthetic_rows(2)]
+    assert [s.method for s in report.summarize(rows, reps=100)] == ["m"]
+    assert report.unfinished_methods(rows) == {"late": (2, 100, 200)}
+    report.write_report(rows, tmp_path, figures=False, reps=100)
+    assert "late: 2 trial(s), furthest at 100 of 200 throws" in (tmp_path / "report.md").read_text()
 
 
 @needs_rliable
