@@ -316,12 +316,13 @@ def _figures(summaries: Sequence[MethodSummary], out: Path) -> list[Path]:
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     for s in summaries:
         for ax, curve in zip(axes, (s.curve_error, s.curve_success * 100), strict=True):
-            x = np.maximum(s.curve_throws, 1)
-            (line,) = ax.plot(x, curve[0], label=f"{s.method} ({len(s.seeds)} seeds)")
-            ax.fill_between(x, curve[1], curve[2], color=line.get_color(), alpha=0.25)
+            on = s.curve_throws > 0  # the log axis has no 0 (curves.csv has the start)
+            x = s.curve_throws[on]
+            (line,) = ax.plot(x, curve[0, on], label=f"{s.method} ({len(s.seeds)} seeds)")
+            ax.fill_between(x, curve[1, on], curve[2, on], color=line.get_color(), alpha=0.25)
     for ax, label in zip(axes, ("IQM mean error (cm)", "IQM success rate (%)"), strict=True):
         ax.set_xscale("log")
-        ax.set_xlabel("env throws")
+        ax.set_xlabel("env throws (learning throws; RL: training throws)")
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.3)
     axes[0].set_yscale("log")
