@@ -142,7 +142,7 @@ def compare_policies(args: argparse.Namespace) -> int:
     if study.exists():
         from baselines.outputs import write_text
 
-        text = f"\n## Multi-seed study ({study})\n\n{study.read_text()}"
+        text = f"\n## Multi-seed study (scripts/study.py)\n\n{study.read_text()}"
         write_text(args.out / "compare.md", (args.out / "compare.md").read_text() + text)
         print(text)
     print(
