@@ -3,6 +3,7 @@
     python scripts/train_rl.py --algo ppo --timesteps 400000 --seed 0 --out results/train_rl
     python scripts/train_rl.py ... --resume          # continue from the last checkpoint
     python scripts/train_rl.py ... --interior-knots 16   # 156 action dims instead of 338
+    python scripts/train_rl.py ... --residual   # residual RL: correct the paper's LWR
     tensorboard --logdir results/train_rl/tb
 
 Hyperparameters come from ``baselines/hyperparams/<algo>.yml`` (RL Zoo format). One
@@ -38,12 +39,19 @@ def main(argv: list[str] | None = None) -> int:
     started = time.perf_counter()
     from baselines.rl.hyperparams import ALGOS
     from baselines.rl.train import N_EVAL_BASKETS
-    from baselines.rl.wrappers import VEC_ENVS
+    from baselines.rl.wrappers import ENV_ID, GOAL_ENV_ID, VEC_ENVS
 
     p = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     p.add_argument("--algo", choices=list(ALGOS), default="ppo")
+    p.add_argument(
+        "--env-id",
+        choices=[ENV_ID, GOAL_ENV_ID],
+        default=ENV_ID,
+        help=f"{GOAL_ENV_ID}: the goal-conditioned env, SAC / TD3 with HerReplayBuffer "
+        "(its entries in the YAML files)",
+    )
     p.add_argument(
         "--timesteps",
         type=int,
@@ -67,7 +75,16 @@ def main(argv: list[str] | None = None) -> int:
         action="store_false",
         help="act on the raw action box of BasketThrow-v0",
     )
-    p.add_argument("--hyperparams", type=Path, default=None, help="another RL-Zoo-format YAML file")
+    hp = p.add_mutually_exclusive_group()
+    hp.add_argument(
+        "--hyperparams", type=Path, default=None, help="another RL-Zoo-format YAML file"
+    )
+    hp.add_argument(
+        "--residual",
+        action="store_true",
+        help="residual RL on the paper's LWR: the hyperparameters of "
+        "baselines/hyperparams/<algo>_residual.yml (the agent corrects LWR's action)",
+    )
     p.add_argument("--eval-freq", type=int, default=10_000, help="throws between evaluations")
     p.add_argument("--n-eval-baskets", type=int, default=N_EVAL_BASKETS)
     p.add_argument("--checkpoint-freq", type=int, default=20_000, help="throws between checkpoints")
@@ -78,16 +95,18 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--vec-env",
         choices=VEC_ENVS,
-        default="vector",
-        help="the training VecEnv: the native vector env (default: n_envs throws per step), "
-        "SB3's SubprocVecEnv or DummyVecEnv (the same seed trains the same agent)",
+        default=None,
+        help="the training VecEnv: the native vector env (default: n_envs throws per step; "
+        f"DummyVecEnv for {GOAL_ENV_ID}), SB3's SubprocVecEnv or DummyVecEnv (the same seed "
+        "trains the same agent)",
     )
     p.add_argument(
         "--env-threads",
         type=int,
         default=None,
-        help="threads the vector env simulates on (default: every core, at most one per 4 "
-        "sub-envs; fewer can be faster when other work keeps the cores busy)",
+        help="threads the vector env simulates on (default: every core, at most one per "
+        "sub-env (with numba; one per 4 without); fewer can be faster when other work "
+        "keeps the cores busy)",
     )
     p.add_argument("--verbose", type=int, default=0)
     p.add_argument(
@@ -119,8 +138,15 @@ def run(args: argparse.Namespace, command: str, started: float | None = None) ->
     ``started``: ``time.perf_counter()`` at the start (the run's wall and set-up times count
     from there)."""
     from baselines.rl.curves import write_curve
+    from baselines.rl.hyperparams import hyperparams_path
     from baselines.rl.train import coarse_knots, train
 
+    hyperparams = args.hyperparams
+    if args.residual:
+        hyperparams = hyperparams_path(args.algo).with_name(f"{args.algo}_residual.yml")
+        if not hyperparams.exists():
+            print(f"error: --residual: there is no {hyperparams}", file=sys.stderr)
+            return 2
     result = train(
         args.algo,
         args.timesteps,
@@ -128,7 +154,7 @@ def run(args: argparse.Namespace, command: str, started: float | None = None) ->
         args.out,
         n_envs=args.n_envs,
         narrow=args.narrow,
-        hyperparams=args.hyperparams,
+        hyperparams=hyperparams,
         eval_freq=args.eval_freq,
         n_eval_baskets=args.n_eval_baskets,
         checkpoint_freq=args.checkpoint_freq,
@@ -141,6 +167,7 @@ def run(args: argparse.Namespace, command: str, started: float | None = None) ->
         knots=None if args.interior_knots is None else coarse_knots(args.interior_knots),
         torch_threads=args.torch_threads,
         started=started,
+        env_id=args.env_id,
     )
     curve = write_curve(result.evaluations_path, args.out / "curve.csv")
     last = curve[-1] if curve else None

@@ -12,15 +12,11 @@ A row is ``{"throws", "mean_error_cm", "median_error_cm", "success_rate"}``: env
 done (learning throws for learning from throws; training throws for RL) and the errors
 (cm) and success rate on the method's evaluation baskets (:attr:`Method.evaluation`).
 
-Adding a method is one entry in :data:`METHODS`. An RL method is :func:`rl_method` with
-the :func:`~baselines.rl.train.train` keyword arguments that make it; e.g. once
-``train`` takes the options the HER and residual branches add (names as they land there)::
-
-    rl_method("sac_her", "sac", 100_000, "SAC + HER", her=True),
-    rl_method("td3_her", "td3", 100_000, "TD3 + HER", her=True),
-    rl_method("residual", "ppo", 50_000, "residual PPO on LWR", residual="lwr"),
-
-or with a YAML file of its own, ``hyperparams="baselines/hyperparams/sac_her.yml"``.
+Adding a method is one entry in :data:`METHODS`: an RL method is :func:`rl_method` with
+the :func:`~baselines.rl.train.train` keyword arguments that make it (``sac_her``:
+``env_id=GOAL_ENV_ID``; ``residual``: ``hyperparams=<ppo_residual.yml>``), learning from
+throws is :func:`learning_method`; anything else is a :class:`Method` whose ``run``
+continues its own run folder and whose ``curve`` reads the rows back from it.
 """
 
 from __future__ import annotations
@@ -32,6 +28,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from baselines.rl.wrappers import GOAL_ENV_ID
 
 __all__ = [
     "METHODS",
@@ -220,6 +218,16 @@ METHODS: dict[str, Method] = {
     m.name: m
     for m in (
         rl_method("ppo", "ppo", 50_000, "PPO, packaged hyperparameters, LibraryBox"),
+        rl_method("sac_her", "sac", 50_000, "SAC + HER on BasketThrowGoal-v0", env_id=GOAL_ENV_ID),
+        rl_method("td3_her", "td3", 50_000, "TD3 + HER on BasketThrowGoal-v0", env_id=GOAL_ENV_ID),
+        rl_method(
+            "residual",
+            "ppo",
+            100_000,
+            "residual PPO on the paper's LWR (ppo_residual.yml)",
+            interior_knots=0,
+            hyperparams=str(Path(__file__).parents[1] / "hyperparams" / "ppo_residual.yml"),
+        ),
         learning_method("learn15", 1.0, 500, "learning from throws, from 15 examples"),
         learning_method("learn45", 0.5, 1000, "learning from throws, from 45 examples"),
     )

@@ -181,7 +181,8 @@ def summarize(
     methods = list(dict.fromkeys(r["method"] for r in rows))
     summaries = []
     for method in methods:
-        mine = [r for r in rows if r["method"] == method]
+        # a run ends at whole rollouts: evaluations past the budget are left out
+        mine = [r for r in rows if r["method"] == method and r["throws"] <= r["budget"]]
         budgets = {int(r["budget"]) for r in mine}
         if len(budgets) != 1:
             raise ValueError(f"method {method!r} has trials with budgets {sorted(budgets)}")

@@ -181,6 +181,8 @@ def _synthetic_rows(n_seeds=5, budget=100):
 def test_summary_of_synthetic_study(tmp_path):
     rows = _synthetic_rows()
     rows += [{**rows[0], "seed": 9}]  # an unfinished seed (only its 0-throw row)
+    # an evaluation past the budget (a run ends at whole rollouts) is left out
+    rows += [{**rows[3], "throws": 120, "mean_error_cm": 99.0}]
     (s,) = report.summarize(rows, reps=400)
     final = np.array([8.0 / 11 / (1 + k) for k in range(5)])
     assert s.seeds == [0, 1, 2, 3, 4] and s.incomplete == [9]
