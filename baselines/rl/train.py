@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import pickle
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -194,9 +195,15 @@ def continue_model(
 
 
 def make_callbacks(
-    cfg: TrainConfig, eval_env: VecEnv, run: RunLog, resumed_at: int | None, verbose: int
+    cfg: TrainConfig,
+    eval_env: VecEnv,
+    run: RunLog,
+    resumed_at: int | None,
+    verbose: int,
+    on_evaluation: Callable[[dict[str, float]], None] | None = None,
 ) -> CallbackList:
-    """The evaluation (with the earlier history up to ``resumed_at`` throws when resuming)
+    """The evaluation (with the earlier history up to ``resumed_at`` throws when resuming;
+    ``on_evaluation`` called after each, :class:`~baselines.rl.callbacks.ThrowEvalCallback`)
     and checkpoint callbacks. Checkpoints are saved between rollouts, so the evaluation at a
     checkpoint's throw count is in the history it resumes with."""
     from stable_baselines3.common.callbacks import CallbackList
@@ -206,6 +213,7 @@ def make_callbacks(
     eval_cb = ThrowEvalCallback(
         eval_env,
         run,
+        on_evaluation,
         n_eval_episodes=cfg.n_eval_baskets,
         eval_freq=max(1, cfg.eval_freq // cfg.n_envs),
         deterministic=True,
@@ -258,6 +266,7 @@ def train(
     torch_threads: int = 1,
     started: float | None = None,
     env_id: str = ENV_ID,
+    on_evaluation: Callable[[dict[str, float]], None] | None = None,
 ) -> TrainResult:
     """Train a SB3 agent on ``BasketThrow-v0`` and save it under ``out``.
 
@@ -324,6 +333,9 @@ def train(
         env_id: ``"BasketThrow-v0"`` or ``"BasketThrowGoal-v0"`` (the goal-conditioned
             env, :mod:`throw_env.goal_env`: its YAML entries train SAC / TD3 with SB3's
             ``HerReplayBuffer``).
+        on_evaluation: called after each evaluation, once ``evaluations.npz`` holds it,
+            with ``{"throws", "mean_error_cm", "median_error_cm", "success_rate"}`` (a
+            study reports these to Ray Tune, :mod:`baselines.study`).
 
     Raises:
         baselines.outputs.OutputLockedError: if another run holds ``out``.
@@ -349,7 +361,15 @@ def train(
     out = Path(out)
     with output_lock(out):
         return _train(
-            cfg, out, resume, progress_bar, (vec_env, env_threads), verbose, command, started
+            cfg,
+            out,
+            resume,
+            progress_bar,
+            (vec_env, env_threads),
+            verbose,
+            command,
+            started,
+            on_evaluation,
         )
 
 
@@ -362,6 +382,7 @@ def _train(
     verbose: int,
     command: str | None,
     started: float | None,
+    on_evaluation: Callable[[dict[str, float]], None] | None = None,
 ) -> TrainResult:
     """:func:`train` once its settings are resolved and it holds the lock of ``out``;
     ``venv`` is (``vec_env``, ``env_threads``)."""
@@ -393,7 +414,8 @@ def _train(
     facts = {"command": command, "resumed_from": resumed}
     facts.update(vec_env=venv[0] or default_vec_env(cfg.env_id), env_threads=venv[1])
     run.begin(run_record(cfg, model, total, complete=False, **facts))
-    callbacks = make_callbacks(cfg, eval_env, run, None if resumed_from is None else start, verbose)
+    resumed_at = None if resumed_from is None else start
+    callbacks = make_callbacks(cfg, eval_env, run, resumed_at, verbose, on_evaluation)
     run.segment["setup_s"] = run.wall_time_s
     run.write(start)
     if total > model.num_timesteps:
