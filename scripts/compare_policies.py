@@ -79,6 +79,13 @@ def main(argv: list[str] | None = None) -> int:
         "--no-learning", action="store_true", help="leave the learning-from-throws runs out"
     )
     p.add_argument("--workers", type=int, default=2, help="physics worker processes")
+    p.add_argument(
+        "--study",
+        type=Path,
+        default=Path(__file__).resolve().parents[1] / "docs" / "results" / "study",
+        help="a multi-seed study's folder (scripts/study.py) whose report (IQM over seeds, "
+        "95%% CIs) is added to compare.md (default: the repository's docs/results/study)",
+    )
     args = p.parse_args(argv)
 
     from baselines.outputs import run_locked
@@ -159,6 +166,13 @@ def compare_policies(args: argparse.Namespace) -> int:
         )
     )
     print(answer)
+    study = args.study / "report" / "report.md"
+    if study.exists():
+        from baselines.outputs import write_text
+
+        text = f"\n## Multi-seed study (scripts/study.py)\n\n{study.read_text()}"
+        write_text(args.out / "compare.md", (args.out / "compare.md").read_text() + text)
+        print(text)
     print(f"wrote {args.out}/compare.csv, compare.md, compare.json, reach.csv, error_maps.png, "
           "budget.png")  # fmt: skip
     return 0
