@@ -27,6 +27,12 @@ SHIPPED = [p for p in SHIPPED_ALL if "residual" not in rl_agent.read_record(p.wi
 """The shipped agents that act in the LibraryBox (the residual one: test_residual.py)."""
 SHIPPED_ACTIONS = Path(__file__).with_name("shipped_agent_actions.npz")
 """Actions of the shipped agents on 10 baskets, as they acted when they were trained."""
+SHIPPED_KINDS = {  # (algo, action dims, goal-conditioned) of each agent in SHIPPED
+    "ppo_basket_throw": ("ppo", 156, False),
+    "ppo_basket_throw_338": ("ppo", 338, False),
+    "sac_her_basket_throw": ("sac", 156, True),
+    "td3_her_basket_throw": ("td3", 156, True),
+}
 
 
 # ----------------------------------------------------------------------- wrappers
@@ -281,7 +287,10 @@ def test_the_default_agent_comes_first_and_is_the_156_dim_one():
         "ppo_basket_throw",
         "ppo_basket_throw_338",
         "ppo_residual_basket_throw",
+        "sac_her_basket_throw",
+        "td3_her_basket_throw",
     ]
+    assert [p.stem for p in SHIPPED] == list(SHIPPED_KINDS)
     assert rl_agent.shipped_agent_path() == SHIPPED_ALL[0]
     # shipped in the safe format only: weights and their records, no SB3 zip
     assert all(p.suffix == ".pt" for p in SHIPPED_ALL)
@@ -304,8 +313,8 @@ def test_shipped_agent_loads_from_its_record_alone_and_acts_as_it_did(path, monk
     meta = agent.metadata
     for key in ("seed", "total_timesteps", "best_model_timesteps", "wall_time_s_total"):
         assert meta[key] is not None, key
-    assert meta["algo"] == "ppo" and meta["narrow"] and agent.box is not None
-    assert agent.codec.size == {"ppo_basket_throw": 156, "ppo_basket_throw_338": 338}[path.stem]
+    assert meta["narrow"] and agent.box is not None
+    assert (meta["algo"], agent.codec.size, agent.goal_conditioned) == SHIPPED_KINDS[path.stem]
     expected = np.load(SHIPPED_ACTIONS)
     actions, state = agent.predict(expected["observations"])
     assert state is None and actions.dtype == np.float32
