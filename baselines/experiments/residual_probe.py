@@ -13,8 +13,8 @@ from typing import Any
 
 import numpy as np
 
+from baselines.experiments.learning import physics_executor
 from baselines.rl.residual import ResidualMap, ResidualSpec
-from throw_env.batch import evaluate_movements
 from throw_env.codec import SplineActionCodec
 from throw_env.task import goal_xyz, judge
 
@@ -28,14 +28,7 @@ def _misses(codec: SplineActionCodec, actions: np.ndarray, goals: np.ndarray, n_
     """(signed miss (Q, 3) (m): crossing point minus rim centre, error (Q,) (m)) in physics."""
     batch = codec.decode_batch(actions)
     world = goal_xyz(goals, "paper")
-    r = evaluate_movements(
-        goals,
-        batch.coefficients,
-        batch.durations,
-        batch.release_phases,
-        batch.knots,
-        n_workers=n_workers,
-    )
+    r = physics_executor(n_workers)(goals, batch)
     ideal = judge(r.release_position, r.release_velocity, world, r.unstable, max_error=np.inf)
     return ideal.crossing_point - world, r.error_m
 
