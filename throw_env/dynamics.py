@@ -15,6 +15,7 @@ holding the GIL, or in a Python loop without numba; both give the same bits.
 from __future__ import annotations
 
 import ctypes
+import functools
 import glob
 import os
 import threading
@@ -96,9 +97,11 @@ def same_arm_dynamics(arm: mujoco.MjModel, held: mujoco.MjModel, n_probes: int =
     return True
 
 
+@functools.cache
 def c_function(name: str) -> Any | None:
     """MuJoCo's C function ``name(const mjModel*, mjData*)`` (``mj_inverse``, ``mj_step``) as
-    a ctypes function, from the library the bindings load; None if it cannot be found."""
+    a ctypes function, from the library the bindings load (looked up once per name); None
+    if it cannot be found."""
     folder = os.path.dirname(mujoco.__file__)
     for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll"):
         for path in sorted(glob.glob(os.path.join(folder, pattern))):

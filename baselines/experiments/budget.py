@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from baselines.experiments.reports import markdown
+from throw_env.task import PAPER_AREA
 
 __all__ = [
     "REACH_CM",
@@ -106,8 +107,6 @@ def agent_examples(agent: Any) -> int:
     """The example throws an RL agent starts from: a residual agent's LWR examples (the
     paper's grid of its record's ``residual.grid``), else 0 (a ``LibraryBox`` uses the
     examples' range as prior knowledge, not as throws)."""
-    from throw_env.task import PAPER_AREA
-
     spec = agent.metadata.get("residual")
     return len(PAPER_AREA.grid(float(spec["grid"]))) if spec else 0
 

@@ -26,6 +26,7 @@ from baselines.experiments.compare import (
 from baselines.experiments.learning import LearningSettings, physics_executor
 from baselines.experiments.learning_run import load_learned, run_learning
 from baselines.policies import SynthesisPolicy
+from throw_env.task import PAPER_AREA
 
 __all__ = ["LEARNED_RUNS", "LearnedRun", "learned_results"]
 
@@ -40,7 +41,7 @@ class LearnedRun:
     @property
     def n_start(self) -> int:
         """The designed examples it starts from (the paper's grid at ``start_grid``)."""
-        return {1.0: 15, 0.5: 45}[self.settings.start_grid]
+        return len(PAPER_AREA.grid(self.settings.start_grid))
 
     @property
     def folder(self) -> str:

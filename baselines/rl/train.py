@@ -184,14 +184,15 @@ def continue_model(
     samples) and read its replay buffer (SAC / TD3) when there is one."""
     model.set_env(env)
     model.set_random_seed(cfg.seed + start)
-    if cfg.off_policy and buffer is not None:
+    if not cfg.off_policy:
+        return
+    if buffer is not None:
         try:
             model.load_replay_buffer(buffer)
         except (EOFError, OSError, ValueError, pickle.UnpicklingError) as exc:
             print(f"replay buffer {buffer} is unreadable ({exc}); resuming without it")
-    buffer_obj = getattr(model, "replay_buffer", None)  # PPO has none
-    if getattr(buffer_obj, "env", None) is not None:  # HER: rewards from this env
-        buffer_obj.env = model.get_env()
+    if getattr(model.replay_buffer, "env", None) is not None:  # HER: rewards from this env
+        model.replay_buffer.env = model.get_env()
 
 
 def make_callbacks(
