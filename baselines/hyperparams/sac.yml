@@ -34,7 +34,7 @@ BasketThrowGoal-v0:
     - baselines.rl.wrappers.LibraryBox:
         margin: 0.1
         min_half_width: 0.002
-  replay_buffer_class: 'HerReplayBuffer'
+  replay_buffer_class: 'baselines.rl.replay.RewardInfoHerReplayBuffer'  # SB3's HerReplayBuffer, copying only info["unstable"]
   replay_buffer_kwargs: "dict(goal_selection_strategy='future', n_sampled_goal=4, copy_info_dict=True)"
   learning_rate: !!float 3e-4
   buffer_size: 100000

@@ -55,9 +55,10 @@ OPTIMIZERS = ("Adam", "AdamW", "RMSprop", "SGD")
 or ``optim.X``), e.g. for ``optimizer_class``."""
 _OPTIM_PREFIXES = ("optim", "th.optim", "torch.optim")
 _KEYWORDS = frozenset(keyword.kwlist)
-REPLAY_BUFFERS = ("HerReplayBuffer",)
-"""Replay buffer classes of ``stable_baselines3`` a YAML file's ``replay_buffer_class`` may
-name (RL Zoo's way of asking for hindsight relabeling)."""
+REPLAY_BUFFERS = ("HerReplayBuffer", "baselines.rl.replay.RewardInfoHerReplayBuffer")
+"""The replay buffer classes a YAML file's ``replay_buffer_class`` may name (RL Zoo's way of
+asking for hindsight relabeling): SB3's ``HerReplayBuffer``, or its lean copy
+:class:`baselines.rl.replay.RewardInfoHerReplayBuffer` (the same samples, faster)."""
 _NOT_ALGO_KWARGS = (
     "n_envs",
     "n_timesteps",
@@ -314,7 +315,7 @@ def algo_kwargs(hp: dict[str, Any], n_actions: int, seed: int) -> dict[str, Any]
     normal`` with ``noise_std`` (default 0.1, action units) becomes a
     ``NormalActionNoise`` on ``n_actions`` entries, ``learning_rate`` / ``clip_range``
     strings become schedules, ``replay_buffer_class`` names one of
-    :data:`REPLAY_BUFFERS` (``HerReplayBuffer``) and its ``replay_buffer_kwargs`` string is
+    :data:`REPLAY_BUFFERS` and its ``replay_buffer_kwargs`` string is
     parsed like ``policy_kwargs``, and ``seed`` is set.
 
     Raises:
@@ -345,9 +346,13 @@ def _replay_buffer(name: Any) -> type:
     """The SB3 replay buffer class a YAML file names (one of :data:`REPLAY_BUFFERS`)."""
     if name not in REPLAY_BUFFERS:
         raise ValueError(f"replay_buffer_class must be one of {REPLAY_BUFFERS}, got {name!r}")
-    import stable_baselines3
+    if name == "HerReplayBuffer":
+        import stable_baselines3
 
-    return getattr(stable_baselines3, name)
+        return stable_baselines3.HerReplayBuffer
+    from baselines.rl.replay import RewardInfoHerReplayBuffer
+
+    return RewardInfoHerReplayBuffer
 
 
 def library_box_kwargs(hp: dict[str, Any]) -> dict[str, float] | None:

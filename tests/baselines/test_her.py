@@ -12,6 +12,7 @@ from baselines.rl import agent as rl_agent
 from baselines.rl.config import coarse_knots, eval_baskets
 from baselines.rl.curves import read_curve
 from baselines.rl.hyperparams import algo_kwargs, load_hyperparams
+from baselines.rl.replay import REWARD_INFO_KEYS, RewardInfoHerReplayBuffer
 from baselines.rl.train import train
 from baselines.rl.wrappers import GOAL_ENV_ID
 
@@ -24,11 +25,17 @@ TINY_HER = {
 }
 
 
-def filled_buffer(strategy: str, n_throws: int = 40) -> HerReplayBuffer:
-    """A HerReplayBuffer holding ``n_throws`` random throws (one-step episodes) of 2 envs."""
+def filled_buffer(
+    strategy: str,
+    n_throws: int = 40,
+    buffer_class: type[HerReplayBuffer] = HerReplayBuffer,
+    unstable_step: int | None = None,
+) -> HerReplayBuffer:
+    """A ``buffer_class`` holding ``n_throws`` random throws (one-step episodes) of 2 envs;
+    the first env's throw of vector step ``unstable_step`` is flagged unstable."""
     venv = DummyVecEnv([lambda: gym.make(GOAL_ENV_ID) for _ in range(2)])
     venv.seed(0)
-    buffer = HerReplayBuffer(
+    buffer = buffer_class(
         1000,
         venv.observation_space,
         venv.action_space,
@@ -40,9 +47,11 @@ def filled_buffer(strategy: str, n_throws: int = 40) -> HerReplayBuffer:
     )
     obs = venv.reset()
     rng = np.random.default_rng(0)
-    for _ in range(n_throws // 2):
+    for step in range(n_throws // 2):
         actions = rng.uniform(-1, 1, (2, *venv.action_space.shape)).astype(np.float32)
         next_obs, rewards, dones, infos = venv.step(actions)
+        if step == unstable_step:
+            infos[0]["unstable"] = True
         assert dones.all()  # one throw, one episode: SB3 stores the terminal observation
         terminal = {k: np.stack([i["terminal_observation"][k] for i in infos]) for k in obs}
         buffer.add(obs, terminal, actions, rewards, dones, infos)
@@ -76,11 +85,40 @@ def test_her_relabels_one_step_episodes_with_their_own_achieved_goal(strategy):
     )
 
 
+def test_lean_buffer_samples_what_sb3s_buffer_samples_bit_for_bit():
+    """RewardInfoHerReplayBuffer keeps only info["unstable"], and its samples (goals,
+    actions, rewards, the unstable throw's -max_error included) equal SB3's."""
+    sb3, lean = (
+        filled_buffer("future", 40, cls, unstable_step=2)
+        for cls in (HerReplayBuffer, RewardInfoHerReplayBuffer)
+    )
+    assert all(set(info) <= set(REWARD_INFO_KEYS) for row in lean.infos[:20] for info in row)
+    assert lean.infos[2][0] == {"unstable": True}
+    max_error = -gym.make(GOAL_ENV_ID).unwrapped.compute_reward(np.zeros(3), np.full(3, 100.0))
+    seen_unstable = False
+    for seed in range(5):
+        samples = []
+        for buffer in (sb3, lean):
+            np.random.seed(seed)  # noqa: NPY002  (SB3's HER samples from numpy's global RNG)
+            samples.append(buffer.sample(256))
+        a, b = samples
+        for key in a.observations:
+            assert np.array_equal(a.observations[key].numpy(), b.observations[key].numpy())
+            assert np.array_equal(
+                a.next_observations[key].numpy(), b.next_observations[key].numpy()
+            )
+        assert np.array_equal(a.actions.numpy(), b.actions.numpy())
+        assert np.array_equal(a.rewards.numpy(), b.rewards.numpy())
+        seen_unstable |= bool(np.any(b.rewards.numpy() == np.float32(-max_error)))
+    assert seen_unstable  # the flagged throw was sampled and scored -max_error by both
+
+
 def test_yaml_entries_ask_for_her_and_follow_the_action_size():
     for algo in ("sac", "td3"):
         hp = load_hyperparams(algo, env_id=GOAL_ENV_ID)
         kw = algo_kwargs(hp, 156, 0)
-        assert kw["replay_buffer_class"] is HerReplayBuffer
+        assert kw["replay_buffer_class"] is RewardInfoHerReplayBuffer
+        assert issubclass(kw["replay_buffer_class"], HerReplayBuffer)
         assert kw["replay_buffer_kwargs"]["copy_info_dict"] is True
         assert hp["policy"] == "MultiInputPolicy"
     assert load_hyperparams("sac", env_id=GOAL_ENV_ID)["target_entropy"] == "auto"
