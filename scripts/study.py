@@ -1,15 +1,17 @@
 """A multi-seed study on Ray Tune, reported with rliable (needs the `study` extra).
 
-    python scripts/study.py                                 # every method x seeds 0-4, locally
+    python scripts/study.py                                 # ppo, learn15, learn45 x seeds 0-4
     python scripts/study.py --methods learn15 learn45 --seeds 0 1 2 3 4 --out results/study
     python scripts/study.py --resume --out results/study    # after an interruption (same args)
     python scripts/study.py --address HEAD:6379 ...         # on a Ray cluster
     python scripts/study.py --report --out results/study    # the report from study.csv only
     python scripts/study.py --tune ppo --trials 8 --budget ppo=20000 --out results/search
+    python scripts/study.py --ship ppo=ppo_basket_throw --out results/study_ppo  # ship by rule
 
 Each (method, seed) is one Ray Tune trial that runs the method until its budget of env
-throws (--budget METHOD=THROWS; defaults: ppo 50000, learn15 500, learn45 1000) in its
-run folder <out>/runs/<method>/seed_<seed>, reporting each evaluation to Tune. Without
+throws (--budget METHOD=THROWS; defaults: the shipped agents' budgets, ppo and ppo338
+300000, residual 100000, sac_her and td3_her 50000; learn15 500, learn45 1000) in its run
+folder <out>/runs/<method>/seed_<seed>, reporting each evaluation to Tune. Without
 --address Ray starts on this machine's cores (no set-up); with --address the same
 command runs on a Ray cluster (its head's address; <out> must then be on storage every
 node sees, and the package installed on every node). Kill the study at any time and rerun
@@ -26,6 +28,10 @@ stratified-bootstrap CIs over seeds).
 --tune METHOD searches METHOD's hyperparameters with Optuna through Ray Tune (--trials
 trials of --seeds' first seed at METHOD's --budget) and writes the best as
 baselines/hyperparams/<algo>_tuned.yml (RL Zoo format; --tuned-out to write elsewhere).
+
+--ship METHOD=AGENT exports the study's selected trial of METHOD, the final model of the
+median seed by final mean error (baselines.study.ship), as baselines/agents/AGENT.pt with
+its record (which states the rule, the seed and every seed's final error).
 """
 
 from __future__ import annotations
@@ -78,6 +84,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--trials", type=int, default=8, help="--tune: trials")
     p.add_argument("--tuned-out", type=Path, default=None, help="--tune: the yml to write")
     p.add_argument("--no-figures", action="store_true", help="report tables and CSVs only")
+    p.add_argument(
+        "--ship",
+        nargs="*",
+        default=[],
+        metavar="METHOD=AGENT",
+        help="export METHOD's selected trial (the median seed's final model) of the study in "
+        "--out as baselines/agents/AGENT.pt",
+    )
     args = p.parse_args(argv)
     command = "python scripts/study.py " + shlex.join(argv if argv is not None else sys.argv[1:])
 
@@ -89,6 +103,12 @@ def main(argv: list[str] | None = None) -> int:
         options = _options(args.option)
         if args.report:
             return report(args.out, args.no_figures)
+        if args.ship:
+            from baselines.study.ship import ship_selected
+
+            for method, name in parse_assignments(args.ship, "--ship").items():
+                print(f"wrote {ship_selected(args.out, method, name)}")
+            return 0
         if args.tune:
             from baselines.study.search import tune_hyperparams
 
@@ -117,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
             num_cpus=args.num_cpus,
             command=command,
         )
-    except (StudyError, ValueError, RuntimeError) as exc:
+    except (StudyError, ValueError, RuntimeError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     print(f"wrote {args.out / 'study.csv'}")

@@ -389,6 +389,7 @@ def export_agent(
     dest_dir: str | Path | None = None,
     name: str = DEFAULT_AGENT,
     model: str = "best_model",
+    **facts: Any,
 ) -> Path:
     """Write a training run's model into ``dest_dir`` (default: the package's agents
     folder) in the safe format: ``<name>.pt``, its record ``<name>.json`` (the run's record
@@ -401,6 +402,7 @@ def export_agent(
         name: the agent's file name without suffix.
         model: ``"best_model"`` or ``"final_model"`` (a suffix is ignored): its safe
             weights ``<model>.pt`` in ``run_dir`` are exported.
+        facts: more JSON facts for the record (e.g. a study's ``selected_by``).
 
     ``total_timesteps`` in the record is the whole training budget (env throws);
     ``best_model_timesteps`` the throws after which the exported model was saved.
@@ -416,6 +418,7 @@ def export_agent(
         exported_from=str(source),
         curve_note=CURVE_NOTE,
         curve=read_curve(run_dir / "evaluations.npz"),
+        **facts,
     )
     write_curve(run_dir / "evaluations.npz", dest / f"{name}_curve.csv")
     return path

@@ -217,7 +217,14 @@ def _learning_row(row: Mapping[str, Any]) -> dict[str, float]:
 METHODS: dict[str, Method] = {
     m.name: m
     for m in (
-        rl_method("ppo", "ppo", 50_000, "PPO, packaged hyperparameters, LibraryBox"),
+        rl_method("ppo", "ppo", 300_000, "PPO, packaged hyperparameters, LibraryBox"),
+        rl_method(
+            "ppo338",
+            "ppo",
+            300_000,
+            "PPO, packaged hyperparameters, LibraryBox",
+            interior_knots=0,
+        ),
         rl_method("sac_her", "sac", 50_000, "SAC + HER on BasketThrowGoal-v0", env_id=GOAL_ENV_ID),
         rl_method("td3_her", "td3", 50_000, "TD3 + HER on BasketThrowGoal-v0", env_id=GOAL_ENV_ID),
         rl_method(
@@ -232,7 +239,8 @@ METHODS: dict[str, Method] = {
         learning_method("learn45", 0.5, 1000, "learning from throws, from 45 examples"),
     )
 }
-"""The study's methods by name (default budgets in env throws per seed)."""
+"""The study's methods by name (default budgets in env throws per seed: those of the
+shipped agents)."""
 
 
 def get_method(name: str) -> Method:

@@ -40,9 +40,11 @@ from baselines.outputs import save_figure, write_text
 __all__ = [
     "REACH_CM",
     "MethodSummary",
+    "finished_trials",
     "interval",
     "iqm",
     "median_seed",
+    "selected_seed",
     "summarize",
     "throws_to_reach",
     "unfinished_methods",
@@ -105,6 +107,45 @@ def throws_to_reach(throws: np.ndarray, errors_cm: np.ndarray, target_cm: float)
     infinity if none is."""
     hit = np.flatnonzero(np.asarray(errors_cm) <= target_cm)
     return float(throws[hit[0]]) if hit.size else float("inf")
+
+
+def finished_trials(
+    rows: Sequence[Mapping[str, Any]], method: str
+) -> tuple[int, dict[int, list[Mapping[str, Any]]], dict[int, list[Mapping[str, Any]]]]:
+    """``(budget, by_seed, done)`` of ``method`` in the tidy ``rows``: its budget (env
+    throws), every seed's rows up to the budget (fewest throws first) and those of the
+    seeds that reached it. A run ends at whole rollouts: evaluations past the budget are
+    left out.
+
+    Raises:
+        ValueError: if ``method`` has no rows, or trials with different budgets.
+    """
+    mine = [r for r in rows if r["method"] == method and r["throws"] <= r["budget"]]
+    budgets = {int(r["budget"]) for r in mine}
+    if not budgets:
+        raise ValueError(f"the study has no rows of method {method!r}")
+    if len(budgets) != 1:
+        raise ValueError(f"method {method!r} has trials with budgets {sorted(budgets)}")
+    budget = budgets.pop()
+    by_seed: dict[int, list[Mapping[str, Any]]] = {}
+    for r in sorted(mine, key=lambda r: (r["seed"], r["throws"])):
+        by_seed.setdefault(int(r["seed"]), []).append(r)
+    done = {s: rs for s, rs in by_seed.items() if rs[-1]["throws"] == budget}
+    return budget, by_seed, done
+
+
+def selected_seed(rows: Sequence[Mapping[str, Any]], method: str) -> tuple[int, dict[int, float]]:
+    """The study's selected seed of ``method`` (:func:`median_seed` of the trials that
+    reached the budget) and every such seed's final mean error (cm).
+
+    Raises:
+        ValueError: as :func:`finished_trials`, or if no trial reached the budget.
+    """
+    budget, _, done = finished_trials(rows, method)
+    if not done:
+        raise ValueError(f"no trial of {method!r} reached its budget ({budget} throws) yet")
+    finals = {s: float(rs[-1]["mean_error_cm"]) for s, rs in sorted(done.items())}
+    return median_seed(list(finals), list(finals.values())), finals
 
 
 def median_seed(seeds: Sequence[int], final_errors_cm: Sequence[float]) -> int:
@@ -181,16 +222,7 @@ def summarize(
     methods = list(dict.fromkeys(r["method"] for r in rows))
     summaries = []
     for method in methods:
-        # a run ends at whole rollouts: evaluations past the budget are left out
-        mine = [r for r in rows if r["method"] == method and r["throws"] <= r["budget"]]
-        budgets = {int(r["budget"]) for r in mine}
-        if len(budgets) != 1:
-            raise ValueError(f"method {method!r} has trials with budgets {sorted(budgets)}")
-        budget = budgets.pop()
-        by_seed: dict[int, list[Mapping[str, Any]]] = {}
-        for r in sorted(mine, key=lambda r: (r["seed"], r["throws"])):
-            by_seed.setdefault(int(r["seed"]), []).append(r)
-        done = {s: rs for s, rs in by_seed.items() if rs[-1]["throws"] == budget}
+        budget, by_seed, done = finished_trials(rows, method)
         if not done:  # listed by unfinished_methods
             continue
         seeds = sorted(done)
