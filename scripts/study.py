@@ -27,7 +27,8 @@ stratified-bootstrap CIs over seeds).
 
 --tune METHOD searches METHOD's hyperparameters with Optuna through Ray Tune (--trials
 trials of --seeds' first seed at METHOD's --budget) and writes the best as
-baselines/hyperparams/<algo>_tuned.yml (RL Zoo format; --tuned-out to write elsewhere).
+baselines/hyperparams/<algo>_tuned.yml (RL Zoo format; --tuned-out to write elsewhere);
+with --resume it continues an interrupted search in --out (same arguments).
 
 --ship METHOD=AGENT exports the study's selected trial of METHOD, the final model of the
 median seed by final mean error (baselines.study.ship), as baselines/agents/AGENT.pt with
@@ -124,6 +125,7 @@ def main(argv: list[str] | None = None) -> int:
                 num_cpus=args.num_cpus,
                 tuned_out=args.tuned_out,
                 command=command,
+                resume=args.resume,
             )
             print(f"wrote {path}")
             return 0

@@ -29,6 +29,8 @@ SEARCH_SPACES: dict[str, dict[str, tuple[str, float, float]]] = {
 ``policy_kwargs`` (``log_std_init``) go into the YAML file's ``policy_kwargs`` string."""
 
 _POLICY_KWARGS = ("log_std_init",)
+SEARCH_EXPERIMENT = "search"
+"""Name of the search's Tune experiment under ``out/tune``."""
 
 
 def tuned_entry(entry: Mapping[str, Any], params: Mapping[str, float]) -> dict[str, Any]:
@@ -86,6 +88,29 @@ def _space(method: str) -> dict[str, Any]:
     return {k: kinds[kind](low, high) for k, (kind, low, high) in SEARCH_SPACES[method].items()}
 
 
+def _new_tuner(
+    trainable: Any, param_space: Mapping[str, Any], n_trials: int, seed: int, out: Path
+) -> Any:
+    """A new search's ``Tuner`` in ``out/tune``: ``n_trials`` samples of ``param_space``
+    drawn by Optuna's sampler (seeded with ``seed``), minimizing the final mean error."""
+    from ray import tune
+    from ray.tune.search.optuna import OptunaSearch
+
+    return tune.Tuner(
+        trainable,
+        param_space=dict(param_space),
+        tune_config=tune.TuneConfig(
+            search_alg=OptunaSearch(seed=seed),
+            metric="mean_error_cm",
+            mode="min",
+            num_samples=n_trials,
+        ),
+        run_config=tune.RunConfig(
+            name=SEARCH_EXPERIMENT, storage_path=str(out / "tune"), verbose=1
+        ),
+    )
+
+
 def tune_hyperparams(
     method: str,
     out: str | Path,
@@ -99,18 +124,23 @@ def tune_hyperparams(
     num_cpus: int | None = None,
     tuned_out: str | Path | None = None,
     command: str | None = None,
+    resume: bool = False,
 ) -> Path:
     """Search ``method``'s hyperparameters (``n_trials`` trials at ``budget`` env throws,
     seed ``seed``, the method's ``options``) with Optuna through Ray Tune in ``out``;
     write the best trial's YAML file to ``tuned_out`` (default
     ``baselines/hyperparams/<algo>_tuned.yml``) and return its path.
 
+    ``resume``: continue the interrupted search in ``out`` (Tune's experiment state,
+    Optuna's sampler included): finished trials stay finished, the unfinished ones continue
+    from their run folders' last checkpoint, and the search draws only the trials still
+    missing. Without a search there, a new one starts.
+
     Raises:
         ValueError: for a method without a search space or ``n_trials < 1``.
         RuntimeError: if no trial reported a result.
     """
     from ray import tune
-    from ray.tune.search.optuna import OptunaSearch
 
     from baselines.rl.hyperparams import hyperparams_path
     from baselines.study.run import start_ray
@@ -125,9 +155,14 @@ def tune_hyperparams(
     with output_lock(out):
         own_ray = start_ray(address, num_cpus)
         try:
-            tuner = tune.Tuner(
-                tune.with_resources(search_trial, {"cpu": cpus_per_trial}),
-                param_space={
+            trainable = tune.with_resources(search_trial, {"cpu": cpus_per_trial})
+            experiment = out / "tune" / SEARCH_EXPERIMENT
+            if resume and tune.Tuner.can_restore(str(experiment)):
+                tuner = tune.Tuner.restore(
+                    str(experiment), trainable, resume_unfinished=True, resume_errored=True
+                )
+            else:
+                param_space = {
                     "params": space,
                     "method": method,
                     "algo": algo,
@@ -135,15 +170,8 @@ def tune_hyperparams(
                     "seed": int(seed),
                     "options": dict(options or {}),
                     "runs": str(out / "runs"),
-                },
-                tune_config=tune.TuneConfig(
-                    search_alg=OptunaSearch(seed=seed),
-                    metric="mean_error_cm",
-                    mode="min",
-                    num_samples=n_trials,
-                ),
-                run_config=tune.RunConfig(name="search", storage_path=str(out / "tune"), verbose=1),
-            )
+                }
+                tuner = _new_tuner(trainable, param_space, n_trials, seed, out)
             results = tuner.fit()
         finally:
             if own_ray:

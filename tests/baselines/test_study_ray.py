@@ -109,19 +109,23 @@ def test_search_writes_a_tuned_yaml_that_loads(tmp_path):
     from baselines.rl.hyperparams import load_hyperparams, parse_policy_kwargs
     from baselines.study.search import SEARCH_SPACES, tune_hyperparams
 
-    path = tune_hyperparams(
-        "ppo",
-        tmp_path / "search",
-        n_trials=2,
-        budget=256,  # two rollouts: the evaluation at 256 follows one update
-        options={
-            "overrides": {"n_steps": 64, "batch_size": 64, "n_epochs": 1},
-            "eval_freq": 256,
-            "n_eval_baskets": 4,
-        },
-        num_cpus=2,
-        tuned_out=tmp_path / "ppo_tuned.yml",
-    )
+    def search(resume=False):
+        return tune_hyperparams(
+            "ppo",
+            tmp_path / "search",
+            n_trials=2,
+            budget=256,  # two rollouts: the evaluation at 256 follows one update
+            options={
+                "overrides": {"n_steps": 64, "batch_size": 64, "n_epochs": 1},
+                "eval_freq": 256,
+                "n_eval_baskets": 4,
+            },
+            num_cpus=2,
+            tuned_out=tmp_path / "ppo_tuned.yml",
+            resume=resume,
+        )
+
+    path = search()
     entry = load_hyperparams("ppo", path)
     packaged = load_hyperparams("ppo")
     (low, high) = SEARCH_SPACES["ppo"]["learning_rate"][1:]
@@ -147,3 +151,9 @@ def test_search_writes_a_tuned_yaml_that_loads(tmp_path):
     assert len(finals) == 2 and finals[0][1] != finals[1][1]
     assert min(finals)[1] == entry["learning_rate"]
     assert "best of 2 trials" in path.read_text()
+    # resuming the finished search restores it: no trial runs again, the same file results
+    text = path.read_text()
+    stamps = {p: p.stat().st_mtime_ns for p in (tmp_path / "search" / "runs").rglob("*.npz")}
+    assert search(resume=True) == path and path.read_text() == text
+    assert {p: p.stat().st_mtime_ns for p in stamps} == stamps
+    assert len(list((tmp_path / "search" / "runs").iterdir())) == 2
