@@ -7,6 +7,8 @@
     python scripts/study.py --report --out results/study    # the report from study.csv only
     python scripts/study.py --tune ppo --trials 8 --budget ppo=20000 --out results/search
     python scripts/study.py --ship ppo=ppo_basket_throw --out results/study_ppo  # ship by rule
+    python scripts/study.py --merge results/study results/study_ppo --methods learn15 ppo \
+        --out docs/results/studies                          # one report of several studies
 
 Each (method, seed) is one Ray Tune trial that runs the method until its budget of env
 throws (--budget METHOD=THROWS; defaults: the shipped agents' budgets, ppo and ppo338
@@ -71,7 +73,9 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    p.add_argument("--methods", nargs="+", default=list(DEFAULT_METHODS))
+    p.add_argument(
+        "--methods", nargs="+", default=None, help=f"default: {' '.join(DEFAULT_METHODS)}"
+    )
     p.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4])
     p.add_argument("--budget", nargs="*", default=[], metavar="METHOD=THROWS")
     p.add_argument("--option", nargs="*", default=[], metavar="METHOD:NAME=VALUE")
@@ -85,6 +89,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--trials", type=int, default=8, help="--tune: trials")
     p.add_argument("--tuned-out", type=Path, default=None, help="--tune: the yml to write")
     p.add_argument("--no-figures", action="store_true", help="report tables and CSVs only")
+    p.add_argument(
+        "--merge",
+        nargs="+",
+        default=None,
+        type=Path,
+        metavar="STUDY",
+        help="gather --methods (default: all) of these study folders into --out, then report",
+    )
     p.add_argument(
         "--ship",
         nargs="*",
@@ -103,6 +115,11 @@ def main(argv: list[str] | None = None) -> int:
         budgets = {m: int(v) for m, v in parse_assignments(args.budget, "--budget").items()}
         options = _options(args.option)
         if args.report:
+            return report(args.out, args.no_figures)
+        if args.merge:
+            from baselines.study.merge import merge_studies
+
+            merge_studies(args.merge, args.out, args.methods)
             return report(args.out, args.no_figures)
         if args.ship:
             from baselines.study.ship import ship_selected
@@ -129,7 +146,9 @@ def main(argv: list[str] | None = None) -> int:
             )
             print(f"wrote {path}")
             return 0
-        spec = StudySpec(tuple(args.methods), tuple(args.seeds), budgets, options)
+        spec = StudySpec(
+            tuple(args.methods or DEFAULT_METHODS), tuple(args.seeds), budgets, options
+        )
         run_study(
             spec,
             args.out,
@@ -156,12 +175,18 @@ def report(out: Path, no_figures: bool) -> int:
     rows = read_tidy(out / "study.csv")
     record = json.loads((out / "study.json").read_text())
     methods = record["spec"]["methods"]
-    commands = [part["command"] for part in record["parts"] if part["command"]]
+    commands = [
+        f"`{part['command']}` ({part['wall_s']:.0f} s"
+        + (f"; gave {', '.join(part['gave'])}" if "gave" in part else "")
+        + ")"
+        for part in record["parts"]
+        if part["command"]
+    ]
     header = (
         f"Study: methods {', '.join(methods)}; seeds {record['spec']['seeds']}; budgets "
         f"{record['spec']['budgets']} env throws; {len(record['parts'])} part(s), "
-        f"{study_wall_s(out):.0f} s wall time in all; commands: "
-        + "; ".join(f"`{c}`" for c in commands)
+        f"{study_wall_s(out):.0f} s wall time in all; commands (wall time): "
+        + "; ".join(commands)
         + ".\n\nEvaluation: "
         + "; ".join(f"{m}: {get_method(m).evaluation}" for m in methods)
         + ".\n\n"
