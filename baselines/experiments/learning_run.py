@@ -10,7 +10,8 @@ The folder of a run holds (every file written atomically, :mod:`baselines.output
 - ``state.json``: how many throws and rounds are done and the learning curve. It is
   written last in every round, so it is the run's commit: a run killed part-way resumes
   from the last ``state.json`` and ignores any throws written after it;
-- ``curve.csv`` and ``learning_curve.png``: the curve, rewritten every round.
+- ``curve.csv``: the curve, rewritten every round; ``learning_curve.png``: its figure,
+  drawn when the run reaches its throws (a figure per round cost more than a small round).
 
 :func:`load_learned` refits the grown synthesizer from the folder (no pickle anywhere).
 """
@@ -213,6 +214,7 @@ def run_learning(
             _commit(out, state, row, log, knots, library, progress, row["round_s"])
         state["area_check"] = area_check(synthesizer, state["throws"])
         write_json(out / "state.json", state)
+        _draw_curve(state["curve"], out / "learning_curve.png")
         return state
 
 
@@ -246,14 +248,18 @@ def _commit(
         log.examples(knots, library.dof_names).save(out / "examples.npz")
     write_json(out / "state.json", state)
     write_text(out / "curve.csv", curve_csv(state["curve"]))
+    if progress is not None:
+        progress(row)
+
+
+def _draw_curve(curve: list[dict[str, Any]], path: Path) -> None:
+    """The learning curve's figure at ``path``; nothing without matplotlib (the plots extra)."""
     try:
         from baselines.experiments.learning_plot import learning_curve_figure
 
-        learning_curve_figure(state["curve"], out / "learning_curve.png")
-    except ImportError:  # matplotlib (the plots extra) is not installed
+        learning_curve_figure(curve, path)
+    except ImportError:
         pass
-    if progress is not None:
-        progress(row)
 
 
 def runs_markdown(runs: list[Path], targets_cm: tuple[float, ...] = ()) -> str:
