@@ -82,9 +82,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--study",
         type=Path,
-        default=Path(__file__).resolve().parents[1] / "docs" / "results" / "study",
+        default=Path(__file__).resolve().parents[1] / "docs" / "results" / "studies",
         help="a multi-seed study's folder (scripts/study.py) whose report (IQM over seeds, "
-        "95%% CIs) is added to compare.md (default: the repository's docs/results/study)",
+        "95%% CIs) is added to compare.md (default: the repository's docs/results/studies, "
+        "every study of the README merged)",
     )
     args = p.parse_args(argv)
 
@@ -159,20 +160,13 @@ def compare_policies(args: argparse.Namespace) -> int:
     )
     plots.budget_curves(method_curves, args.out / "budget.png")
     wall = time.perf_counter() - t0
-    reports.write_comparison(results, answer, goals_desc, args.out, wall, method_curves)
-    print(
-        reports.comparison_markdown(
-            results, answer, goals_desc, wall, budget.reach_markdown(method_curves)
-        )
-    )
-    print(answer)
     study = args.study / "report" / "report.md"
-    if study.exists():
-        from baselines.outputs import write_text
-
-        text = f"\n## Multi-seed study (scripts/study.py)\n\n{study.read_text()}"
-        write_text(args.out / "compare.md", (args.out / "compare.md").read_text() + text)
-        print(text)
+    appendix = (
+        f"\n## Multi-seed study (scripts/study.py)\n\n{study.read_text()}" if study.exists() else ""
+    )
+    reports.write_comparison(results, answer, goals_desc, args.out, wall, method_curves, appendix)
+    print((args.out / "compare.md").read_text())
+    print(answer)
     print(f"wrote {args.out}/compare.csv, compare.md, compare.json, reach.csv, error_maps.png, "
           "budget.png")  # fmt: skip
     return 0

@@ -241,12 +241,13 @@ def write_comparison(
     out: str | Path,
     wall_s: float | None = None,
     curves: Sequence[Any] = (),
+    appendix: str = "",
 ) -> list[Path]:
     """Write ``compare.csv`` (one row per policy, :data:`CSV_FIELDS`), ``compare.json``
     (the answer, the rows and the "throws to reach" rows of ``curves``,
     :class:`~baselines.experiments.budget.MethodCurve`), ``reach.csv`` (those rows, if
-    any) and ``compare.md`` (:func:`comparison_markdown`) under ``out``; return their
-    paths."""
+    any) and ``compare.md`` (:func:`comparison_markdown`, then ``appendix``) under ``out``;
+    return their paths."""
     from baselines.experiments.budget import reach_markdown, reach_rows
 
     out = Path(out)
@@ -262,5 +263,5 @@ def write_comparison(
     if reach:
         paths.append(write_text(out / "reach.csv", _csv_text(reach, list(reach[0]))))
     table = reach_markdown(curves) if curves else None
-    md = comparison_markdown(results, answer, goals_desc, wall_s, table)
+    md = comparison_markdown(results, answer, goals_desc, wall_s, table) + appendix
     return [*paths, write_text(out / "compare.md", md)]

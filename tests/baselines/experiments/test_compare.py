@@ -179,5 +179,7 @@ def test_compare_policies_with_the_shipped_agents_end_to_end(tmp_path):
     text = (out / "compare.md").read_text()
     assert text.startswith(("**Yes", "**No:")) and "45 examples" in text
     assert "throws to 2 cm" in text and "its fixed training-evaluation baskets" in text
+    # the repository's merged study is appended, its selected seeds and intervals
+    assert "## Multi-seed study" in text and "median seed (selected)" in text
     for png in ("error_maps.png", "budget.png"):
         assert (out / png).stat().st_size > 10_000
