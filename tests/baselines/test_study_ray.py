@@ -157,3 +157,34 @@ def test_search_writes_a_tuned_yaml_that_loads(tmp_path):
     assert search(resume=True) == path and path.read_text() == text
     assert {p: p.stat().st_mtime_ns for p in stamps} == stamps
     assert len(list((tmp_path / "search" / "runs").iterdir())) == 2
+
+
+@pytest.mark.slow
+def test_a_study_runs_on_a_ray_cluster_given_its_address(tmp_path):
+    """`--address` connects to a running cluster (here a one-node one on this machine,
+    Ray's own test cluster) instead of starting Ray: the study runs there and finishes."""
+    from ray.cluster_utils import Cluster
+
+    from baselines.study.tidy import read_tidy
+
+    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 2})
+    try:
+        out = tmp_path / "study"
+        env = {**os.environ, "PYTHONPATH": str(ROOT)}
+        done = subprocess.run(
+            _study(out, "--address", cluster.address),
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
+        assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+        assert f"Connecting to existing Ray cluster at address: {cluster.address}" in (
+            done.stdout + done.stderr
+        )
+        rows = read_tidy(out / "study.csv")
+        assert sorted((r["seed"], r["throws"]) for r in rows) == [
+            (s, t) for s in (0, 1) for t in range(0, BUDGET + 1, ROUND)
+        ]
+    finally:
+        cluster.shutdown()
