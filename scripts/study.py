@@ -7,7 +7,7 @@
     python scripts/study.py --report --out results/study    # the report from study.csv only
     python scripts/study.py --tune ppo --trials 8 --budget ppo=20000 --out results/search
     python scripts/study.py --ship ppo=ppo_basket_throw --out results/study_ppo  # ship by rule
-    python scripts/study.py --merge results/study results/study_ppo --methods learn15 ppo \
+    python scripts/study.py --merge results/study=learn15,learn45 results/study_ppo \
         --out docs/results/studies                          # one report of several studies
 
 Each (method, seed) is one Ray Tune trial that runs the method until its budget of env
@@ -93,9 +93,9 @@ def main(argv: list[str] | None = None) -> int:
         "--merge",
         nargs="+",
         default=None,
-        type=Path,
-        metavar="STUDY",
-        help="gather --methods (default: all) of these study folders into --out, then report",
+        metavar="STUDY[=METHOD,...]",
+        help="gather --methods (default: all) of these study folders (or only the methods "
+        "named after =) into --out, then report",
     )
     p.add_argument(
         "--ship",
@@ -119,7 +119,11 @@ def main(argv: list[str] | None = None) -> int:
         if args.merge:
             from baselines.study.merge import merge_studies
 
-            merge_studies(args.merge, args.out, args.methods)
+            sources = [
+                (Path(folder), own.split(",")) if sep else Path(folder)
+                for folder, sep, own in (str(item).partition("=") for item in args.merge)
+            ]
+            merge_studies(sources, args.out, args.methods)
             return report(args.out, args.no_figures)
         if args.ship:
             from baselines.study.ship import ship_selected

@@ -18,14 +18,19 @@ from typing import Any
 from baselines.outputs import write_json
 from baselines.study.tidy import read_tidy, write_tidy
 
-__all__ = ["merge_studies"]
+__all__ = ["Source", "merge_studies"]
+
+
+Source = str | Path | tuple[str | Path, Sequence[str]]
+"""A study folder, or a study folder and the methods to take from it."""
 
 
 def merge_studies(
-    sources: Sequence[str | Path], out: str | Path, methods: Sequence[str] | None = None
+    sources: Sequence[Source], out: str | Path, methods: Sequence[str] | None = None
 ) -> list[dict[str, Any]]:
-    """Gather ``methods`` (default: all) of the study folders ``sources`` into ``out``
-    (``study.json``, ``study.csv``); return the merged tidy rows.
+    """Gather ``methods`` (default: all) of the study folders ``sources`` (each a folder,
+    or ``(folder, its methods to take)``) into ``out`` (``study.json``, ``study.csv``);
+    return the merged tidy rows.
 
     Raises:
         ValueError: if a method is in two sources, a wanted method is in none, or a source
@@ -35,13 +40,22 @@ def merge_studies(
     taken: dict[str, str] = {}
     spec: dict[str, Any] = {"methods": [], "seeds": [], "budgets": {}, "options": {}}
     parts = []
-    for source in map(Path, sources):
+    for item in sources:
+        source, own = (
+            (Path(item[0]), set(item[1])) if isinstance(item, tuple) else (Path(item), None)
+        )
         try:
             record = json.loads((source / "study.json").read_text())
             source_rows = read_tidy(source / "study.csv")
         except (OSError, ValueError) as exc:
             raise ValueError(f"{source} is not a study folder: {exc}") from None
-        given = [m for m in record["spec"]["methods"] if methods is None or m in methods]
+        given = [
+            m
+            for m in record["spec"]["methods"]
+            if (methods is None or m in methods) and (own is None or m in own)
+        ]
+        if own is not None and not own <= set(record["spec"]["methods"]):
+            raise ValueError(f"{source} holds no {sorted(own - set(record['spec']['methods']))}")
         for method in given:
             if method in taken:
                 raise ValueError(f"method {method!r} is in both {taken[method]} and {source}")

@@ -295,6 +295,13 @@ def test_merging_studies_gathers_their_methods_once(tmp_path):
     ]
     only = merge_studies([tmp_path / "a", tmp_path / "b"], tmp_path / "o", ["ppo"])
     assert only == b
+    _study_folder(tmp_path / "c", "ppo", 200, [0, 1], 5.0)  # ppo again: taken from b only
+    picked = merge_studies(
+        [tmp_path / "a", (tmp_path / "b", ["ppo"]), (tmp_path / "c", [])], tmp_path / "p"
+    )
+    assert picked == a + b
+    with pytest.raises(ValueError, match="holds no"):
+        merge_studies([(tmp_path / "a", ["ppo"])], tmp_path / "x")
     with pytest.raises(ValueError, match="both"):
         merge_studies([tmp_path / "a", tmp_path / "a"], tmp_path / "x")
     with pytest.raises(ValueError, match="residual"):
