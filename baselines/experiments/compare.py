@@ -161,6 +161,24 @@ def evaluate_policy_physics(
     return errors.error_m, errors.is_success
 
 
+def _provenance(meta: dict[str, Any]) -> str:
+    """Which model of its run an agent is and what made it (its record's facts)."""
+    picked = meta.get("selected_by")
+    if picked:
+        finals = ", ".join(f"{e:.2f}" for e in picked["final_mean_error_cm"].values())
+        return (
+            f"the final model of the median seed of {len(picked['final_mean_error_cm'])} "
+            f"(study `{picked['method']}`, final mean errors {finals} cm on the training "
+            f"evaluation baskets); made by `{'; '.join(picked.get('commands') or ['?'])}`"
+        )
+    best_at = meta.get("best_model_timesteps")
+    return (
+        "best evaluated model"
+        + (f" (saved after {best_at:,} throws)" if best_at else "")
+        + f"; made by `{meta.get('command') or '?'}`"
+    )
+
+
 def _same_knots(a: SplineActionCodec, b: SplineActionCodec) -> bool:
     return a.knots.shape == b.knots.shape and bool(
         np.allclose(a.knots, b.knots, rtol=0.0, atol=1e-12)
@@ -198,14 +216,8 @@ def _agent_result(
     wall = meta.get("wall_time_s_this_run") if wall is None else wall
     wall = float("nan") if wall is None else float(wall)
     throws = int(meta.get("total_timesteps") or 0) or None
-    best_at = meta.get("best_model_timesteps")
-    notes = (
-        f"{meta.get('algo', '?').upper()}, seed {meta.get('seed', '?')}, "
-        f"{throws or 0:,} training throws in {wall:.0f} s, best evaluated "
-        f"model"
-        + (f" (saved after {best_at:,} throws)" if best_at else "")
-        + f"; made by `{meta.get('command') or '?'}`"
-    )
+    notes = f"{meta.get('algo', '?').upper()}, seed {meta.get('seed', '?')}, "
+    notes += f"{throws or 0:,} training throws in {wall:.0f} s, " + _provenance(meta)
     return PolicyResult(
         name,
         errors,

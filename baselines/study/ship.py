@@ -9,6 +9,7 @@ count). The agent's record says so in ``selected_by``.
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 from baselines.study.methods import get_method
@@ -46,6 +47,7 @@ def ship_selected(
     if not (folder / "final_model.pt").exists():
         raise FileNotFoundError(f"{folder / 'final_model.pt'} is missing: rerun the study")
     budget = next(int(r["budget"]) for r in rows if r["method"] == method)
+    parts = json.loads((out / "study.json").read_text())["parts"]
     selected_by = {
         "rule": SELECTION_RULE,
         "study": str(out),
@@ -53,5 +55,6 @@ def ship_selected(
         "budget_throws": budget,
         "seed": seed,
         "final_mean_error_cm": {str(s): e for s, e in finals.items()},
+        "commands": [part["command"] for part in parts if part.get("command")],
     }
     return export_agent(folder, dest_dir, name=name, model="final_model", selected_by=selected_by)

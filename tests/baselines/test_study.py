@@ -254,6 +254,8 @@ def test_shipping_exports_the_median_seeds_final_model_with_the_rule(tmp_path):
     ]
     rows.append({**rows[-1], "seed": 7, "throws": 64})  # unfinished: not a candidate
     write_tidy(out / "study.csv", rows)
+    part = {"command": "python scripts/study.py --methods ppo", "started_unix": 0.0, "wall_s": 1.0}
+    (out / "study.json").write_text(json.dumps({"spec": {}, "parts": [part]}))
     with pytest.raises(FileNotFoundError, match="seed_2"):
         ship_selected(out, "ppo", "picked", tmp_path / "agents")
     train_tiny_ppo(run_folder(out / "runs", "ppo", 2))
@@ -263,6 +265,7 @@ def test_shipping_exports_the_median_seeds_final_model_with_the_rule(tmp_path):
     assert record["selected_by"]["rule"] == SELECTION_RULE
     assert record["selected_by"]["seed"] == 2 and record["selected_by"]["budget_throws"] == 128
     assert record["selected_by"]["final_mean_error_cm"] == {str(s): e for s, e in finals.items()}
+    assert record["selected_by"]["commands"] == [part["command"]]
     with pytest.raises(ValueError, match="no network"):
         ship_selected(out, "learn15", "x", tmp_path / "agents")
     with pytest.raises(ValueError, match="no rows"):
