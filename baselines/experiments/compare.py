@@ -229,7 +229,7 @@ def _agent_result(
         seconds_per_decision(agent, goals),
         prior_knowledge=prior,
         notes=notes,
-        extra={"best_model_timesteps": best_at},
+        extra={"best_model_timesteps": meta.get("best_model_timesteps")},
     )
 
 
