@@ -190,13 +190,16 @@ def _load_sb3(algo: str, path: Path) -> Any:
     """The SB3 model at ``path`` on the CPU, loaded on one torch thread (SB3 builds the
     policy, with its random initialisation, before it reads the stored weights over it; on
     a busy machine torch's thread pool makes that ~30 times slower). The caller's thread
-    count is restored. Runs code from the file."""
+    count is restored. An off-policy model is loaded to act: with a one-transition plain
+    replay buffer (SB3 would allocate the stored one, and a ``HerReplayBuffer`` cannot be
+    built without an env). Runs code from the file."""
     import torch
 
+    acting_only = {"buffer_size": 1, "replay_buffer_class": None, "replay_buffer_kwargs": {}}
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
-        return algo_class(algo).load(path, device="cpu")
+        return algo_class(algo).load(path, device="cpu", custom_objects=acting_only)
     finally:
         torch.set_num_threads(threads)
 

@@ -165,6 +165,9 @@ def test_tiny_her_run_learns_loads_as_a_safe_agent_and_resumes(tmp_path):
     np.testing.assert_array_equal(actions, agent.box.to_env(raw))
     env = agent.make_env()
     assert env.unwrapped.spec.id == GOAL_ENV_ID
+    # the SB3 zip of the same model, loaded trusted to act (no env, no replay buffer)
+    trusted = rl_agent.load(out / "final_model.zip", trusted=True)
+    np.testing.assert_array_equal(trusted.predict(baskets)[0], actions)
 
     from baselines.experiments.compare import evaluate_policy_physics
 
