@@ -188,8 +188,8 @@ def report(out: Path, no_figures: bool) -> int:
     ]
     header = (
         f"Study: methods {', '.join(methods)}; seeds {record['spec']['seeds']}; budgets "
-        f"{record['spec']['budgets']} env throws; {len(record['parts'])} part(s), "
-        f"{study_wall_s(out):.0f} s wall time in all; commands (wall time): "
+        f"{record['spec']['budgets']} env throws; {len(record['parts'])} part(s), whose wall "
+        f"times add up to {study_wall_s(out):.0f} s; commands (wall time): "
         + "; ".join(commands)
         + ".\n\nEvaluation: "
         + "; ".join(f"{m}: {get_method(m).evaluation}" for m in methods)
