@@ -167,9 +167,10 @@ def _provenance(meta: dict[str, Any]) -> str:
     if picked:
         finals = ", ".join(f"{e:.2f}" for e in picked["final_mean_error_cm"].values())
         return (
-            f"the final model of the median seed of {len(picked['final_mean_error_cm'])} "
-            f"(study `{picked['method']}`, final mean errors {finals} cm on the training "
-            f"evaluation baskets); made by `{'; '.join(picked.get('commands') or ['?'])}`"
+            f"the median seed of {len(picked['final_mean_error_cm'])} at its final "
+            f"evaluation ({picked['budget_throws']:,} throws; study `{picked['method']}`, "
+            f"final mean errors {finals} cm on the training evaluation baskets); made by "
+            f"`{'; '.join(picked.get('commands') or ['?'])}`"
         )
     best_at = meta.get("best_model_timesteps")
     return (

@@ -24,7 +24,12 @@ from baselines.experiments.compare import (
     seconds_per_decision,
 )
 from baselines.experiments.learning import LearningSettings, physics_executor
-from baselines.experiments.learning_run import load_learned, run_learning
+from baselines.experiments.learning_run import (
+    RECORD_FILES,
+    load_learned,
+    missing_data,
+    run_learning,
+)
 from baselines.policies import SynthesisPolicy
 from throw_env.task import PAPER_AREA
 
@@ -91,6 +96,9 @@ def learned_results(
         for run in runs:
             say(f"learning from throws: {run.label}")
             out = Path(folder) / run.folder
+            if missing_data(out):  # only its record is here (the npz are not in git): remake
+                for name in RECORD_FILES:
+                    (out / name).unlink(missing_ok=True)
             state = run_learning(out, run.settings, run.throws, physics_executor(n_workers))
             t = time.perf_counter()
             synth = load_learned(out)

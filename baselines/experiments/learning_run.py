@@ -95,6 +95,21 @@ def _load_log(path: Path, n: int) -> lr.ThrowLog:
     return log.head(n)
 
 
+RECORD_FILES = ("state.json", "settings.json", "curve.csv", "learning_curve.png")
+"""A run's record (small text files and its figure); its data files are the ``.npz``."""
+
+
+def missing_data(out: str | Path) -> list[str]:
+    """The data files that the run recorded in ``out`` needs and ``out`` lacks (none for a
+    folder without a run)."""
+    out = Path(out)
+    if not (out / "state.json").exists():
+        return []
+    throws = json.loads((out / "state.json").read_text()).get("throws", 0)
+    needed = ["start_library.npz"] + (["throws.npz", "examples.npz"] if throws else [])
+    return [name for name in needed if not (out / name).exists()]
+
+
 def load_learned(out: str | Path) -> LWRSynthesizer:
     """The grown synthesizer of the run in ``out``, refitted from its files: the start
     library, the relabeled examples and the synthesizer's settings."""
@@ -167,6 +182,12 @@ def run_learning(
     execute = execute or lr.physics_executor()
     with output_lock(out):
         remove_temporaries(out)
+        missing = missing_data(out)
+        if missing:
+            raise LearningRunError(
+                f"{out} holds a run's record but not its data files {missing} (e.g. a "
+                f"checkout that keeps only the records): remove the folder to make the run anew"
+            )
         if (out / "state.json").exists():
             state = json.loads((out / "state.json").read_text())
             record = json.loads((out / "settings.json").read_text())

@@ -1,10 +1,16 @@
-"""Shipping a study's agent by its stated rule: the median seed's final model.
+"""Shipping a study's agent by its stated rule: the median seed, the weights its final
+evaluation measured.
 
 The luckiest checkpoint of one seed flatters a method (a PPO run's best evaluation can
-sit several cm below where it ends); the study instead ships, for an RL method, the final
-model of the seed whose final mean error is the median of the trials that reached the
-budget (:func:`baselines.study.report.selected_seed`; the lower middle one of an even
-count). The agent's record says so in ``selected_by``.
+sit several cm below where it ends); the study instead ships, for an RL method, the seed
+whose final mean error is the median of the trials that reached the budget
+(:func:`baselines.study.report.selected_seed`; the lower middle one of an even count), and
+of that seed exactly the weights its final row measured: those saved at the budget's
+evaluation. A run ends at whole rollouts, so its final model can be one update past that
+evaluation (PPO: 301,056 throws for a 300,000 budget), and one PPO update can move the
+mean error by several cm; the weights kept by the run (``final_model.pt``,
+``best_model.pt``) are searched for the ones saved at the budget, and shipping refuses
+when neither is. The agent's record says all this in ``selected_by``.
 """
 
 from __future__ import annotations
@@ -19,7 +25,8 @@ from baselines.study.tidy import read_tidy, run_folder
 __all__ = ["SELECTION_RULE", "ship_selected"]
 
 SELECTION_RULE = (
-    "the final model of the median seed by final mean error (lower middle of an even count)"
+    "the median seed by final mean error (lower middle of an even count), with the weights "
+    "its final evaluation measured"
 )
 """The rule, as the agent's record states it."""
 
@@ -34,7 +41,7 @@ def ship_selected(
     Raises:
         ValueError: if ``method`` is not an RL method (nothing to ship), or no trial of it
             reached its budget.
-        FileNotFoundError: if the selected trial's ``final_model.pt`` is missing.
+        FileNotFoundError: if the selected trial's weights at the budget are not kept.
     """
     from baselines.rl.agent import export_agent
 
@@ -44,9 +51,8 @@ def ship_selected(
     rows = read_tidy(out / "study.csv")
     seed, finals = selected_seed(rows, method)
     folder = run_folder(out / "runs", method, seed)
-    if not (folder / "final_model.pt").exists():
-        raise FileNotFoundError(f"{folder / 'final_model.pt'} is missing: rerun the study")
     budget = next(int(r["budget"]) for r in rows if r["method"] == method)
+    model = _weights_at(folder, budget)
     parts = json.loads((out / "study.json").read_text())["parts"]
     selected_by = {
         "rule": SELECTION_RULE,
@@ -57,4 +63,25 @@ def ship_selected(
         "final_mean_error_cm": {str(s): e for s, e in finals.items()},
         "commands": [part["command"] for part in parts if part.get("command")],
     }
-    return export_agent(folder, dest_dir, name=name, model="final_model", selected_by=selected_by)
+    return export_agent(folder, dest_dir, name=name, model=model, selected_by=selected_by)
+
+
+def _weights_at(folder: Path, throws: int) -> str:
+    """The name of the weights in the run ``folder`` saved after ``throws`` env throws.
+
+    Raises:
+        FileNotFoundError: if the run or such weights are missing.
+    """
+    try:
+        weights = json.loads((folder / "train_meta.json").read_text())["weights"]
+    except (OSError, ValueError, KeyError):
+        raise FileNotFoundError(f"{folder} holds no finished run: rerun the study") from None
+    for name in ("final_model", "best_model"):
+        entry = weights.get(f"{name}.pt")
+        if entry and int(entry["timesteps"]) == throws and (folder / f"{name}.pt").exists():
+            return name
+    kept = {k: v["timesteps"] for k, v in weights.items()}
+    raise FileNotFoundError(
+        f"{folder}: the weights its final evaluation measured ({throws} throws) were not "
+        f"kept (kept: {kept}); ship another way or rerun with an evaluation at the run's end"
+    )

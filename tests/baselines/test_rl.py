@@ -23,10 +23,16 @@ ROOT = Path(__file__).resolve().parents[2]
 TINY_PPO = {"n_steps": 64, "batch_size": 64, "n_epochs": 2}
 TINY_SAC = {"learning_starts": 64, "batch_size": 32, "buffer_size": 2000}
 SHIPPED_ALL = rl_agent.shipped_agent_paths()
-SHIPPED = [p for p in SHIPPED_ALL if "residual" not in rl_agent.read_record(p.with_suffix(".json"))]
+SHIPPED = [
+    p for p in SHIPPED_ALL if not rl_agent.read_record(p.with_suffix(".json")).get("residual")
+]
 """The shipped agents that act in the LibraryBox (the residual one: test_residual.py)."""
 SHIPPED_ACTIONS = Path(__file__).with_name("shipped_agent_actions.npz")
 """Actions of the shipped agents on 10 baskets, as they acted when they were trained."""
+STUDY_SELECTED = {"ppo_basket_throw", "td3_her_basket_throw"}
+"""The shipped agents a multi-seed study selected (baselines.study.ship: the median seed, the
+weights its final evaluation measured); the others are single seed-0 runs' best evaluated
+models."""
 SHIPPED_KINDS = {  # (algo, action dims, goal-conditioned) of each agent in SHIPPED
     "ppo_basket_throw": ("ppo", 156, False),
     "ppo_basket_throw_338": ("ppo", 338, False),
@@ -315,6 +321,17 @@ def test_shipped_agent_loads_from_its_record_alone_and_acts_as_it_did(path, monk
         assert meta[key] is not None, key
     assert meta["narrow"] and agent.box is not None
     assert (meta["algo"], agent.codec.size, agent.goal_conditioned) == SHIPPED_KINDS[path.stem]
+    if path.stem in STUDY_SELECTED:  # the median seed at its final evaluation, its record says
+        from baselines.study.ship import SELECTION_RULE
+
+        picked = meta["selected_by"]
+        assert picked["rule"] == SELECTION_RULE and picked["seed"] == meta["seed"]
+        assert meta["best_model_timesteps"] == picked["budget_throws"] <= meta["total_timesteps"]
+        finals = sorted(picked["final_mean_error_cm"].values())
+        assert (
+            len(finals) >= 5
+            and picked["final_mean_error_cm"][str(meta["seed"])] == finals[(len(finals) - 1) // 2]
+        )
     expected = np.load(SHIPPED_ACTIONS)
     actions, state = agent.predict(expected["observations"])
     assert state is None and actions.dtype == np.float32

@@ -256,7 +256,7 @@ def test_shipping_exports_the_median_seeds_final_model_with_the_rule(tmp_path):
     write_tidy(out / "study.csv", rows)
     part = {"command": "python scripts/study.py --methods ppo", "started_unix": 0.0, "wall_s": 1.0}
     (out / "study.json").write_text(json.dumps({"spec": {}, "parts": [part]}))
-    with pytest.raises(FileNotFoundError, match="seed_2"):
+    with pytest.raises(FileNotFoundError, match="no finished run"):
         ship_selected(out, "ppo", "picked", tmp_path / "agents")
     train_tiny_ppo(run_folder(out / "runs", "ppo", 2))
     path = ship_selected(out, "ppo", "picked", tmp_path / "agents")

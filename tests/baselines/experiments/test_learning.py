@@ -7,7 +7,12 @@ import pytest
 
 from baselines.experiments import learning as lr
 from baselines.experiments.learning_active import active_baskets
-from baselines.experiments.learning_run import LearningRunError, load_learned, run_learning
+from baselines.experiments.learning_run import (
+    LearningRunError,
+    load_learned,
+    missing_data,
+    run_learning,
+)
 from synthesis.examples import SplineExamples
 from throw_env.batch import evaluate_movements
 from throw_env.knots import DEFAULT_KNOTS
@@ -153,3 +158,13 @@ def test_the_script_writes_its_files_and_draws_runs(tmp_path, monkeypatch):
     assert (out / "learning_curve.png").is_file()
     assert module.main(["--plot", str(out), "--out", str(tmp_path)]) == 0
     assert (tmp_path / "learning_curves.png").is_file()
+
+
+def test_a_folder_with_a_record_but_no_data_is_refused_not_read(tmp_path):
+    """A checkout that keeps a run's record (state.json) without its npz files (as the
+    comparison's learning runs are kept in git) gets a clear error, not a crash."""
+    assert missing_data(tmp_path) == []
+    (tmp_path / "state.json").write_text(json.dumps({"throws": 50, "rounds": 1, "curve": []}))
+    assert missing_data(tmp_path) == ["start_library.npz", "throws.npz", "examples.npz"]
+    with pytest.raises(LearningRunError, match="remove the folder"):
+        run_learning(tmp_path, lr.LearningSettings(start_grid=1.0), 50)
