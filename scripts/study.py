@@ -32,9 +32,10 @@ trials of --seeds' first seed at METHOD's --budget) and writes the best as
 baselines/hyperparams/<algo>_tuned.yml (RL Zoo format; --tuned-out to write elsewhere);
 with --resume it continues an interrupted search in --out (same arguments).
 
---ship METHOD=AGENT exports the study's selected trial of METHOD, the final model of the
-median seed by final mean error (baselines.study.ship), as baselines/agents/AGENT.pt with
-its record (which states the rule, the seed and every seed's final error).
+--ship METHOD=AGENT exports the study's selected trial of METHOD, the median seed by final
+mean error with the weights its final evaluation measured (baselines.study.ship), as
+baselines/agents/AGENT.pt with its record (which states the rule, the seed and every
+seed's final error).
 """
 
 from __future__ import annotations
@@ -102,8 +103,8 @@ def main(argv: list[str] | None = None) -> int:
         nargs="*",
         default=[],
         metavar="METHOD=AGENT",
-        help="export METHOD's selected trial (the median seed's final model) of the study in "
-        "--out as baselines/agents/AGENT.pt",
+        help="export METHOD's selected trial (the median seed, the weights its final "
+        "evaluation measured) of the study in --out as baselines/agents/AGENT.pt",
     )
     args = p.parse_args(argv)
     command = "python scripts/study.py " + shlex.join(argv if argv is not None else sys.argv[1:])

@@ -14,7 +14,7 @@ Per method, from the trials that reached their budget (their row at ``throws == 
   counts as more than any budget, and an IQM or CI end beyond the budget reads "not
   reached";
 - the selected trial: the median seed by final mean error (the lower of the two middle
-  ones for an even count), whose final model a study ships.
+  ones for an even count), whose weights at its final evaluation a study ships.
 
 One task (the basket throw) and a handful of seeds: the stratified bootstrap resamples
 seeds. rliable draws its resamples from numpy's global RNG; :func:`interval` seeds it for
