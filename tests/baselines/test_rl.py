@@ -28,7 +28,11 @@ SHIPPED = [
 ]
 """The shipped agents that act in the LibraryBox (the residual one: test_residual.py)."""
 SHIPPED_ACTIONS = Path(__file__).with_name("shipped_agent_actions.npz")
-"""Actions of the shipped agents on 10 baskets, as they acted when they were trained."""
+"""Actions of the shipped agents on 10 baskets, as they acted when they were trained. For a
+re-shipped agent, its entry is what the run's own SB3 zip (loaded trusted: our own run)
+predicts: ``data = dict(np.load(path)); data[name] = load(run / "<model>.zip",
+trusted=True).predict(data["observations"])[0]; np.savez(path, **data)``, where
+``<model>`` is the shipped weights' stem (``selected_by`` in its record says which seed)."""
 STUDY_SELECTED = {"ppo_basket_throw", "td3_her_basket_throw"}
 """The shipped agents a multi-seed study selected (baselines.study.ship: the median seed, the
 weights its final evaluation measured); the others are single seed-0 runs' best evaluated
