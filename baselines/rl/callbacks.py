@@ -203,6 +203,19 @@ class ThrowEvalCallback(EvalCallback):
             self.best_mean_reward = float(np.max(previous["results"].mean(axis=1)))
         return int(keep.sum())
 
+    def evaluate_final(self) -> None:
+        """Evaluate the model training ended with, unless the last evaluation was at its
+        throw count: a run ends at whole rollouts, past the evaluation at its budget (PPO:
+        301,056 throws for 300,000), and one more update can move the error by cm, so the
+        history's last row is the final model's."""
+        if (
+            self.evaluations_timesteps
+            and self.evaluations_timesteps[-1] == self.model.num_timesteps
+        ):
+            return
+        self.n_calls = self.eval_freq - 1  # on_step counts this call and evaluates at eval_freq
+        self.on_step()
+
     def _on_step(self) -> bool:
         n_before = len(self.evaluations_results)
         best_before = self.best_mean_reward

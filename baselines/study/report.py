@@ -1,7 +1,8 @@
 """The study's report, with rliable: interquartile means (IQM) over seeds and 95 %
 stratified-bootstrap confidence intervals (CIs).
 
-Per method, from the trials that reached their budget (their row at ``throws == budget``):
+Per method, from the trials that reached their budget (a final row, their last one, at or
+past the budget: a run ends at whole rollouts and evaluates the model it ends with):
 
 - the IQM of the final mean error (cm) and of the final success rate, with CIs
   (``rliable.library.get_interval_estimates``, percentile bootstrap over seeds);
@@ -113,14 +114,15 @@ def finished_trials(
     rows: Sequence[Mapping[str, Any]], method: str
 ) -> tuple[int, dict[int, list[Mapping[str, Any]]], dict[int, list[Mapping[str, Any]]]]:
     """``(budget, by_seed, done)`` of ``method`` in the tidy ``rows``: its budget (env
-    throws), every seed's rows up to the budget (fewest throws first) and those of the
-    seeds that reached it. A run ends at whole rollouts: evaluations past the budget are
-    left out.
+    throws), every seed's rows (fewest throws first) and those of the seeds that reached
+    it. A run ends at whole rollouts, past its budget, and its last evaluation is the
+    final model's (``ThrowEvalCallback.evaluate_final``): a seed's final row is its last
+    one, at or past the budget.
 
     Raises:
         ValueError: if ``method`` has no rows, or trials with different budgets.
     """
-    mine = [r for r in rows if r["method"] == method and r["throws"] <= r["budget"]]
+    mine = [r for r in rows if r["method"] == method]
     budgets = {int(r["budget"]) for r in mine}
     if not budgets:
         raise ValueError(f"the study has no rows of method {method!r}")
@@ -130,7 +132,7 @@ def finished_trials(
     by_seed: dict[int, list[Mapping[str, Any]]] = {}
     for r in sorted(mine, key=lambda r: (r["seed"], r["throws"])):
         by_seed.setdefault(int(r["seed"]), []).append(r)
-    done = {s: rs for s, rs in by_seed.items() if rs[-1]["throws"] == budget}
+    done = {s: rs for s, rs in by_seed.items() if rs[-1]["throws"] >= budget}
     return budget, by_seed, done
 
 

@@ -6,11 +6,12 @@ sit several cm below where it ends); the study instead ships, for an RL method, 
 whose final mean error is the median of the trials that reached the budget
 (:func:`baselines.study.report.selected_seed`; the lower middle one of an even count), and
 of that seed exactly the weights its final row measured: those saved at the budget's
-evaluation. A run ends at whole rollouts, so its final model can be one update past that
-evaluation (PPO: 301,056 throws for a 300,000 budget), and one PPO update can move the
-mean error by several cm; the weights kept by the run (``final_model.pt``,
-``best_model.pt``) are searched for the ones saved at the budget, and shipping refuses
-when neither is. The agent's record says all this in ``selected_by``.
+evaluation. A run ends at whole rollouts, past its budget (PPO: 301,056 throws for
+300,000), and one PPO update can move the mean error by several cm; runs now evaluate the
+model they end with (their last row), but runs made before did not (their last row is at
+the budget, one update earlier). So the weights kept by the run (``final_model.pt``,
+``best_model.pt``) are searched for the ones saved at the final row's throw count, and
+shipping refuses when neither is. The agent's record says all this in ``selected_by``.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import json
 from pathlib import Path
 
 from baselines.study.methods import get_method
-from baselines.study.report import selected_seed
+from baselines.study.report import finished_trials, selected_seed
 from baselines.study.tidy import read_tidy, run_folder
 
 __all__ = ["SELECTION_RULE", "ship_selected"]
@@ -51,8 +52,9 @@ def ship_selected(
     rows = read_tidy(out / "study.csv")
     seed, finals = selected_seed(rows, method)
     folder = run_folder(out / "runs", method, seed)
-    budget = next(int(r["budget"]) for r in rows if r["method"] == method)
-    model = _weights_at(folder, budget)
+    budget, _, done = finished_trials(rows, method)
+    evaluated_at = int(done[seed][-1]["throws"])
+    model = _weights_at(folder, evaluated_at)
     parts = json.loads((out / "study.json").read_text())["parts"]
     selected_by = {
         "rule": SELECTION_RULE,
@@ -60,6 +62,7 @@ def ship_selected(
         "method": method,
         "budget_throws": budget,
         "seed": seed,
+        "evaluated_at_throws": evaluated_at,
         "final_mean_error_cm": {str(s): e for s, e in finals.items()},
         "commands": [part["command"] for part in parts if part.get("command")],
     }

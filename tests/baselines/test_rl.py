@@ -272,6 +272,19 @@ def test_agent_on_a_coarser_action_space_and_bare_zips(tmp_path):
         coarse_knots(-1)
 
 
+def test_a_run_ending_between_two_evaluations_evaluates_its_final_model(tmp_path):
+    """Whole rollouts of 64 throws end the run at 128, past the evaluations at 48 and 96:
+    the last row is the final model's, so a study's final row measures what it ships."""
+    from baselines.rl.train import train
+    from tests.baselines.conftest import TINY_PPO
+
+    out = tmp_path / "run"
+    train("ppo", 100, seed=0, out=out, n_envs=1, eval_freq=48, n_eval_baskets=2,
+          checkpoint_freq=128, progress_bar=False, overrides=TINY_PPO)  # fmt: skip
+    assert [r["timesteps"] for r in read_curve(out / "evaluations.npz")] == [48, 96, 128]
+    assert rl_agent.load(out / "final_model.pt").metadata["model_timesteps"] == 128
+
+
 def test_export_copies_the_weights_and_writes_the_record(tmp_path):
     train_tiny_ppo(tmp_path / "run")
     path = rl_agent.export_agent(tmp_path / "run", tmp_path / "agents", name="tiny")
@@ -330,7 +343,9 @@ def test_shipped_agent_loads_from_its_record_alone_and_acts_as_it_did(path, monk
 
         picked = meta["selected_by"]
         assert picked["rule"] == SELECTION_RULE and picked["seed"] == meta["seed"]
-        assert meta["best_model_timesteps"] == picked["budget_throws"] <= meta["total_timesteps"]
+        assert (
+            meta["best_model_timesteps"] == picked["evaluated_at_throws"] >= picked["budget_throws"]
+        )
         finals = sorted(picked["final_mean_error_cm"].values())
         assert (
             len(finals) >= 5

@@ -181,8 +181,6 @@ def _synthetic_rows(n_seeds=5, budget=100):
 def test_summary_of_synthetic_study(tmp_path):
     rows = _synthetic_rows()
     rows += [{**rows[0], "seed": 9}]  # an unfinished seed (only its 0-throw row)
-    # an evaluation past the budget (a run ends at whole rollouts) is left out
-    rows += [{**rows[3], "throws": 120, "mean_error_cm": 99.0}]
     (s,) = report.summarize(rows, reps=400)
     final = np.array([8.0 / 11 / (1 + k) for k in range(5)])
     assert s.seeds == [0, 1, 2, 3, 4] and s.incomplete == [9]
@@ -212,6 +210,19 @@ def test_summary_of_synthetic_study(tmp_path):
     assert {p.name for p in paths} == {"report.md", "final.csv", "reach.csv", "curves.csv"}
     lines = (tmp_path / "r" / "final.csv").read_text().splitlines()
     assert lines[0].split(",")[-1] == "selected" and lines[3].endswith(",1")  # seed 2
+
+
+@needs_rliable
+def test_a_final_row_past_the_budget_is_the_final_models():
+    """A run ends at whole rollouts, past its budget, and evaluates the model it ends with:
+    that last row is the seed's final one."""
+    rows = _synthetic_rows()
+    rows += [{**rows[3], "throws": 120, "mean_error_cm": 99.0}]  # seed 0's final model
+    budget, _, done = report.finished_trials(rows, "m")
+    assert budget == 100 and done[0][-1]["throws"] == 120 and len(done) == 5
+    (s,) = report.summarize(rows, reps=100)
+    assert s.final_mean_cm[0] == 99.0 and s.error_iqm[0] > 0.2  # the IQM counts it
+    np.testing.assert_array_equal(s.curve_throws, [0, 25, 50, 100])  # throws every seed has
 
 
 @needs_rliable
@@ -264,6 +275,7 @@ def test_shipping_exports_the_median_seeds_final_model_with_the_rule(tmp_path):
     record = json.loads(path.with_suffix(".json").read_text())
     assert record["selected_by"]["rule"] == SELECTION_RULE
     assert record["selected_by"]["seed"] == 2 and record["selected_by"]["budget_throws"] == 128
+    assert record["selected_by"]["evaluated_at_throws"] == 128
     assert record["selected_by"]["final_mean_error_cm"] == {str(s): e for s, e in finals.items()}
     assert record["selected_by"]["commands"] == [part["command"]]
     with pytest.raises(ValueError, match="no network"):
