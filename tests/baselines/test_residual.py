@@ -185,7 +185,10 @@ def test_the_shipped_residual_agent_is_lwr_plus_a_bounded_t_correction(lwr_polic
     assert isinstance(agent, ResidualAgent) and agent.box is None
     meta = agent.metadata
     spec = ResidualSpec.from_dict(meta["residual"])
-    assert meta["algo"] == "ppo" and meta["seed"] == 0 and "--residual" in meta["command"]
+    # the residual study's selected trial: its median seed's final model, evaluated last
+    assert meta["algo"] == "ppo" and meta["selected_by"]["method"] == "residual"
+    assert meta["seed"] == meta["selected_by"]["seed"]
+    assert meta["best_model_timesteps"] == meta["selected_by"]["evaluated_at_throws"]
     assert meta["curve"] and meta["total_timesteps"] >= 100_000
     assert agent.codec == lwr_policy.codec  # the env's own 338-entry action
     goals = comparison_goals(20).astype(np.float32)
