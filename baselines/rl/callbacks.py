@@ -203,11 +203,14 @@ class ThrowEvalCallback(EvalCallback):
             self.best_mean_reward = float(np.max(previous["results"].mean(axis=1)))
         return int(keep.sum())
 
+    def _on_training_end(self) -> None:
+        self.evaluate_final()
+
     def evaluate_final(self) -> None:
-        """Evaluate the model training ended with, unless the last evaluation was at its
-        throw count: a run ends at whole rollouts, past the evaluation at its budget (PPO:
-        301,056 throws for 300,000), and one more update can move the error by cm, so the
-        history's last row is the final model's."""
+        """Evaluate the model training ended with (called when training ends), unless the
+        last evaluation was at its throw count: a run ends at whole rollouts, past the
+        evaluation at its budget (PPO: 301,056 throws for 300,000), and one more update can
+        move the error by cm, so the history's last row is the final model's."""
         if (
             self.evaluations_timesteps
             and self.evaluations_timesteps[-1] == self.model.num_timesteps

@@ -429,7 +429,6 @@ def _train(
             reset_num_timesteps=resumed_from is None,
             progress_bar=progress_bar,
         )
-        callbacks.callbacks[0].evaluate_final()  # a run ends at whole rollouts: its last row
     env.close()
     eval_env.close()
     from baselines.rl.callbacks import save_model

@@ -45,7 +45,6 @@ __all__ = [
     "interval",
     "iqm",
     "median_seed",
-    "selected_seed",
     "summarize",
     "throws_to_reach",
     "unfinished_methods",
@@ -134,20 +133,6 @@ def finished_trials(
         by_seed.setdefault(int(r["seed"]), []).append(r)
     done = {s: rs for s, rs in by_seed.items() if rs[-1]["throws"] >= budget}
     return budget, by_seed, done
-
-
-def selected_seed(rows: Sequence[Mapping[str, Any]], method: str) -> tuple[int, dict[int, float]]:
-    """The study's selected seed of ``method`` (:func:`median_seed` of the trials that
-    reached the budget) and every such seed's final mean error (cm).
-
-    Raises:
-        ValueError: as :func:`finished_trials`, or if no trial reached the budget.
-    """
-    budget, _, done = finished_trials(rows, method)
-    if not done:
-        raise ValueError(f"no trial of {method!r} reached its budget ({budget} throws) yet")
-    finals = {s: float(rs[-1]["mean_error_cm"]) for s, rs in sorted(done.items())}
-    return median_seed(list(finals), list(finals.values())), finals
 
 
 def median_seed(seeds: Sequence[int], final_errors_cm: Sequence[float]) -> int:

@@ -4,7 +4,7 @@ evaluation measured.
 The luckiest checkpoint of one seed flatters a method (a PPO run's best evaluation can
 sit several cm below where it ends); the study instead ships, for an RL method, the seed
 whose final mean error is the median of the trials that reached the budget
-(:func:`baselines.study.report.selected_seed`; the lower middle one of an even count), and
+(:func:`baselines.study.report.median_seed`; the lower middle one of an even count), and
 of that seed exactly the weights its final row measured: those saved at the budget's
 evaluation. A run ends at whole rollouts, past its budget (PPO: 301,056 throws for
 300,000), and one PPO update can move the mean error by several cm; runs now evaluate the
@@ -20,7 +20,7 @@ import json
 from pathlib import Path
 
 from baselines.study.methods import get_method
-from baselines.study.report import finished_trials, selected_seed
+from baselines.study.report import finished_trials, median_seed
 from baselines.study.tidy import read_tidy, run_folder
 
 __all__ = ["SELECTION_RULE", "ship_selected"]
@@ -50,9 +50,12 @@ def ship_selected(
         raise ValueError(f"{method!r} learns no network: there is no agent to ship")
     out = Path(out)
     rows = read_tidy(out / "study.csv")
-    seed, finals = selected_seed(rows, method)
-    folder = run_folder(out / "runs", method, seed)
     budget, _, done = finished_trials(rows, method)
+    if not done:
+        raise ValueError(f"no trial of {method!r} reached its budget ({budget} throws) yet")
+    finals = {s: float(rs[-1]["mean_error_cm"]) for s, rs in sorted(done.items())}
+    seed = median_seed(list(finals), list(finals.values()))
+    folder = run_folder(out / "runs", method, seed)
     evaluated_at = int(done[seed][-1]["throws"])
     model = _weights_at(folder, evaluated_at)
     parts = json.loads((out / "study.json").read_text())["parts"]
