@@ -101,7 +101,6 @@ def compare_policies(args: argparse.Namespace) -> int:
     from baselines.experiments import budget, compare, plots, reports
     from baselines.experiments.compare_learned import LEARNED_RUNS, learned_results
     from baselines.rl.agent import UntrustedAgentError
-    from throw_env.task import PAPER_AREA
 
     t0 = time.perf_counter()
     seed = compare.COMPARE_SEED if args.seed is None else args.seed
@@ -145,10 +144,7 @@ def compare_policies(args: argparse.Namespace) -> int:
     main_agent = agents[0][0] if agents else None
     answer = compare.answer_line(results, curves.get(main_agent), main_agent)
     args.out.mkdir(parents=True, exist_ok=True)
-    example_goals = PAPER_AREA.grid(compare.COMPARE_GRID)  # the 45 examples' baskets
-    plots.comparison_error_maps(
-        results, goals, example_goals, args.out / "error_maps.png", args.grid
-    )
+    plots.comparison_error_maps(results, goals, args.out / "error_maps.png", args.grid)
     method_curves = (
         [budget.synthesizer_point(r) for r in results if r.n_examples and not r.n_env_throws]
         + [budget.learning_run_curve(name, rows) for name, rows in learned_curves.items()]

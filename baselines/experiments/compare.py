@@ -85,6 +85,9 @@ class PolicyResult:
     prior_knowledge: str = ""
     notes: str = ""
     extra: dict[str, Any] = field(default_factory=dict)
+    example_goals: np.ndarray | None = None
+    """(K, 2) baskets (m) of the examples the policy interpolates, drawn on its error map;
+    None for a policy that interpolates none (an RL agent's own policy)."""
 
     def row(self) -> dict[str, Any]:
         """The CSV row (:data:`CSV_FIELDS`)."""
@@ -231,6 +234,7 @@ def _agent_result(
         prior_knowledge=prior,
         notes=notes,
         extra={"best_model_timesteps": meta.get("best_model_timesteps")},
+        example_goals=PAPER_AREA.grid(meta["residual"]["grid"]) if meta.get("residual") else None,
     )
 
 
@@ -329,6 +333,7 @@ def _run(
                 notes=(
                     f"{policy.n_clipped} actions clipped to the box" if policy.n_clipped else ""
                 ),
+                example_goals=library.goals,
             )
         )
     for name, agent in agents:

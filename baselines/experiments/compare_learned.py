@@ -121,6 +121,7 @@ def learned_results(
                     seconds_per_decision(policy, goals),
                     prior_knowledge="the examples; its own throws, relabeled",
                     notes=notes,
+                    example_goals=PAPER_AREA.grid(run.settings.start_grid),
                 )
             )
             curves[run.label] = list(state["curve"])

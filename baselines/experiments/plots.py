@@ -59,7 +59,7 @@ def _save(fig: Any, path: Path, dpi: int) -> Path:
 def error_maps(
     panels: Sequence[tuple[str, np.ndarray]],
     goals: np.ndarray,
-    example_goals: np.ndarray,
+    example_goals: np.ndarray | Sequence[np.ndarray | None],
     path: Path,
     area: Area = PAPER_AREA,
     vmax_cm: float | None = None,
@@ -74,7 +74,8 @@ def error_maps(
         goals: (Q, 2) the baskets (m); with ``grid``, the area's first-axis-major grid
             (as :meth:`throw_env.task.Area.grid`), drawn as an image; otherwise scattered
             baskets, drawn as dots.
-        example_goals: (K, 2) the examples' baskets (m), drawn as white dots.
+        example_goals: (K, 2) the examples' baskets (m), drawn as white dots on every
+            panel; or one such array per panel (None: no dots on that panel).
         path: the PNG written.
         area: the goal area (its extent and axis names).
         vmax_cm: top of the shared colour scale (cm); default the 99.5th percentile of
@@ -98,16 +99,19 @@ def error_maps(
         from matplotlib.colors import LogNorm
 
         style = {"norm": LogNorm(vmin_cm, max(vmax, 10 * vmin_cm), clip=True), "cmap": "viridis"}
-    for ax, (title, errors) in zip(axes.ravel(), panels, strict=False):
+    if isinstance(example_goals, np.ndarray):
+        example_goals = [example_goals] * len(panels)
+    if len(example_goals) != len(panels):
+        raise ValueError(f"{len(example_goals)} example sets for {len(panels)} panels")
+    for ax, (title, errors), examples in zip(axes.ravel(), panels, example_goals, strict=False):
         if grid:
             image = ax.imshow(
                 (errors * 100).reshape(n_0, n_1).T, origin="lower", extent=area.extent, **style
             )
         else:
             image = ax.scatter(goals[:, 0], goals[:, 1], c=errors * 100, s=6, linewidths=0, **style)
-        ax.plot(
-            example_goals[:, 0], example_goals[:, 1], "w.", ms=5, mec="k", mew=0.4, clip_on=False
-        )
+        if examples is not None:
+            ax.plot(examples[:, 0], examples[:, 1], "w.", ms=5, mec="k", mew=0.4, clip_on=False)
         ax.set_xlim(*area.bounds(area.axes[0]))
         ax.set_ylim(*area.bounds(area.axes[1]))
         ax.set_aspect("equal")
@@ -125,7 +129,6 @@ def error_maps(
 def comparison_error_maps(
     results: Sequence[Any],
     goals: np.ndarray,
-    example_goals: np.ndarray,
     path: Path,
     grid: bool,
     area: Area = PAPER_AREA,
@@ -133,11 +136,13 @@ def comparison_error_maps(
     """:func:`error_maps` of the comparison: one panel per policy
     (:class:`~baselines.experiments.compare.PolicyResult`), on one logarithmic colour scale
     from :data:`MAP_FLOOR_CM` to the largest 99th percentile of any policy's errors, so
-    that 0.05 cm and 0.5 cm differ as much as 0.5 and 5 cm."""
+    that 0.05 cm and 0.5 cm differ as much as 0.5 and 5 cm. Each panel's white dots are
+    the examples that policy interpolates (its ``example_goals``; none for an RL agent)."""
     vmax = max(float(np.percentile(r.errors_m * 100, 99)) for r in results)
     panels = [(r.policy, r.errors_m) for r in results]
+    examples = [r.example_goals for r in results]
     return error_maps(
-        panels, goals, example_goals, path, area, vmax_cm=vmax, grid=grid, vmin_cm=MAP_FLOOR_CM
+        panels, goals, examples, path, area, vmax_cm=vmax, grid=grid, vmin_cm=MAP_FLOOR_CM
     )
 
 

@@ -56,6 +56,7 @@ def test_a_learning_run_of_the_comparison_is_judged_like_every_policy(tmp_path, 
     assert [c["throws"] for c in curves[run.label]] == [0, 4, 8]
     synth = load_learned(tmp_path / run.folder)
     assert len(synth.goals) == 15 + 8
+    np.testing.assert_array_equal(row.example_goals, synth.goals[:15])  # its map: the 15 dots
     codec = env.unwrapped.codec
     errors, _ = evaluate_policy_physics(SynthesisPolicy(synth, env), codec, goals, "paper", 1)
     np.testing.assert_array_equal(row.errors_m, errors)

@@ -109,6 +109,8 @@ def test_agents_are_judged_like_synthesizers_on_their_own_action_space(env, join
     assert c.n_env_throws == 1000 and "saved after 900 throws" in c.notes
     for r in results[:4]:
         assert r.n_examples == 45 and r.learned_from == "45 examples"
+        np.testing.assert_array_equal(r.example_goals, joint_library_05.goals)
+    assert same.metadata.get("residual") is None and by_name["same"].example_goals is None
 
 
 def test_answer_line_says_whether_and_when_the_agent_matches():
