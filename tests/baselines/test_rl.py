@@ -33,10 +33,15 @@ re-shipped agent, its entry is what the run's own SB3 zip (loaded trusted: our o
 predicts: ``data = dict(np.load(path)); data[name] = load(run / "<model>.zip",
 trusted=True).predict(data["observations"])[0]; np.savez(path, **data)``, where
 ``<model>`` is the shipped weights' stem (``selected_by`` in its record says which seed)."""
-STUDY_SELECTED = {"ppo_basket_throw", "td3_her_basket_throw"}
-"""The shipped agents a multi-seed study selected (baselines.study.ship: the median seed, the
-weights its final evaluation measured); the others are single seed-0 runs' best evaluated
-models."""
+STUDY_SELECTED = {
+    "ppo_basket_throw",
+    "ppo_basket_throw_338",
+    "sac_her_basket_throw",
+    "td3_her_basket_throw",
+}
+"""The shipped agents of SHIPPED that a multi-seed study selected (baselines.study.ship: the
+median seed, the weights its final evaluation measured): all of them (the residual agent's
+record is checked in test_residual)."""
 SHIPPED_KINDS = {  # (algo, action dims, goal-conditioned) of each agent in SHIPPED
     "ppo_basket_throw": ("ppo", 156, False),
     "ppo_basket_throw_338": ("ppo", 338, False),

@@ -81,14 +81,18 @@ def test_comparison_error_maps_share_one_log_scale(tmp_path, saved):
     assert [im.get_clim() for im in images] == [(plots.MAP_FLOOR_CM, pytest.approx(50.0))] * 2
     norm = images[0].norm
     assert norm(0.1) - norm(0.01) == pytest.approx(norm(1.0) - norm(0.1))
-    dots = [[len(line.get_xdata()) for line in ax.get_lines()] for ax in saved[-1].axes if ax.images]
+    dots = [
+        [len(line.get_xdata()) for line in ax.get_lines()] for ax in saved[-1].axes if ax.images
+    ]
     assert dots == [[15], []]  # each policy's own examples; none for the agent
 
 
 def test_error_maps_want_one_example_set_per_panel(tmp_path):
     goals = PAPER_AREA.grid(0.5)
     with pytest.raises(ValueError, match="1 example sets for 2 panels"):
-        plots.error_maps([("a", goals[:, 0]), ("b", goals[:, 0])], goals, [goals], tmp_path / "m.png")
+        plots.error_maps(
+            [("a", goals[:, 0]), ("b", goals[:, 0])], goals, [goals], tmp_path / "m.png"
+        )
 
 
 def test_the_papers_figures_are_written(tmp_path, cartesian_library):
