@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from baselines.experiments.compare import agent_example_goals
 from baselines.experiments.reports import markdown
-from throw_env.task import PAPER_AREA
 
 __all__ = [
     "REACH_CM",
@@ -104,11 +104,11 @@ def agent_curve(name: str, rows: Sequence[Mapping[str, float]], n_examples: int 
 
 
 def agent_examples(agent: Any) -> int:
-    """The example throws an RL agent starts from: a residual agent's LWR examples (the
-    paper's grid of its record's ``residual.grid``), else 0 (a ``LibraryBox`` uses the
-    examples' range as prior knowledge, not as throws)."""
-    spec = agent.metadata.get("residual")
-    return len(PAPER_AREA.grid(float(spec["grid"]))) if spec else 0
+    """The example throws an RL agent starts from: its
+    :func:`~baselines.experiments.compare.agent_example_goals` (a residual agent's LWR
+    examples), else 0."""
+    goals = agent_example_goals(agent)
+    return 0 if goals is None else len(goals)
 
 
 def learning_run_curve(name: str, rows: Sequence[Mapping[str, float]]) -> MethodCurve:

@@ -234,8 +234,16 @@ def _agent_result(
         prior_knowledge=prior,
         notes=notes,
         extra={"best_model_timesteps": meta.get("best_model_timesteps")},
-        example_goals=PAPER_AREA.grid(meta["residual"]["grid"]) if meta.get("residual") else None,
+        example_goals=agent_example_goals(agent),
     )
+
+
+def agent_example_goals(agent: Any) -> np.ndarray | None:
+    """(K, 2) baskets (m) of the examples an RL agent interpolates: a residual agent's LWR
+    examples (the paper's grid of its record's ``residual.grid``), else None (a
+    ``LibraryBox`` uses the examples' range as prior knowledge, not as examples)."""
+    spec = agent.metadata.get("residual")
+    return PAPER_AREA.grid(float(spec["grid"])) if spec else None
 
 
 def agent_name(agent: Any, label: str) -> str:

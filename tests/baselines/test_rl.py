@@ -33,15 +33,6 @@ re-shipped agent, its entry is what the run's own SB3 zip (loaded trusted: our o
 predicts: ``data = dict(np.load(path)); data[name] = load(run / "<model>.zip",
 trusted=True).predict(data["observations"])[0]; np.savez(path, **data)``, where
 ``<model>`` is the shipped weights' stem (``selected_by`` in its record says which seed)."""
-STUDY_SELECTED = {
-    "ppo_basket_throw",
-    "ppo_basket_throw_338",
-    "sac_her_basket_throw",
-    "td3_her_basket_throw",
-}
-"""The shipped agents of SHIPPED that a multi-seed study selected (baselines.study.ship: the
-median seed, the weights its final evaluation measured): all of them (the residual agent's
-record is checked in test_residual)."""
 SHIPPED_KINDS = {  # (algo, action dims, goal-conditioned) of each agent in SHIPPED
     "ppo_basket_throw": ("ppo", 156, False),
     "ppo_basket_throw_338": ("ppo", 338, False),
@@ -343,19 +334,17 @@ def test_shipped_agent_loads_from_its_record_alone_and_acts_as_it_did(path, monk
         assert meta[key] is not None, key
     assert meta["narrow"] and agent.box is not None
     assert (meta["algo"], agent.codec.size, agent.goal_conditioned) == SHIPPED_KINDS[path.stem]
-    if path.stem in STUDY_SELECTED:  # the median seed at its final evaluation, its record says
-        from baselines.study.ship import SELECTION_RULE
+    # every shipped agent is a study's median seed at its final evaluation, its record says
+    from baselines.study.ship import SELECTION_RULE
 
-        picked = meta["selected_by"]
-        assert picked["rule"] == SELECTION_RULE and picked["seed"] == meta["seed"]
-        assert (
-            meta["best_model_timesteps"] == picked["evaluated_at_throws"] >= picked["budget_throws"]
-        )
-        finals = sorted(picked["final_mean_error_cm"].values())
-        assert (
-            len(finals) >= 5
-            and picked["final_mean_error_cm"][str(meta["seed"])] == finals[(len(finals) - 1) // 2]
-        )
+    picked = meta["selected_by"]
+    assert picked["rule"] == SELECTION_RULE and picked["seed"] == meta["seed"]
+    assert meta["best_model_timesteps"] == picked["evaluated_at_throws"] >= picked["budget_throws"]
+    finals = sorted(picked["final_mean_error_cm"].values())
+    assert (
+        len(finals) >= 5
+        and picked["final_mean_error_cm"][str(meta["seed"])] == finals[(len(finals) - 1) // 2]
+    )
     expected = np.load(SHIPPED_ACTIONS)
     actions, state = agent.predict(expected["observations"])
     assert state is None and actions.dtype == np.float32
