@@ -41,9 +41,8 @@ from scipy.spatial import ConvexHull
 from baselines.interpolation import CoefficientInterpolator, NearestExample
 from synthesis import LibraryFormatError, LWRSynthesizer, MovementLibrary, TimingModel
 from synthesis.knots import fit_examples
-from throw_env.codec import ACTION_TOLERANCE
+from throw_env.codec import ACTION_TOLERANCE, DEFAULT_KNOTS
 from throw_env.env import BASKET_TOLERANCE, BasketThrowEnv
-from throw_env.knots import DEFAULT_KNOTS
 
 SYNTHESIZERS: dict[str, Callable[..., object]] = {
     "LWRSynthesizer": LWRSynthesizer,

@@ -19,9 +19,8 @@ from synthesis import (
 )
 from synthesis.bspline import clamped_knots
 from synthesis.knots import check_sampling, fit_examples, select_common_knots
-from throw_env.codec import ActionBox
+from throw_env.codec import DEFAULT_KNOTS, ActionBox
 from throw_env.env import BasketThrowEnv
-from throw_env.knots import DEFAULT_KNOTS
 from throw_env.task import PAPER, judge
 
 from .synthesis.helpers import curved_shape, grid_goals, linear_duration, make_library

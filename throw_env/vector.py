@@ -16,10 +16,9 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from throw_env.arm import JOINT_NAMES
-from throw_env.codec import DURATION_RANGE, RELEASE_PHASE_RANGE, SplineActionCodec
+from throw_env.codec import DEFAULT_KNOTS, DURATION_RANGE, RELEASE_PHASE_RANGE, SplineActionCodec
 from throw_env.control import DEFAULT_WN
 from throw_env.executor import BatchExecutor, default_threads
-from throw_env.knots import DEFAULT_KNOTS
 from throw_env.task import MAX_ERROR, Layout, get_layout, judge
 
 __all__ = ["BasketThrowVectorEnv", "throw_infos"]

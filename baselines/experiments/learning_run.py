@@ -139,8 +139,8 @@ def _next_baskets(
 
 def _start(out: Path, settings: lr.LearningSettings) -> dict[str, Any]:
     """A new run's files; its state (no throws yet)."""
+    from throw_env.codec import DEFAULT_KNOTS
     from throw_env.demos import make_library
-    from throw_env.knots import DEFAULT_KNOTS
 
     library = make_library(settings.start_grid, space="joint")
     library.save(out / "start_library.npz")

@@ -8,7 +8,7 @@ from synthesis.bspline import SplineMovement
 from synthesis.knots import fit_examples
 from throw_env import ballistics, control
 from throw_env.arm import Arm
-from throw_env.knots import DEFAULT_KNOTS
+from throw_env.codec import DEFAULT_KNOTS
 
 
 @pytest.fixture(scope="module")

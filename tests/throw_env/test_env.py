@@ -10,8 +10,8 @@ import pytest
 import throw_env  # noqa: F401  (registers the envs)
 from synthesis.lwr import LWRSynthesizer
 from throw_env import ballistics
+from throw_env.codec import DEFAULT_KNOTS
 from throw_env.env import BasketThrowEnv
-from throw_env.knots import DEFAULT_KNOTS
 
 
 @pytest.fixture(scope="module")
@@ -302,7 +302,7 @@ def test_headless_without_mujoco_gl_picks_a_backend(tmp_path) -> None:
 
 
 def test_spec_serializes_with_array_kwargs() -> None:
-    from throw_env.knots import DEFAULT_KNOTS
+    from throw_env.codec import DEFAULT_KNOTS
 
     knots = np.array(DEFAULT_KNOTS)
     env = gym.make("BasketThrow-v0", knots=knots)

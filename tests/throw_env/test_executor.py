@@ -11,11 +11,10 @@ import pytest
 from synthesis.bspline import SplineMovement
 from synthesis.lwr import LWRSynthesizer
 from throw_env.arm import DEFAULT_MODEL_PATH
-from throw_env.codec import SplineActionCodec
+from throw_env.codec import DEFAULT_KNOTS, SplineActionCodec
 from throw_env.control import ThrowController, load_model
 from throw_env.dynamics import InverseDynamics, arm_model, same_arm_dynamics
 from throw_env.executor import BatchExecutor
-from throw_env.knots import DEFAULT_KNOTS
 from throw_env.task import FLOOR, PAPER
 
 

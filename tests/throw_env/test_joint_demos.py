@@ -7,7 +7,7 @@ from synthesis.knots import fit_examples, select_common_knots
 from throw_env import demos
 from throw_env.arm import JOINT_NAMES, Arm
 from throw_env.batch import evaluate_movements
-from throw_env.knots import DEFAULT_KNOTS
+from throw_env.codec import DEFAULT_KNOTS
 from throw_env.task import PAPER_AREA
 
 

@@ -15,7 +15,7 @@ from baselines.experiments.learning_run import (
 )
 from synthesis.examples import SplineExamples
 from throw_env.batch import evaluate_movements
-from throw_env.knots import DEFAULT_KNOTS
+from throw_env.codec import DEFAULT_KNOTS
 from throw_env.task import FLOOR, PAPER_AREA, goal_xyz, judge
 
 TINY = lr.LearningSettings(start_grid=1.0, seed=3, round_size=25, n_held_out=60)
