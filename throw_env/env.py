@@ -5,36 +5,25 @@
 from __future__ import annotations
 
 import dataclasses
-import math
-from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import gymnasium as gym
-import mujoco
 import numpy as np
-from gymnasium import spaces
 from gymnasium.envs.registration import EnvSpec
+from gymnasium.utils import EzPickle
 
-from synthesis._validate import finite_array
-from synthesis.bspline import SplineMovement
-from throw_env.arm import JOINT_NAMES
-from throw_env.codec import DEFAULT_KNOTS, DURATION_RANGE, RELEASE_PHASE_RANGE, SplineActionCodec
-from throw_env.control import DEFAULT_WN, ExecutionResult, load_model
-from throw_env.executor import BatchExecutor
-from throw_env.render import RENDER_MODES, ThrowRenderer
-from throw_env.task import MAX_ERROR, Outcome, get_layout, judge
+from throw_env.codec import DURATION_RANGE, RELEASE_PHASE_RANGE
+from throw_env.control import DEFAULT_WN
+from throw_env.core import BASKET_TOLERANCE, MAX_WN, ThrowCore, check_seed, throw_info
+from throw_env.task import MAX_ERROR
 
 __all__ = ["BASKET_TOLERANCE", "MAX_WN", "BasketThrowEnv"]
 
-BASKET_TOLERANCE = 1e-6
-"""A basket of ``reset(options=...)`` may lie this far outside the area (m, rounding); it is
-then moved onto the area's edge."""
-MAX_WN = 1e6
-"""Largest accepted PD natural frequency (rad/s); far beyond any useful gain at 2 ms steps
-(the loop is unstable near 350 rad/s), and well below where the gains overflow."""
+_EPISODE = ("_basket", "_np_random", "_np_random_seed")
+"""What a pickle keeps besides the constructor's arguments: the basket and the generator."""
 
 
-class BasketThrowEnv(gym.Env):
+class BasketThrowEnv(ThrowCore, gym.Env, EzPickle):
     """A 7-DoF arm throws a ball into a basket; one episode is one whole throw.
 
     ## Description
@@ -165,67 +154,26 @@ class BasketThrowEnv(gym.Env):
         width: int = 640,
         height: int = 480,
     ) -> None:
-        task_layout = get_layout(layout)
-        if render_mode is not None and render_mode not in RENDER_MODES:
-            raise ValueError(
-                f"render_mode must be None or one of {RENDER_MODES}, got {render_mode!r}"
-            )
-        if not (math.isfinite(max_error) and max_error > 0):
-            raise ValueError(f"max_error must be a positive length (m), got {max_error}")
-        if not (math.isfinite(wn) and 0 < wn <= MAX_WN):
-            raise ValueError(f"wn must be a frequency in (0, {MAX_WN:g}] (rad/s), got {wn}")
-        self._kwargs = dict(
+        modes = tuple(self.metadata["render_modes"])
+        if render_mode is not None and render_mode not in modes:
+            raise ValueError(f"render_mode must be None or one of {modes}, got {render_mode!r}")
+        world = dict(
             layout=layout,
             knots=None if knots is None else np.array(knots),
             duration_range=duration_range,
             release_phase_range=release_phase_range,
             wn=wn,
             max_error=max_error,
-            render_mode=render_mode,
-            width=width,
-            height=height,
         )
-        self.layout = task_layout.name
-        self.task = task_layout
-        """The :class:`throw_env.task.Layout`: goal area and where it lies in the world."""
-        self.max_error = float(max_error)
+        ThrowCore.__init__(self, **world, n_throws=1)
+        EzPickle.__init__(self, **world, render_mode=render_mode, width=width, height=height)
         self.render_mode = render_mode
-
-        self.model = load_model()
-        self.data = mujoco.MjData(self.model)
-        self.executor = BatchExecutor(wn=wn)
-        """Executes the throws (:class:`throw_env.executor.BatchExecutor`, one at a time)."""
-        self.controller = self.executor.controller
-        jids = [mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES]
-        self.codec = SplineActionCodec(
-            DEFAULT_KNOTS if knots is None else knots,
-            self.model.jnt_range[jids, 0],
-            self.model.jnt_range[jids, 1],
-            duration_range,
-            release_phase_range,
-        )
-        """The action codec (:class:`throw_env.codec.SplineActionCodec`)."""
         self.action_space = self.codec.action_space
-        area = task_layout.area
-        self.observation_space = spaces.Box(
-            np.array(area.low, np.float32), np.array(area.high, np.float32), (2,), np.float32
-        )
-        basket_mocap = int(
-            self.model.body_mocapid[
-                mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "basket")
-            ]
-        )
-        self._basket_mocap = basket_mocap
-        self._home = self.model.key_qpos[0, : len(JOINT_NAMES)].copy()
-        self._basket = np.array(area.low, dtype=np.float64)
-        self._renderer = (
-            None
-            if render_mode is None
-            else ThrowRenderer(
-                self.model, self.controller, render_mode, width, height, basket_mocap
-            )
-        )
-        self._pose_start()
+        self.observation_space = self.basket_space
+        self.scene = self.make_scene(render_mode, width, height)
+        """The picture: the start pose and the last throw (:class:`throw_env.core.ThrowScene`)."""
+        self._basket = np.array(self.task.area.low, dtype=np.float64)
+        self.scene.start(self.basket_position)
 
     @property
     def spec(self) -> EnvSpec | None:
@@ -241,11 +189,6 @@ class BasketThrowEnv(gym.Env):
             }
             value = dataclasses.replace(value, kwargs=kwargs)
         self._spec = value
-
-    @property
-    def knots(self) -> np.ndarray:
-        """The codec's knot vector (read-only), for ``LWRSynthesizer(knots=env.unwrapped.knots)``."""
-        return self.codec.knots
 
     # ------------------------------------------------------------------- gym API
     @property
@@ -269,120 +212,45 @@ class BasketThrowEnv(gym.Env):
             ValueError: for a negative seed, unknown option keys, or a basket that is not
                 finite, not of shape (2,), or more than 1e-6 m outside the area.
         """
-        basket = self._basket_option(options)
-        if isinstance(seed, np.integer):
-            seed = int(seed)
-        if seed is not None and (not isinstance(seed, int) or isinstance(seed, bool)):
-            raise TypeError(f"seed must be a non-negative integer or None, got {seed!r}")
-        if seed is not None and seed < 0:
-            raise ValueError(f"seed must be a non-negative integer or None, got {seed}")
-        super().reset(seed=seed)
+        basket = self.basket_option(options)
+        super().reset(seed=check_seed(seed))
         self._basket = self.task.area.sample(self.np_random) if basket is None else basket
-        self._pose_start()
-        return self._obs(), {"basket": self.basket_position}
-
-    def _basket_option(self, options: Any) -> np.ndarray | None:
-        """The basket of ``reset``'s options (float64 (2,), m, inside the area), or None."""
-        if options is None:
-            return None
-        if not isinstance(options, Mapping):
-            raise TypeError(f"options must be a dict or None, got {type(options).__name__}")
-        unknown = sorted(str(key) for key in options if key != "basket")
-        if unknown:
-            raise ValueError(f"unknown options {unknown}: reset reads only 'basket'")
-        if options.get("basket") is None:
-            return None
-        basket = finite_array(options["basket"], "options['basket']", (2,))
-        area = self.task.area
-        if not area.contains(basket, tol=BASKET_TOLERANCE):
-            raise ValueError(
-                f"options['basket'] {basket.tolist()} lies outside the area "
-                f"{list(area.low)} .. {list(area.high)} (m)"
-            )
-        # Onto the area's edge: the observation (its float32 rounding, which is monotone)
-        # then lies in observation_space.
-        return np.clip(basket, area.low, area.high)
+        self.scene.start(self.basket_position)
+        return self.observe(self._basket), {"basket": self.basket_position}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Execute the whole throw the action encodes; always terminated=True."""
         movement = self.codec.decode(action)
-        goal = self.basket_position
-        result = self.executor.execute([movement]).result(0)
-        outcome = judge(
-            result.release_position, result.release_velocity, goal, result.unstable, self.max_error
-        )
-        self._last_throw = (movement, goal.copy())
-        if self._renderer is not None:
-            self._renderer.frames = []  # filmed on demand by render()
-        info = self._info(result, outcome, goal)
-        return self._obs(), -info["error_m"], True, False, info
-
-    @staticmethod
-    def _info(result: ExecutionResult, outcome: Outcome, goal: np.ndarray) -> dict[str, Any]:
-        return {
-            "error_m": float(outcome.error_m),
-            "is_success": bool(outcome.is_success),
-            "release_position": np.array(result.release_position, dtype=np.float64),
-            "release_velocity": np.array(result.release_velocity, dtype=np.float64),
-            "release_time": float(result.release_time),
-            "crossing_point": np.array(outcome.crossing_point, dtype=np.float64),
-            "crossing_reached": bool(outcome.reached),
-            "tracking_rmse": float(result.tracking_rmse),
-            "torque_saturated": bool(result.torque_saturated),
-            "unstable": bool(result.unstable),
-            "basket": goal.copy(),
-        }
-
-    def _obs(self) -> np.ndarray:
-        return self._basket.astype(np.float32)
+        info = throw_info(self.throw([movement], self._basket[None]), 0)
+        self.scene.thrown((movement, info["basket"].copy()))
+        return self.observe(self._basket), -info["error_m"], True, False, info
 
     # -------------------------------------------------------------- rendering
-    def _pose_start(self) -> None:
-        """Arm at its rest posture holding the ball, basket at its place (for rendering)."""
-        self.controller.pose(self.data, self._home)
-        self.data.mocap_pos[self._basket_mocap] = self.basket_position
-        mujoco.mj_kinematics(self.model, self.data)
-        mujoco.mj_camlight(self.model, self.data)
-        self._last_throw: tuple[SplineMovement, np.ndarray] | None = None
-        if self._renderer is not None:
-            self._renderer.frames = []
-
     def render(self) -> np.ndarray | list[np.ndarray] | None:
         """``"rgb_array"``: (H, W, 3) uint8, the last frame of the last throw (or the
         start pose). ``"rgb_array_list"``: the frames of the whole last throw at 50 fps.
         The throw is filmed here, on demand (``step`` renders nothing)."""
-        if self._renderer is None:
+        if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; returning None")
             return None
-        if not self._renderer.frames:
-            if self._last_throw is None:
-                self._renderer.frames = [self._renderer.frame(self.data)]
-            else:
-                self._renderer.film(*self._last_throw)
-        frames = self._renderer.frames
+        frames = self.scene.frames()
         if self.render_mode == "rgb_array":
             return frames[-1].copy()
         return [f.copy() for f in frames]
 
     def close(self) -> None:
-        """Release the renderer's OpenGL context."""
-        if self._renderer is not None:
-            self._renderer.close()
+        """Release the renderer's OpenGL context and the executor's threads."""
+        self.scene.close()
+        self.stop()
 
     # --------------------------------------------------------------- pickling
     def __getstate__(self) -> dict[str, Any]:
-        rng = self._np_random
-        return {
-            "kwargs": self._kwargs,
-            "basket": self._basket,
-            "np_random": None if rng is None else rng.bit_generator.state,
-        }
+        """EzPickle's state (the constructor's arguments) and the episode's: the basket
+        and the generator, so that a copy steps as the original does."""
+        return {**EzPickle.__getstate__(self), **{key: getattr(self, key) for key in _EPISODE}}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__init__(**state["kwargs"])
-        self._basket = np.asarray(state["basket"], dtype=np.float64)
-        if state["np_random"] is not None:
-            rng = np.random.Generator(np.random.PCG64())
-            rng.bit_generator.state = state["np_random"]
-            self._np_random = rng
-        self._pose_start()
+        EzPickle.__setstate__(self, state)
+        for key in _EPISODE:
+            setattr(self, key, state[key])
+        self.scene.start(self.basket_position)

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 from gymnasium import spaces
+from gymnasium.utils import EzPickle
 
 from throw_env.env import BasketThrowEnv
 from throw_env.task import SUCCESS_RADIUS, get_layout
@@ -107,7 +108,7 @@ class BasketThrowGoalEnv(BasketThrowEnv):
         if reward_type not in REWARD_TYPES:
             raise ValueError(f"reward_type must be one of {REWARD_TYPES}, got {reward_type!r}")
         super().__init__(*args, **kwargs)
-        self._kwargs["reward_type"] = reward_type
+        EzPickle.__init__(self, *args, reward_type=reward_type, **kwargs)
         self.reward_type = reward_type
         goals = spaces.Box(-GOAL_BOUND, GOAL_BOUND, (3,), np.float64)
         self.observation_space = spaces.Dict(

@@ -8,42 +8,23 @@ from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import gymnasium as gym
-import mujoco
 import numpy as np
-from gymnasium import spaces
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
-from throw_env.arm import JOINT_NAMES
-from throw_env.codec import DEFAULT_KNOTS, DURATION_RANGE, RELEASE_PHASE_RANGE, SplineActionCodec
+from throw_env.codec import DURATION_RANGE, RELEASE_PHASE_RANGE
 from throw_env.control import DEFAULT_WN
-from throw_env.executor import BatchExecutor, default_threads
-from throw_env.task import MAX_ERROR, Layout, get_layout, judge
+from throw_env.core import ThrowCore, check_options, check_seed, throw_infos
+from throw_env.task import MAX_ERROR
 
 __all__ = ["BasketThrowVectorEnv", "throw_infos"]
 
-_INFO_FLOATS = ("error_m", "release_time", "tracking_rmse")
-_INFO_FLAGS = ("is_success", "crossing_reached", "torque_saturated", "unstable")
-_INFO_VECTORS = ("release_position", "release_velocity", "crossing_point", "basket")
+OPTIONS = ("basket", "reset_mask")
+"""The keys of ``reset``'s options dict."""
 
 
-def throw_infos(final_info: dict[str, Any]) -> list[dict[str, Any]]:
-    """The step's ``info["final_info"]`` as one dict per sub-env, with the types of
-    ``BasketThrowEnv.step``'s info (Python floats and bools, (3,) float64 arrays)."""
-    n = len(final_info["error_m"])
-    out: list[dict[str, Any]] = [{} for _ in range(n)]
-    for key in (*_INFO_FLOATS, *_INFO_FLAGS, *_INFO_VECTORS):
-        values = final_info[key]
-        for i in range(n):
-            if key in _INFO_VECTORS:
-                out[i][key] = values[i].copy()
-            else:
-                out[i][key] = bool(values[i]) if key in _INFO_FLAGS else float(values[i])
-    return out
-
-
-class BasketThrowVectorEnv(gym.vector.VectorEnv):
+class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv):
     """N copies of ``BasketThrow-v0`` (or ``BasketThrowFloor-v0``) whose throws run together.
 
     ## Description
@@ -86,8 +67,10 @@ class BasketThrowVectorEnv(gym.vector.VectorEnv):
     (or ``None`` entries) seeds each; every later autoreset draws from the sub-env's own
     generator, so the baskets are those of N separate envs seeded the same way.
     ``options={"basket": (a, b)}`` places every basket there, ``{"basket": (N, 2) array}``
-    one per sub-env, a sequence of N option dicts (or ``None``) one per sub-env;
-    ``options["reset_mask"]`` ((N,) bool) resets only those sub-envs.
+    one per sub-env, a sequence of N option dicts (or ``None``) one per sub-env (each as a
+    single env's); ``options["reset_mask"]`` ((N,) bool) resets only those sub-envs. A
+    basket is checked as the single env checks it (the same errors; one up to 1e-6 m
+    outside the area is moved onto its edge), and so is a seed.
 
     ## Arguments
     Those of ``BasketThrowEnv`` (layout, knots, duration_range, release_phase_range, wn,
@@ -129,42 +112,25 @@ class BasketThrowVectorEnv(gym.vector.VectorEnv):
                 "the vector env does not render; make a single env "
                 "(gym.make('BasketThrow-v0', render_mode=...)) for frames or videos"
             )
-        if not (np.isfinite(max_error) and max_error > 0):
-            raise ValueError(f"max_error must be a positive length (m), got {max_error}")
         self.num_envs = int(num_envs)
-        self.task: Layout = get_layout(layout)
-        """The :class:`throw_env.task.Layout` of every sub-env."""
-        self.layout = self.task.name
-        self.max_error = float(max_error)
+        ThrowCore.__init__(
+            self,
+            layout=layout,
+            knots=knots,
+            duration_range=duration_range,
+            release_phase_range=release_phase_range,
+            wn=wn,
+            max_error=max_error,
+            n_throws=self.num_envs,
+            n_threads=n_threads,
+        )
         self.render_mode = None
-        self.executor = BatchExecutor(
-            wn=wn, n_threads=default_threads(self.num_envs) if n_threads is None else n_threads
-        )
-        """The batched executor (:class:`throw_env.executor.BatchExecutor`)."""
-        model = self.executor.controller.model
-        jids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES]
-        self.codec = SplineActionCodec(
-            DEFAULT_KNOTS if knots is None else knots,
-            model.jnt_range[jids, 0],
-            model.jnt_range[jids, 1],
-            duration_range,
-            release_phase_range,
-        )
-        """The action codec, the single env's (:class:`throw_env.codec.SplineActionCodec`)."""
-        area = self.task.area
         self.single_action_space = self.codec.action_space
-        self.single_observation_space = spaces.Box(
-            np.array(area.low, np.float32), np.array(area.high, np.float32), (2,), np.float32
-        )
+        self.single_observation_space = self.basket_space
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
-        self._baskets = np.tile(np.array(area.low, dtype=np.float64), (self.num_envs, 1))
-
-    @property
-    def knots(self) -> np.ndarray:
-        """The codec's knot vector (read-only)."""
-        return self.codec.knots
+        self._baskets = np.tile(np.array(self.task.area.low, dtype=np.float64), (self.num_envs, 1))
 
     @property
     def baskets(self) -> np.ndarray:
@@ -179,25 +145,14 @@ class BasketThrowVectorEnv(gym.vector.VectorEnv):
         options: dict[str, Any] | Sequence[dict[str, Any] | None] | None = None,
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Place the baskets (each sub-env's random draw, or ``options``); see the class."""
-        n = self.num_envs
-        if seed is None:
-            seeds: list[int | None] = [None] * n
-        elif isinstance(seed, int | np.integer):
-            seeds = [int(seed) + i for i in range(n)]
-            self._np_random, self._np_random_seed = seeding.np_random(int(seed))
-        else:
-            seeds = list(seed)
-            if len(seeds) != n:
-                raise ValueError(
-                    f"a list of seeds must have num_envs={n} entries, got {len(seeds)}"
-                )
+        seeds = self._seeds(seed)
         per_env, mask = self._options(options)
         for i in np.flatnonzero(mask):
             if seeds[i] is not None:
                 self._rngs[i] = seeding.np_random(seeds[i])[0]
-            self._baskets[i] = self._basket(i, per_env[i])
+            self._baskets[i] = self._draw(i) if per_env[i] is None else per_env[i]
         info = {"basket": np.where(mask[:, None], self.baskets, 0.0), "_basket": mask.copy()}
-        return self._baskets.astype(np.float32), info
+        return self.observe(self._baskets), info
 
     def step(
         self, actions: np.ndarray
@@ -208,36 +163,17 @@ class BasketThrowVectorEnv(gym.vector.VectorEnv):
             raise ValueError(
                 f"actions must have shape {self.action_space.shape}, got {actions.shape}"
             )
-        movements = self.codec.decode_batch(actions)
-        goals = self.baskets
-        run = self.executor.execute(movements)
-        outcome = judge(
-            run.release_position, run.release_velocity, goals, run.unstable, self.max_error
-        )
+        values = self.throw(self.codec.decode_batch(actions), self._baskets)
         n, every = self.num_envs, np.ones(self.num_envs, dtype=bool)
-        values = {
-            "error_m": outcome.error_m,
-            "is_success": outcome.is_success,
-            "release_position": run.release_position,
-            "release_velocity": run.release_velocity,
-            "release_time": run.release_time,
-            "crossing_point": outcome.crossing_point,
-            "crossing_reached": outcome.reached,
-            "tracking_rmse": run.tracking_rmse,
-            "torque_saturated": run.torque_saturated,
-            "unstable": run.unstable,
-            "basket": goals,
-        }
         final_info: dict[str, Any] = {}
         for key, value in values.items():
-            dtype = bool if key in _INFO_FLAGS else np.float64
-            final_info[key] = np.array(value, dtype=dtype).reshape(n, *np.shape(value)[1:])
+            final_info[key] = value
             final_info[f"_{key}"] = every.copy()
         final_obs = np.empty(n, dtype=object)
-        thrown = self._baskets.astype(np.float32)
+        thrown = self.observe(self._baskets)
         for i in range(n):
             final_obs[i] = thrown[i]
-            self._baskets[i] = self._basket(i, None)
+            self._baskets[i] = self._draw(i)
         info = {
             "final_obs": final_obs,
             "_final_obs": every.copy(),
@@ -246,55 +182,47 @@ class BasketThrowVectorEnv(gym.vector.VectorEnv):
             "basket": self.baskets,
             "_basket": every.copy(),
         }
-        rewards = -np.asarray(outcome.error_m, dtype=np.float64)
-        return self._baskets.astype(np.float32), rewards, every.copy(), ~every, info
+        return self.observe(self._baskets), -values["error_m"], every.copy(), ~every, info
 
     def close_extras(self, **kwargs: Any) -> None:
         """Stop the executor's threads."""
-        self.executor.close()
+        self.stop()
 
     # ---------------------------------------------------------------- helpers
-    def _rng(self, i: int) -> np.random.Generator:
+    def _draw(self, i: int) -> np.ndarray:
+        """Sub-env i's next basket (m), drawn from its own generator."""
         if self._rngs[i] is None:
             self._rngs[i] = seeding.np_random()[0]
-        return self._rngs[i]
+        return self.task.area.sample(self._rngs[i])
+
+    def _seeds(self, seed: Any) -> list[int | None]:
+        """Each sub-env's seed: s + i for an integer s (which also seeds ``np_random``), the
+        entries of a list, or None."""
+        n = self.num_envs
+        if isinstance(seed, list | tuple | np.ndarray):
+            if len(seed) != n:
+                raise ValueError(f"a list of seeds must have num_envs={n} entries, got {len(seed)}")
+            return [check_seed(s) for s in seed]
+        first = check_seed(seed)
+        super().reset(seed=first)
+        return [None] * n if first is None else [first + i for i in range(n)]
 
     def _options(self, options: Any) -> tuple[list[np.ndarray | None], np.ndarray]:
-        """Each sub-env's requested basket (or None) and the reset mask."""
+        """Each sub-env's requested basket (or None: draw one) and the reset mask."""
         n = self.num_envs
         mask = np.ones(n, dtype=bool)
-        if options is None:
-            return [None] * n, mask
-        if not isinstance(options, dict):
-            options = list(options)
+        if isinstance(options, list | tuple):
             if len(options) != n:
                 raise ValueError(f"per-env options must have num_envs={n} entries")
-            baskets = [None if o is None else o.get("basket") for o in options]
-            return [None if b is None else np.asarray(b, dtype=np.float64) for b in baskets], mask
+            return [self.basket_option(one) for one in options], mask
+        options = check_options(options, OPTIONS, f"a dict, a sequence of {n} dicts or None")
         if options.get("reset_mask") is not None:
             mask = np.asarray(options["reset_mask"])
             if mask.shape != (n,) or mask.dtype != np.bool_ or not mask.any():
                 raise ValueError(
                     f"options['reset_mask'] must be a bool array of shape ({n},) with a True"
                 )
-        basket = options.get("basket")
-        if basket is None:
+        if options.get("basket") is None:
             return [None] * n, mask
-        basket = np.asarray(basket, dtype=np.float64)
-        if basket.shape == (n, 2):
-            return list(basket), mask
-        return [basket] * n, mask
-
-    def _basket(self, i: int, basket: np.ndarray | None) -> np.ndarray:
-        """Sub-env i's next basket: ``basket`` checked, or a draw from its generator."""
-        area = self.task.area
-        if basket is None:
-            return area.sample(self._rng(i))
-        if basket.shape != (2,) or not np.all(np.isfinite(basket)):
-            raise ValueError(f"options['basket'] must be 2 finite numbers (m), got {basket!r}")
-        if not area.contains(basket, tol=1e-6):
-            raise ValueError(
-                f"options['basket'] {basket.tolist()} lies outside the area "
-                f"{list(area.low)} .. {list(area.high)} (m)"
-            )
-        return basket
+        baskets = self.check_basket(options["basket"], (2,), (n, 2))
+        return list(np.broadcast_to(baskets, (n, 2))), mask

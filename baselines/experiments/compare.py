@@ -317,7 +317,7 @@ def _run(
 ) -> list[PolicyResult]:
     from throw_env.demos import make_library
 
-    codec, layout = env.unwrapped.codec, env.unwrapped.layout
+    codec, layout = env.unwrapped.codec, env.unwrapped.task.name
     say("building the 45-example joint-space library")
     library = make_library(COMPARE_GRID, space="joint")
     results = []

@@ -90,7 +90,7 @@ def learned_results(
     learning curve (its ``curve.csv`` rows) by row label."""
     say = progress or (lambda s: None)
     env = gym.make("BasketThrow-v0")
-    codec, layout = env.unwrapped.codec, env.unwrapped.layout
+    codec, layout = env.unwrapped.codec, env.unwrapped.task.name
     results, curves = [], {}
     try:
         for run in runs:

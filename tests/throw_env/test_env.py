@@ -123,7 +123,7 @@ def test_codec_is_the_env_handle_and_refuses_foreign_knots(lwr_05) -> None:
     env = BasketThrowEnv()
     codec = env.codec
     assert env.action_space == codec.action_space and env.knots is codec.knots
-    np.testing.assert_array_equal(codec.joint_lower, env.model.jnt_range[:7, 0])
+    np.testing.assert_array_equal(codec.joint_lower, env.scene.model.jnt_range[:7, 0])
     movement = lwr_05.synthesize(np.array([3.0, 1.0]))
     back = codec.decode(codec.encode(movement))
     np.testing.assert_allclose(back.coefficients, movement.coefficients, atol=1e-6)
@@ -202,7 +202,7 @@ def test_sb3_subproc_vec_env() -> None:
 
 def test_floor_layout() -> None:
     env = gym.make("BasketThrowFloor-v0").unwrapped
-    assert env.layout == "floor"
+    assert env.task.name == "floor"
     np.testing.assert_allclose(env.observation_space.low, [1.2, -1.0])
     _, info = env.reset(options={"basket": (2.0, -0.5)})
     assert info["basket"][1] == -0.5 and info["basket"][2] == pytest.approx(0.15)
@@ -234,7 +234,8 @@ def test_rendering_films_the_last_throw_on_demand(lwr_05) -> None:
     *_, info = env.step(action)
     *_, plain_info = plain.step(action)
     # step renders nothing and simulates exactly what a render-free env does
-    assert env.unwrapped._renderer.frames == [] and env.unwrapped._renderer._renderer is None
+    renderer = env.unwrapped.scene.renderer
+    assert renderer.frames == [] and renderer._renderer is None
     np.testing.assert_array_equal(info["release_velocity"], plain_info["release_velocity"])
     frames = env.render()
     assert info["is_success"] and len(frames) >= 40

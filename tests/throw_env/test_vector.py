@@ -45,7 +45,7 @@ def test_make_vec_returns_the_native_vector_env(env_id) -> None:
     vec = gym.make_vec(env_id, num_envs=N)
     assert isinstance(vec, BasketThrowVectorEnv) and vec.num_envs == N
     assert vec.metadata["autoreset_mode"] is AutoresetMode.SAME_STEP
-    assert vec.spec.id == env_id and vec.layout == ("floor" if "Floor" in env_id else "paper")
+    assert vec.spec.id == env_id and vec.task.name == ("floor" if "Floor" in env_id else "paper")
     single = gym.make(env_id).unwrapped
     assert vec.codec == single.codec
     assert vec.single_action_space == single.action_space
@@ -170,5 +170,5 @@ def test_sb3_adapter_equals_dummy_vec_env() -> None:
         for key, value in theirs.items():
             assert type(mine[key]) is type(value), key
             np.testing.assert_array_equal(mine[key], value)
-    assert ours.get_attr("layout") == ["paper"] * N
+    assert [task.name for task in ours.get_attr("task")] == ["paper"] * N
     ours.close()

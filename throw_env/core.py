@@ -1,0 +1,346 @@
+"""The core both envs are built on: the world of B basket throws at a time.
+
+:class:`ThrowCore` is what a throw is in ``BasketThrow-v0``: the layout
+(:mod:`throw_env.task`), the action codec (:mod:`throw_env.codec`), the executor
+(:class:`throw_env.executor.BatchExecutor`), the checks of a requested basket and of a
+seed, what is observed of a basket, and the throws' judge and info.
+:class:`throw_env.env.BasketThrowEnv` is the core at B = 1 and
+:class:`throw_env.vector.BasketThrowVectorEnv` the core at B = N, so a basket, a throw and
+an info entry mean the same in both, bit for bit. :class:`ThrowScene` is the single env's
+picture: the arm at rest, the basket and the renderer that films the last throw.
+
+The envs reach the executor and the renderer only through this module.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from synthesis._validate import finite_array
+from synthesis.bspline import SplineMovement
+from synthesis.lwr import SynthesisBatch
+from throw_env.arm import JOINT_NAMES
+from throw_env.codec import DEFAULT_KNOTS, SplineActionCodec
+from throw_env.executor import BatchExecutor, default_threads
+from throw_env.render import ThrowRenderer
+from throw_env.task import get_layout, judge
+
+__all__ = [
+    "BASKET_TOLERANCE",
+    "INFO_KINDS",
+    "MAX_WN",
+    "ThrowCore",
+    "ThrowScene",
+    "check_options",
+    "check_seed",
+    "throw_info",
+    "throw_infos",
+]
+
+BASKET_TOLERANCE = 1e-6
+"""A basket of ``reset(options=...)`` may lie this far outside the area (m, rounding); it is
+then moved onto the area's edge."""
+MAX_WN = 1e6
+"""Largest accepted PD natural frequency (rad/s); far beyond any useful gain at 2 ms steps
+(the loop is unstable near 350 rad/s), and well below where the gains overflow."""
+INFO_KINDS: dict[str, type] = {
+    "error_m": float,
+    "is_success": bool,
+    "release_position": np.ndarray,
+    "release_velocity": np.ndarray,
+    "release_time": float,
+    "crossing_point": np.ndarray,
+    "crossing_reached": bool,
+    "tracking_rmse": float,
+    "torque_saturated": bool,
+    "unstable": bool,
+    "basket": np.ndarray,
+}
+"""A throw's info keys, in order, and the type of each value in a single env's info
+(``np.ndarray``: a (3,) float64 array, m or m/s); see ``BasketThrowEnv``'s Episode End. Over
+B throws each is an array with B rows (float64, or bool for the flags)."""
+_RESULT_FIELDS = (
+    "release_position",
+    "release_velocity",
+    "release_time",
+    "tracking_rmse",
+    "torque_saturated",
+    "unstable",
+)
+"""The executor's results that the info reports."""
+
+
+def check_seed(seed: Any) -> int | None:
+    """``seed`` (a non-negative integer, numpy's included, or None) as an ``int`` or None.
+
+    Raises:
+        TypeError: if ``seed`` is not an integer (a bool is not) or None.
+        ValueError: if it is negative.
+    """
+    if isinstance(seed, np.integer):
+        seed = int(seed)
+    if seed is not None and (not isinstance(seed, int) or isinstance(seed, bool)):
+        raise TypeError(f"seed must be a non-negative integer or None, got {seed!r}")
+    if seed is not None and seed < 0:
+        raise ValueError(f"seed must be a non-negative integer or None, got {seed}")
+    return seed
+
+
+def check_options(
+    options: Any, keys: Sequence[str], accepted: str = "a dict or None"
+) -> Mapping[str, Any]:
+    """``reset``'s ``options`` (an empty dict for None), checked to hold only ``keys``.
+
+    Raises:
+        TypeError: if ``options`` is neither a dict nor None (``accepted`` says what is).
+        ValueError: naming the keys that are not among ``keys``.
+    """
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise TypeError(f"options must be {accepted}, got {type(options).__name__}")
+    unknown = sorted(str(key) for key in options if key not in keys)
+    if unknown:
+        raise ValueError(
+            f"unknown options {unknown}: reset reads only {' and '.join(map(repr, keys))}"
+        )
+    return options
+
+
+def throw_info(values: Mapping[str, np.ndarray], index: int) -> dict[str, Any]:
+    """Throw ``index``'s info from the info arrays of B throws (:meth:`ThrowCore.throw`, a
+    vector env's ``final_info``), with the types of :data:`INFO_KINDS` (fresh arrays)."""
+    return {
+        key: values[key][index].copy() if kind is np.ndarray else kind(values[key][index])
+        for key, kind in INFO_KINDS.items()
+    }
+
+
+def throw_infos(final_info: Mapping[str, np.ndarray]) -> list[dict[str, Any]]:
+    """The vector env step's ``info["final_info"]`` as one dict per sub-env, with the types
+    of ``BasketThrowEnv.step``'s info (Python floats and bools, (3,) float64 arrays)."""
+    return [throw_info(final_info, i) for i in range(len(final_info["error_m"]))]
+
+
+class ThrowCore:
+    """The world of B throws per call that both envs are built on (see the module).
+
+    Args (the envs give their defaults):
+        layout: ``"paper"`` or ``"floor"`` (:func:`throw_env.task.get_layout`).
+        knots: the codec's clamped quintic knot vector (None: :data:`DEFAULT_KNOTS`).
+        duration_range: bounds of T (s).
+        release_phase_range: bounds of s_r.
+        wn: PD natural frequency (rad/s), in (0, :data:`MAX_WN`].
+        max_error: the error clip and the score of an unstable throw (m), positive.
+        n_throws: B, the throws per call (sets the default number of threads).
+        n_threads: threads that simulate (None: ``default_threads(n_throws)``).
+
+    Raises:
+        ValueError: for an unknown layout, a bad ``wn``, ``max_error``, knot vector or range.
+    """
+
+    def __init__(
+        self,
+        *,
+        layout: str,
+        knots: np.ndarray | None,
+        duration_range: tuple[float, float],
+        release_phase_range: tuple[float, float],
+        wn: float,
+        max_error: float,
+        n_throws: int,
+        n_threads: int | None = None,
+    ) -> None:
+        self.task = get_layout(layout)
+        """The :class:`throw_env.task.Layout`: goal area and where it lies in the world."""
+        if not (math.isfinite(max_error) and max_error > 0):
+            raise ValueError(f"max_error must be a positive length (m), got {max_error}")
+        if not (math.isfinite(wn) and 0 < wn <= MAX_WN):
+            raise ValueError(f"wn must be a frequency in (0, {MAX_WN:g}] (rad/s), got {wn}")
+        self.max_error = float(max_error)
+        self.executor = BatchExecutor(
+            wn=wn, n_threads=default_threads(n_throws) if n_threads is None else n_threads
+        )
+        """Executes the throws (:class:`throw_env.executor.BatchExecutor`)."""
+        model = self.executor.controller.model
+        jids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES]
+        self.codec = SplineActionCodec(
+            DEFAULT_KNOTS if knots is None else knots,
+            model.jnt_range[jids, 0],
+            model.jnt_range[jids, 1],
+            duration_range,
+            release_phase_range,
+        )
+        """The action codec (:class:`throw_env.codec.SplineActionCodec`)."""
+        area = self.task.area
+        self.basket_space = spaces.Box(
+            np.array(area.low, np.float32), np.array(area.high, np.float32), (2,), np.float32
+        )
+        """``Box((2,), float32)``: one basket in the layout's coordinates (m)."""
+
+    @property
+    def knots(self) -> np.ndarray:
+        """The codec's knot vector (read-only): ``LWRSynthesizer(knots=env.unwrapped.knots)``."""
+        return self.codec.knots
+
+    # ---------------------------------------------------------------- baskets
+    def check_basket(self, value: Any, *shapes: tuple[int, ...]) -> np.ndarray:
+        """A requested basket (m, the layout's coordinates) as float64 inside the area.
+
+        Args:
+            value: (2,) real numbers, or any of ``shapes`` (each (..., 2): several baskets).
+            shapes: the accepted shapes (none given: (2,)).
+
+        Returns:
+            The baskets, those up to :data:`BASKET_TOLERANCE` outside the area moved onto its
+            edge (so that every observation lies in :attr:`basket_space`).
+
+        Raises:
+            TypeError: if ``value`` is not real numbers.
+            ValueError: for another shape, NaN or infinite values, or a basket further out.
+        """
+        basket = finite_array(value, "options['basket']", *(shapes or ((2,),)))
+        area = self.task.area
+        outside = ~area.contains(basket, tol=BASKET_TOLERANCE)
+        if np.any(outside):
+            first = basket.reshape(-1, 2)[np.ravel(outside)][0]
+            raise ValueError(
+                f"options['basket'] {first.tolist()} lies outside the area "
+                f"{list(area.low)} .. {list(area.high)} (m)"
+            )
+        # Onto the area's edge: the observation (its float32 rounding, which is monotone)
+        # then lies in basket_space.
+        return np.clip(basket, area.low, area.high)
+
+    def basket_option(self, options: Any) -> np.ndarray | None:
+        """The basket (float64 (2,), m) that one env's ``reset`` options ask for, or None
+        (draw one): ``options`` is None or a dict whose only key ``"basket"`` holds (a, b)
+        or None. Raises as :func:`check_options` and :meth:`check_basket`."""
+        basket = check_options(options, ("basket",)).get("basket")
+        return None if basket is None else self.check_basket(basket)
+
+    def observe(self, baskets: np.ndarray) -> np.ndarray:
+        """The observations (float32, (..., 2)) of baskets (..., 2) (m); a checked or drawn
+        basket's lies in :attr:`basket_space`."""
+        return np.asarray(baskets, dtype=np.float64).astype(np.float32)
+
+    # ----------------------------------------------------------------- throws
+    def throw(
+        self, movements: SynthesisBatch | Sequence[SplineMovement], baskets: np.ndarray
+    ) -> dict[str, np.ndarray]:
+        """Execute B movements (each from rest at its first posture) and judge each at its
+        basket.
+
+        Args:
+            movements: B joint-space movements (``codec.decode`` / ``codec.decode_batch``).
+            baskets: (B, 2) the baskets thrown at (m, the layout's coordinates).
+
+        Returns:
+            The info of the B throws: per key of :data:`INFO_KINDS` an array with B rows,
+            float64 ((B,), or (B, 3) in m or m/s) or bool (the flags). An unstable
+            simulation is reported (``unstable``, error ``max_error``), never raised.
+        """
+        goals = self.task.goal_xyz(baskets)
+        run = self.executor.execute(movements)
+        results = [run.result(i) for i in range(len(goals))]
+        executed = {name: np.array([getattr(r, name) for r in results]) for name in _RESULT_FIELDS}
+        outcome = judge(
+            executed["release_position"],
+            executed["release_velocity"],
+            goals,
+            executed["unstable"],
+            self.max_error,
+        )
+        values = {
+            **executed,
+            "error_m": outcome.error_m,
+            "is_success": outcome.is_success,
+            "crossing_point": outcome.crossing_point,
+            "crossing_reached": outcome.reached,
+            "basket": goals,
+        }
+        n = len(goals)
+        return {
+            key: np.array(values[key], dtype=bool if kind is bool else np.float64).reshape(
+                n, *np.shape(values[key])[1:]
+            )
+            for key, kind in INFO_KINDS.items()
+        }
+
+    def make_scene(self, render_mode: str | None, width: int, height: int) -> ThrowScene:
+        """The picture of this core's throws (:class:`ThrowScene`), on its controller."""
+        return ThrowScene(self.executor, render_mode, width, height)
+
+    def stop(self) -> None:
+        """Stop the executor's threads."""
+        self.executor.close()
+
+
+class ThrowScene:
+    """The single env's picture: the arm at rest holding the ball, the basket, and the
+    renderer that films the last throw on demand (``step`` renders nothing).
+
+    Args:
+        executor: the core's executor (its controller poses the arm and films the throw).
+        render_mode: None (no renderer), ``"rgb_array"`` or ``"rgb_array_list"``.
+        width, height: image size (pixels).
+    """
+
+    def __init__(
+        self, executor: BatchExecutor, render_mode: str | None, width: int, height: int
+    ) -> None:
+        self.controller = executor.controller
+        self.model = self.controller.model
+        """The MuJoCo model drawn (read-only)."""
+        self.data = mujoco.MjData(self.model)
+        """The drawn state: the start pose, or the last throw's frames."""
+        basket = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "basket")
+        self.basket_mocap = int(self.model.body_mocapid[basket])
+        self.home = self.model.key_qpos[0, : len(JOINT_NAMES)].copy()
+        """The arm's rest posture (rad)."""
+        self.renderer = (
+            None
+            if render_mode is None
+            else ThrowRenderer(
+                self.model, self.controller, render_mode, width, height, self.basket_mocap
+            )
+        )
+        self.last_throw: tuple[SplineMovement, np.ndarray] | None = None
+
+    def start(self, basket: np.ndarray) -> None:
+        """The arm at its rest posture holding the ball and the basket's rim centre at
+        ``basket`` (3,) (m); no throw yet."""
+        self.controller.pose(self.data, self.home)
+        self.data.mocap_pos[self.basket_mocap] = basket
+        mujoco.mj_kinematics(self.model, self.data)
+        mujoco.mj_camlight(self.model, self.data)
+        self.thrown(None)
+
+    def thrown(self, throw: tuple[SplineMovement, np.ndarray] | None) -> None:
+        """Remember the last throw, (movement, basket (3,) m), to film it on demand."""
+        self.last_throw = throw
+        if self.renderer is not None:
+            self.renderer.frames = []
+
+    def frames(self) -> list[np.ndarray]:
+        """The frames (H, W, 3) uint8 of the last throw (filmed once, now) or of the start
+        pose: all of them at 50 fps (``"rgb_array_list"``) or the last one."""
+        if self.renderer is None:
+            raise RuntimeError("the scene has no renderer: make the env with a render_mode")
+        if not self.renderer.frames:
+            if self.last_throw is None:
+                self.renderer.frames = [self.renderer.frame(self.data)]
+            else:
+                self.renderer.film(*self.last_throw)
+        return self.renderer.frames
+
+    def close(self) -> None:
+        """Release the renderer's OpenGL context."""
+        if self.renderer is not None:
+            self.renderer.close()
