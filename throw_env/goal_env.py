@@ -12,7 +12,7 @@ from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
 from throw_env.env import BasketThrowEnv
-from throw_env.task import SUCCESS_RADIUS, get_layout
+from throw_env.task import get_layout, judge
 
 __all__ = ["GOAL_BOUND", "REWARD_TYPES", "BasketThrowGoalEnv", "goal_observation"]
 
@@ -75,17 +75,19 @@ class BasketThrowGoalEnv(BasketThrowEnv):
 
     ## Rewards
     ``compute_reward(achieved_goal, desired_goal, info)``, vectorised over leading axes (SB3
-    calls it with batches and an array of infos). ``"dense"`` (default): ``-min(|achieved -
-    desired|, max_error)``, which is the judge's error of the throw at the desired basket: a
-    ball that comes down through the rim plane crosses it at the basket's height, so the 3-D
-    distance is the horizontal one; a ball that never does is scored by the distance of its
-    apex, as the judge scores it. An unstable simulation scores ``-max_error`` for every goal
-    (a goal-independent term read from ``info["unstable"]``: pass the infos, e.g. with
-    ``HerReplayBuffer(copy_info_dict=True)``). ``"sparse"``: 0 when that error is below
-    ``SUCCESS_RADIUS`` (0.085 m) and the simulation stable, else -1. The step's reward is
-    ``compute_reward`` of its own observation and info; in ``"dense"`` mode it equals
-    ``BasketThrow-v0``'s reward for the same throw (to rounding: the judge takes the
-    horizontal distance, 1 ulp apart).
+    calls it with batches and an array of infos). ``"dense"`` (default): ``-error``, the
+    error that :func:`throw_env.task.judge` gives a ball at rest at the achieved goal for a
+    basket at the desired goal: the horizontal distance if the achieved goal lies in or above
+    the basket's rim plane (the ball drops through it), else the 3-D distance, clipped at
+    ``max_error``. A throw's own achieved goal is its crossing of the basket's rim plane or,
+    if it never comes down through it, its apex below it, so this is exactly the judge's
+    error of the throw at the desired basket: the 3-D distance ``|achieved - desired|``. An
+    unstable simulation scores ``-max_error`` for every goal (a goal-independent term read
+    from ``info["unstable"]``: pass the infos, e.g. with ``HerReplayBuffer(copy_info_dict=True)``).
+    ``"sparse"``: 0 when the judge calls it a success (an error below ``SUCCESS_RADIUS``,
+    0.085 m, and a stable simulation), else -1. The step's reward is ``compute_reward`` of its
+    own observation and info; in ``"dense"`` mode it equals ``BasketThrow-v0``'s reward for
+    the same throw, bit for bit.
 
     Relabeling: the achieved goal is a basket the throw reaches exactly (error 0 there; for
     a ball that never reaches the desired height, the apex is the top of its descending
@@ -158,14 +160,12 @@ class BasketThrowGoalEnv(BasketThrowEnv):
             raise ValueError(
                 f"goals must have shape (..., 3) (m), got {achieved.shape} and {desired.shape}"
             )
-        delta = achieved - desired
-        # the judge's formula: sqrt(horizontal^2 + dz^2), dz = 0 for a ball that comes down
-        horizontal = np.hypot(delta[..., 0], delta[..., 1])
-        error = np.minimum(np.sqrt(horizontal**2 + delta[..., 2] ** 2), self.max_error)
-        unstable = _unstable(info, error.shape)
+        # the judge of a ball at rest at the achieved goal: see Rewards
+        unstable = _unstable(info, np.broadcast_shapes(achieved.shape[:-1], desired.shape[:-1]))
+        outcome = judge(achieved, np.zeros_like(achieved), desired, unstable, self.max_error)
         if self.reward_type == "sparse":
-            return -((error >= SUCCESS_RADIUS) | unstable).astype(np.float64)
-        return -np.where(unstable, self.max_error, error)
+            return -(~outcome.is_success).astype(np.float64)
+        return -outcome.error_m
 
 
 def _unstable(info: Any, shape: tuple[int, ...]) -> np.ndarray:

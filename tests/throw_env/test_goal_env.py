@@ -89,8 +89,21 @@ def test_unstable_throws_score_max_error_for_every_goal():
     infos = np.array([{"unstable": True}, {"unstable": False}])
     assert env.compute_reward(goals, goals, infos).tolist() == [-MAX_ERROR, 0.0]
     assert sparse.compute_reward(goals, goals, infos).tolist() == [-1.0, 0.0]
-    far = goals + np.array([[0.0, 0.0, 2 * MAX_ERROR], [0.0, 0.0, 0.0]])
-    assert env.compute_reward(far, goals, {"unstable": False}).tolist() == [-MAX_ERROR, 0.0]
+    below = goals - np.array([[0.0, 0.0, 2 * MAX_ERROR], [0.0, 0.0, 0.0]])
+    assert env.compute_reward(below, goals, {"unstable": False}).tolist() == [-MAX_ERROR, 0.0]
+
+
+def test_compute_reward_is_the_judge_of_a_ball_at_rest_at_the_achieved_goal():
+    """Below the rim plane: the 3-D distance (an apex); in or above it: the ball drops
+    through the plane, the horizontal distance; the sparse reward is the judge's success."""
+    env = gym.make("BasketThrowGoal-v0").unwrapped
+    sparse = gym.make("BasketThrowGoal-v0", reward_type="sparse").unwrapped
+    basket = np.array([3.0, 0.0, 1.0])
+    achieved = basket + np.array([[0.3, 0.4, -1.2], [0.3, 0.4, 0.0], [0.03, 0.04, 2.0]])
+    np.testing.assert_allclose(env.compute_reward(achieved, basket), [-1.3, -0.5, -0.05])
+    assert sparse.compute_reward(achieved, basket).tolist() == [-1.0, -1.0, 0.0]
+    ball_at_rest = judge(achieved, np.zeros_like(achieved), basket)
+    assert np.array_equal(env.compute_reward(achieved, basket), -ball_at_rest.error_m)
 
 
 def test_bad_arguments_raise():
