@@ -75,6 +75,26 @@ def test_determinism_and_pickle(env) -> None:
     np.testing.assert_array_equal(a.reset()[0], b.reset()[0])  # the generator travels
 
 
+def test_a_pickled_env_steps_as_the_original() -> None:
+    """EzPickle rebuilds the env from its arguments; the episode (basket, generator) travels."""
+    from gymnasium.utils import EzPickle
+
+    env = BasketThrowEnv(layout="floor", wn=120.0)
+    assert isinstance(env, EzPickle)
+    action = np.random.default_rng(2).uniform(-1, 1, env.action_space.shape).astype(np.float32)
+    env.reset(seed=4, options={"basket": (2.5, -0.5)})
+    clone = pickle.loads(pickle.dumps(env))
+    assert clone.task.name == "floor"  # the arguments travel (wn: the same step below)
+    for got, want in zip(clone.step(action), env.step(action), strict=True):
+        if isinstance(want, dict):
+            assert got.keys() == want.keys()
+            for key in want:
+                np.testing.assert_array_equal(got[key], want[key])
+        else:
+            np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(clone.reset()[0], env.reset()[0])
+
+
 def test_bad_actions_and_options(env) -> None:
     env.reset(seed=0)
     a = np.zeros(env.action_space.shape, np.float32)
