@@ -245,8 +245,16 @@ class ThrowCore:
             The info of the B throws: per key of :data:`INFO_KINDS` an array with B rows,
             float64 ((B,), or (B, 3) in m or m/s) or bool (the flags). An unstable
             simulation is reported (``unstable``, error ``max_error``), never raised.
+
+        Raises:
+            ValueError: if ``baskets`` is not one (2,) row per movement.
         """
         goals = self.task.goal_xyz(baskets)
+        if goals.ndim != 2 or len(goals) != len(movements):
+            raise ValueError(
+                f"baskets must have shape ({len(movements)}, 2), one per movement, got "
+                f"{np.shape(baskets)}"
+            )
         run = self.executor.execute(movements)
         results = [run.result(i) for i in range(len(goals))]
         executed = {name: np.array([getattr(r, name) for r in results]) for name in _RESULT_FIELDS}
@@ -265,11 +273,8 @@ class ThrowCore:
             "crossing_reached": outcome.reached,
             "basket": goals,
         }
-        n = len(goals)
         return {
-            key: np.array(values[key], dtype=bool if kind is bool else np.float64).reshape(
-                n, *np.shape(values[key])[1:]
-            )
+            key: np.array(values[key], dtype=bool if kind is bool else np.float64)
             for key, kind in INFO_KINDS.items()
         }
 

@@ -250,6 +250,7 @@ class BasketThrowEnv(ThrowCore, gym.Env, EzPickle):
         return {**EzPickle.__getstate__(self), **{key: getattr(self, key) for key in _EPISODE}}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
+        """Rebuild the env from its arguments (EzPickle), then restore the episode."""
         EzPickle.__setstate__(self, state)
         for key in _EPISODE:
             setattr(self, key, state[key])

@@ -20,7 +20,7 @@ from throw_env.task import MAX_ERROR
 
 __all__ = ["BasketThrowVectorEnv", "throw_infos"]
 
-OPTIONS = ("basket", "reset_mask")
+RESET_OPTIONS = ("basket", "reset_mask")
 """The keys of ``reset``'s options dict."""
 
 
@@ -215,7 +215,7 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv):
             if len(options) != n:
                 raise ValueError(f"per-env options must have num_envs={n} entries")
             return [self.basket_option(one) for one in options], mask
-        options = check_options(options, OPTIONS, f"a dict, a sequence of {n} dicts or None")
+        options = check_options(options, RESET_OPTIONS, f"a dict, a sequence of {n} dicts or None")
         if options.get("reset_mask") is not None:
             mask = np.asarray(options["reset_mask"])
             if mask.shape != (n,) or mask.dtype != np.bool_ or not mask.any():

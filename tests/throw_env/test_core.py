@@ -163,3 +163,13 @@ def test_the_vector_env_checks_each_sub_envs_basket_as_the_single_env():
     with pytest.raises(ValueError, match=r"unknown options \['baskets'\]"):
         vec.reset(options=[{"baskets": inside}, None])
     vec.close()
+
+
+def test_a_throw_needs_one_basket_per_movement():
+    env = BasketThrowEnv()
+    movement = env.codec.decode(np.zeros(env.codec.size))
+    with pytest.raises(ValueError, match="one per movement"):
+        env.throw([movement], np.array([[2.0, 1.0], [3.0, 1.0]]))
+    info = env.throw([movement, movement], np.array([[2.0, 1.0], [3.0, 1.0]]))
+    assert info["basket"].shape == (2, 3) and info["error_m"].shape == (2,)
+    assert info["error_m"][0] != info["error_m"][1]  # each judged at its own basket
