@@ -108,23 +108,39 @@ def test_the_same_basket_and_action_give_the_batch_evaluators_numbers(kind, envs
     assert info["is_success"] == want.is_success[0]
 
 
-@pytest.mark.parametrize(
-    ("options", "error", "message"),
-    [
-        ("basket", TypeError, "options must be a dict"),
-        ({"basket": {"x": 3}}, TypeError, r"^options\['basket'\] must be .* got dict"),
-        ({"basket": "2, 1"}, TypeError, r"options\['basket'\] .* got str"),
-        ({"basket": (2.0, 1.0j)}, TypeError, r"options\['basket'\] .* complex"),
-        ({"basket": (2.0,)}, ValueError, r"options\['basket'\] .* got shape \(1,\)"),
-        ({"basket": (2.0, np.nan)}, ValueError, r"options\['basket'\] must be finite"),
-        ({"basket": (9.0, 1.0)}, ValueError, r"^options\['basket'\] \[9\.0, 1\.0\] lies outside"),
-        ({"basket": (1.2 - 2 * BASKET_TOLERANCE, 1.0)}, ValueError, "outside the area"),
-        ({"baskets": (2.0, 1.0)}, ValueError, r"unknown options \['baskets'\]"),
-    ],
-)
-def test_bad_options_get_the_same_errors(kind, envs, options, error, message):
-    with pytest.raises(error, match=message):
-        kind.reset(envs["paper"], options=options)
+BAD_OPTIONS = {
+    "not a dict": "basket",
+    "basket a dict": {"basket": {"x": 3}},
+    "basket a string": {"basket": "2, 1"},
+    "basket complex": {"basket": (2.0, 1.0j)},
+    "basket of shape (1,)": {"basket": (2.0,)},
+    "basket NaN": {"basket": (2.0, np.nan)},
+    "basket far out": {"basket": (9.0, 1.0)},
+    "basket just beyond the tolerance": {"basket": (1.2 - 2 * BASKET_TOLERANCE, 1.0)},
+    "unknown key": {"baskets": (2.0, 1.0)},
+}
+"""Options that ``reset`` refuses; ``test_env_inputs.py`` holds the single env's messages."""
+
+
+def _refusal(reset: Callable[[], Any]) -> tuple[type, str]:
+    with pytest.raises((TypeError, ValueError)) as caught:
+        reset()
+    return caught.type, str(caught.value)
+
+
+@pytest.mark.parametrize("case", BAD_OPTIONS)
+def test_bad_options_get_the_single_envs_errors(case):
+    """The vector env refuses them, as a dict for every sub-env or as one sub-env's dict,
+    with the single env's error; its own message names what it accepts besides."""
+    single, vector = BasketThrowEnv(), BasketThrowVectorEnv(N)
+    options = BAD_OPTIONS[case]
+    want = _refusal(lambda: single.reset(options=options))
+    assert _refusal(lambda: vector.reset(options=[None, options])) == want
+    kind, message = _refusal(lambda: vector.reset(options=options))
+    for accepted_besides in (f", a sequence of {N} dicts", " and 'reset_mask'", f" or ({N}, 2)"):
+        message = message.replace(accepted_besides, "")
+    assert (kind, message) == want
+    vector.close()
 
 
 @pytest.mark.parametrize(
