@@ -10,8 +10,8 @@ import pytest
 import throw_env  # noqa: F401  (registers the envs)
 from synthesis.lwr import LWRSynthesizer
 from throw_env import ballistics
+from throw_env.codec import DEFAULT_KNOTS
 from throw_env.env import BasketThrowEnv
-from throw_env.knots import DEFAULT_KNOTS
 
 
 @pytest.fixture(scope="module")
@@ -75,6 +75,26 @@ def test_determinism_and_pickle(env) -> None:
     np.testing.assert_array_equal(a.reset()[0], b.reset()[0])  # the generator travels
 
 
+def test_a_pickled_env_steps_as_the_original() -> None:
+    """EzPickle rebuilds the env from its arguments; the episode (basket, generator) travels."""
+    from gymnasium.utils import EzPickle
+
+    env = BasketThrowEnv(layout="floor", wn=120.0)
+    assert isinstance(env, EzPickle)
+    action = np.random.default_rng(2).uniform(-1, 1, env.action_space.shape).astype(np.float32)
+    env.reset(seed=4, options={"basket": (2.5, -0.5)})
+    clone = pickle.loads(pickle.dumps(env))
+    assert clone.task.name == "floor"  # the arguments travel (wn: the same step below)
+    for got, want in zip(clone.step(action), env.step(action), strict=True):
+        if isinstance(want, dict):
+            assert got.keys() == want.keys()
+            for key in want:
+                np.testing.assert_array_equal(got[key], want[key])
+        else:
+            np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(clone.reset()[0], env.reset()[0])
+
+
 def test_bad_actions_and_options(env) -> None:
     env.reset(seed=0)
     a = np.zeros(env.action_space.shape, np.float32)
@@ -123,7 +143,7 @@ def test_codec_is_the_env_handle_and_refuses_foreign_knots(lwr_05) -> None:
     env = BasketThrowEnv()
     codec = env.codec
     assert env.action_space == codec.action_space and env.knots is codec.knots
-    np.testing.assert_array_equal(codec.joint_lower, env.model.jnt_range[:7, 0])
+    np.testing.assert_array_equal(codec.joint_lower, env.scene.model.jnt_range[:7, 0])
     movement = lwr_05.synthesize(np.array([3.0, 1.0]))
     back = codec.decode(codec.encode(movement))
     np.testing.assert_allclose(back.coefficients, movement.coefficients, atol=1e-6)
@@ -202,7 +222,7 @@ def test_sb3_subproc_vec_env() -> None:
 
 def test_floor_layout() -> None:
     env = gym.make("BasketThrowFloor-v0").unwrapped
-    assert env.layout == "floor"
+    assert env.task.name == "floor"
     np.testing.assert_allclose(env.observation_space.low, [1.2, -1.0])
     _, info = env.reset(options={"basket": (2.0, -0.5)})
     assert info["basket"][1] == -0.5 and info["basket"][2] == pytest.approx(0.15)
@@ -234,7 +254,8 @@ def test_rendering_films_the_last_throw_on_demand(lwr_05) -> None:
     *_, info = env.step(action)
     *_, plain_info = plain.step(action)
     # step renders nothing and simulates exactly what a render-free env does
-    assert env.unwrapped._renderer.frames == [] and env.unwrapped._renderer._renderer is None
+    renderer = env.unwrapped.scene.renderer
+    assert renderer.frames == [] and renderer._renderer is None
     np.testing.assert_array_equal(info["release_velocity"], plain_info["release_velocity"])
     frames = env.render()
     assert info["is_success"] and len(frames) >= 40
@@ -302,7 +323,7 @@ def test_headless_without_mujoco_gl_picks_a_backend(tmp_path) -> None:
 
 
 def test_spec_serializes_with_array_kwargs() -> None:
-    from throw_env.knots import DEFAULT_KNOTS
+    from throw_env.codec import DEFAULT_KNOTS
 
     knots = np.array(DEFAULT_KNOTS)
     env = gym.make("BasketThrow-v0", knots=knots)
