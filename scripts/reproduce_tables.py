@@ -24,7 +24,6 @@ from pathlib import Path
 from tqdm import tqdm
 
 from baselines.experiments import plots, reports
-from baselines.experiments.methods import METHODS, TUNED_NAME
 from baselines.experiments.tables import (
     GRIDS,
     ROBOT_LINE_X,
@@ -36,6 +35,7 @@ from baselines.experiments.tables import (
     table_rows,
 )
 from baselines.outputs import run_locked
+from baselines.synthesizers import METHODS, PAPER_LWR, TUNED_NAME
 from throw_env.task import PAPER_AREA
 
 
@@ -115,7 +115,7 @@ def reproduce(args: argparse.Namespace) -> int:
         return 0
     physics = args.physics
     if physics is None:
-        physics = [METHODS[0].name, TUNED_NAME] if args.space == "joint" else []
+        physics = [PAPER_LWR.name, TUNED_NAME] if args.space == "joint" else []
 
     bar = tqdm(total=len(args.grids) * len(TABLES) * len(METHODS), desc="cells", unit="cell")
 

@@ -1,7 +1,7 @@
 """The experiments: the paper's tables, the comparison with RL agents, their reports and
 figures.
 
-- :mod:`~baselines.experiments.methods`: the compared synthesizers, by name;
+- :mod:`baselines.synthesizers`: the compared synthesizers, by name (below the experiments);
 - :mod:`~baselines.experiments.judge`: the paper's ideal ballistic judge of commanded
   movements, and the same movements judged in physics;
 - :mod:`~baselines.experiments.tables`: Tables I and II, the error budget, the robot line

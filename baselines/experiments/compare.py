@@ -21,8 +21,8 @@ import numpy as np
 
 import throw_env  # noqa: F401  (registers BasketThrow-v0)
 from baselines.experiments.judge import physics_errors
-from baselines.experiments.methods import METHODS, TUNED_NAME, interior_knots, method_named
 from baselines.policies import SynthesisPolicy
+from baselines.synthesizers import PAPER_LWR, TUNED_NAME, interior_knots, method_named
 from throw_env.codec import SplineActionCodec
 from throw_env.task import PAPER_AREA
 
@@ -62,12 +62,12 @@ CSV_FIELDS = (
 )
 """Columns of :meth:`PolicyResult.row`: errors in cm, times in s, success as a fraction."""
 _SYNTHESIZERS = (
-    ("LWR (paper, Eq. 6, constant)", METHODS[0].name),
+    ("LWR (paper, Eq. 6, constant)", PAPER_LWR.name),
     (TUNED_NAME, TUNED_NAME),
     ("Eq. 5 coefficient interpolation", "Eq. 5 coefficient interpolation"),
     ("nearest example", "nearest example"),
 )
-"""(row label, the method of :data:`~baselines.experiments.tables.METHODS` it is)."""
+"""(row label, the method of :data:`~baselines.synthesizers.METHODS` it is)."""
 
 
 @dataclass

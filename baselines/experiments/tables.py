@@ -24,8 +24,9 @@ from baselines.experiments.judge import (
     ideal_errors,
     physics_errors,
 )
-from baselines.experiments.methods import (
+from baselines.synthesizers import (
     METHODS,
+    PAPER_LWR,
     TUNED_NAME,
     Method,
     interior_knots,
@@ -215,15 +216,15 @@ def error_maps(space: str, grid: float = 0.5, goals: np.ndarray | None = None) -
     knots = select_common_knots(library)
     goals = PAPER_AREA.test_grid() if goals is None else goals
     arm = _arm() if space == "joint" else None
-    paper = METHODS[0].fitted(True, knots, library)
+    paper = PAPER_LWR.fitted(True, knots, library)
     tuned = method_named(TUNED_NAME).fitted(True, knots, library)
     panels = [
-        (METHODS[0].name, evaluate_synthesizer(paper, goals, space, arm).error_m),
+        (PAPER_LWR.name, evaluate_synthesizer(paper, goals, space, arm).error_m),
         (TUNED_NAME, evaluate_synthesizer(tuned, goals, space, arm).error_m),
     ]
     if space == "joint":
         physics = physics_errors(paper.synthesize_batch(goals), goals)
-        panels.insert(1, (f"{METHODS[0].name}, PHYSICS", physics.error_m))
+        panels.insert(1, (f"{PAPER_LWR.name}, PHYSICS", physics.error_m))
     return ErrorMaps(library, paper, goals, panels)
 
 
@@ -248,7 +249,7 @@ def error_budget_rows(
             *release_states(knots, fits.coefficients, library.durations, library.release_phases),
             library.goals,
         ).summary()
-        for method in (METHODS[0], method_named(TUNED_NAME)):
+        for method in (PAPER_LWR, method_named(TUNED_NAME)):
             batch = method.fitted(True, knots, library).synthesize_batch(goals)
             total = ideal_errors(batch, goals, "cartesian").summary()
             shape_only = SynthesisBatch(

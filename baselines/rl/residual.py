@@ -29,7 +29,7 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
-from baselines.experiments.methods import METHODS, method_named
+from baselines import synthesizers
 from baselines.policies import SynthesisPolicy
 from baselines.rl.agent import ThrowAgent
 from baselines.rl.hyperparams import RESIDUAL_LWR
@@ -51,7 +51,7 @@ __all__ = [
     "residual_spec",
 ]
 
-PAPER_LWR = METHODS[0].name
+PAPER_LWR = synthesizers.PAPER_LWR.name
 """The base synthesizer by default: the paper's LWR (Eq. 6, locally constant)."""
 ENTRIES = ("duration", "timing", "all")
 """Which action entries the residual corrects: T only, T and s_r, or every entry."""
@@ -77,7 +77,7 @@ class ResidualSpec:
         entries: one of :data:`ENTRIES`.
         grid: training-grid side (m) of the joint-space example library LWR is fitted on
             (``throw_env.demos.make_library(grid, space="joint")``; 0.5: 45 examples).
-        method: the base synthesizer, a name of ``baselines.experiments.methods.METHODS``.
+        method: the base synthesizer, a name of ``baselines.synthesizers.METHODS``.
         velocities: whether its criterion includes the examples' velocities (Table I).
         design: the version of the example throws' design (``throw_env.demos.DESIGN_VERSION``
             when the agent was trained): LWR is refitted on them when an agent loads.
@@ -100,7 +100,7 @@ class ResidualSpec:
             raise ValueError(f"residual entries must be one of {ENTRIES}, got {self.entries!r}")
         if not (np.isfinite(float(self.grid)) and float(self.grid) > 0):
             raise ValueError(f"grid must be a positive length (m), got {self.grid}")
-        method_named(self.method)  # raises for an unknown name
+        synthesizers.method_named(self.method)  # raises for an unknown name
         object.__setattr__(self, "scale", scale)
         object.__setattr__(self, "grid", float(self.grid))
         object.__setattr__(self, "velocities", bool(self.velocities))
@@ -161,7 +161,9 @@ class ResidualMap:
         self.spec = spec
         self.codec: SplineActionCodec = env.unwrapped.codec
         library = make_library(spec.grid, space="joint")
-        synth = method_named(spec.method).fitted(spec.velocities, self.codec.knots, library)
+        synth = synthesizers.method_named(spec.method).fitted(
+            spec.velocities, self.codec.knots, library
+        )
         self.base_policy = SynthesisPolicy(synth, env)
         self.indices = spec.indices(self.codec)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (len(self.indices),), np.float32)

@@ -8,7 +8,6 @@ pytest.importorskip("stable_baselines3")
 
 import throw_env  # noqa: F401
 from baselines.experiments.compare import comparison_goals, evaluate_policy_physics
-from baselines.experiments.methods import METHODS
 from baselines.policies import SynthesisPolicy
 from baselines.rl import agent as rl_agent
 from baselines.rl.config import resolve_config
@@ -24,6 +23,7 @@ from baselines.rl.residual import (
 )
 from baselines.rl.train import train
 from baselines.rl.wrappers import make_env
+from baselines.synthesizers import PAPER_LWR
 from throw_env.codec import ActionBox
 
 YAML = hyperparams_path("ppo").with_name("ppo_residual.yml")
@@ -34,7 +34,7 @@ BASKETS = comparison_goals(6, seed=3)
 def lwr_policy(joint_library_05):
     """The paper's LWR on the env's knots, fitted independently of the residual code."""
     env = gym.make("BasketThrow-v0")
-    synth = METHODS[0].fitted(True, env.unwrapped.codec.knots, joint_library_05)
+    synth = PAPER_LWR.fitted(True, env.unwrapped.codec.knots, joint_library_05)
     return SynthesisPolicy(synth, env)
 
 

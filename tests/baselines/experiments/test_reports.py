@@ -8,8 +8,8 @@ import pytest
 
 from baselines.experiments import reports
 from baselines.experiments.compare import CSV_FIELDS, PolicyResult
-from baselines.experiments.methods import METHODS
 from baselines.experiments.tables import SUMMARY_KEYS
+from baselines.synthesizers import PAPER_LWR
 
 
 def _row(table, space, method, full, reduced, paper=None, physics=None, success=None):
@@ -74,7 +74,7 @@ def test_writes_are_atomic_and_leave_no_temporary_files(tmp_path):
 
 def test_robot_line_and_floor_markdown():
     rows = [
-        {"method": METHODS[0].name, "ideal_mean_cm": 0.781, "ideal_max_cm": 1.38,
+        {"method": PAPER_LWR.name, "ideal_mean_cm": 0.781, "ideal_max_cm": 1.38,
          "physics_mean_cm": 0.78, "physics_max_cm": 1.384, "physics_success_pct": 100.0,
          "paper_mean_cm": 3.36, "note": ""},
         {"method": "narrow", "paper_mean_cm": None, "note": "cannot synthesize: too few"},

@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 
-from baselines.experiments.methods import METHODS, TUNED_NAME, method_named
 from baselines.experiments.tables import (
     PAPER_ROBOT_LINE_CM,
     SUMMARY_KEYS,
@@ -13,6 +12,7 @@ from baselines.experiments.tables import (
     robot_line_rows,
     table_rows,
 )
+from baselines.synthesizers import METHODS, PAPER_LWR, TUNED_NAME, method_named
 from throw_env.task import PAPER_AREA
 
 GOALS = np.array([[2.0, 1.1], [3.3, 0.4], [4.9, 1.9], [1.3, 2.0], [3.0, 1.1]])
@@ -48,12 +48,12 @@ def test_table_rows_cover_every_method_and_table():
 
 def test_physics_columns_need_joint_space():
     with pytest.raises(ValueError, match="joint"):
-        table_rows("cartesian", grids=[1.0], goals=GOALS, physics=[METHODS[0].name])
+        table_rows("cartesian", grids=[1.0], goals=GOALS, physics=[PAPER_LWR.name])
 
 
 def test_joint_rows_with_physics_agree_with_the_commanded_movements():
-    chosen = [METHODS[0], method_named("nearest example")]
-    rows = table_rows("joint", grids=[1.0], methods=chosen, goals=GOALS, physics=[METHODS[0].name])
+    chosen = [PAPER_LWR, method_named("nearest example")]
+    rows = table_rows("joint", grids=[1.0], methods=chosen, goals=GOALS, physics=[PAPER_LWR.name])
     paper_1 = rows[0]
     assert paper_1["physics_full_mean_cm"] == pytest.approx(paper_1["full_mean_cm"], abs=0.1)
     assert 0 <= paper_1["physics_success_pct"] <= 100
@@ -84,7 +84,7 @@ def test_robot_line_runs_in_physics_and_flags_unusable_methods():
 
 
 def test_floor_rows_on_seeded_floor_baskets():
-    chosen = [METHODS[0], method_named(TUNED_NAME)]
+    chosen = [PAPER_LWR, method_named(TUNED_NAME)]
     paper, tuned = floor_rows(chosen, n_goals=12, seed=3)
     assert paper["n_test"] == tuned["n_test"] == 12 and paper["n_examples"] == 45
     # the locally linear fit follows the aiming angle; the kernel average does not

@@ -1,5 +1,6 @@
-"""The synthesizers the experiments compare: the paper's LWR and its variants, Eq. 5
-coefficient interpolation and the nearest example, each a named :class:`Method`."""
+"""The synthesizer variants: the paper's LWR (:data:`PAPER_LWR`) and its variants, Eq. 5
+coefficient interpolation and the nearest example, each a named :class:`Method`. The
+experiments compare them; a residual agent (:mod:`baselines.rl.residual`) corrects one."""
 
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ from throw_env.demos import release_at_samples
 
 __all__ = [
     "METHODS",
+    "PAPER_LWR",
     "SAMPLED_RELEASE_NAME",
     "TUNED_KERNEL_SCALE",
     "TUNED_NAME",
@@ -55,8 +57,12 @@ class Method:
         return self.make(velocities, knots).fit(self.prepare(library) if self.prepare else library)
 
 
+PAPER_LWR = Method(
+    "LWR (paper, Eq. 6)", lambda v, k: LWRSynthesizer("constant", v, knots=k), paper=True
+)
+"""The paper's LWR (Eq. 6, locally constant), the first row of every table."""
 METHODS = (
-    Method("LWR (paper, Eq. 6)", lambda v, k: LWRSynthesizer("constant", v, knots=k), paper=True),
+    PAPER_LWR,
     Method(
         SAMPLED_RELEASE_NAME,
         lambda v, k: LWRSynthesizer("constant", v, knots=k),
