@@ -57,7 +57,7 @@ from throw_env.demos import make_library
 from throw_env.task import PAPER_AREA
 
 if TYPE_CHECKING:
-    from baselines.rl.config import TrainConfig
+    from baselines.rl.config import TrainSetup
 
 
 def machine() -> dict:
@@ -281,21 +281,19 @@ ROLLOUT_THROWS = 2048
 """Throws per PPO rollout in every ``--train`` configuration (the packaged 2 x 1024)."""
 
 
-def _learn_speed(
-    cfg: TrainConfig, venv: tuple[str, int | None], throws: int, out: Path
-) -> dict[str, float]:
-    """Seconds of one PPO ``learn(throws)`` on a fresh model of ``cfg`` and a fresh env
-    ``venv`` = (vec_env, env_threads) (TensorBoard logs under ``out``, no evaluation or
+def _learn_speed(cfg: TrainSetup, throws: int, out: Path) -> dict[str, float]:
+    """Seconds of one PPO ``learn(throws)`` on a fresh model of ``cfg`` and a fresh env of
+    its ``vec_env`` and ``env_threads`` (TensorBoard logs under ``out``, no evaluation or
     checkpoints), and the seconds spent collecting rollouts."""
     import torch
     from stable_baselines3.common.callbacks import BaseCallback
 
     from baselines.rl.train import build_envs, create_model
 
-    env, eval_env = build_envs(cfg, out / "monitor", 0, *venv)
+    env, eval_env = build_envs(cfg, out / "monitor", 0)
     eval_env.close()
     model = create_model(cfg, env, out, verbose=0)
-    torch.set_num_threads(cfg.torch_threads)
+    torch.set_num_threads(cfg.config.torch_threads)
     rollouts: list[float] = []
 
     class Rollouts(BaseCallback):
@@ -337,7 +335,7 @@ def train_benchmark(throws: int = 8192, repeats: int = 1) -> dict:
     rounds, fastest kept. Also the set-up time of ``scripts/train_rl.py``."""
     import tempfile
 
-    from baselines.rl.config import coarse_knots, resolve_config
+    from baselines.rl.config import TrainConfig, coarse_knots, resolve_config
     from throw_env.executor import available_cores
 
     knots = coarse_knots(16)
@@ -353,10 +351,19 @@ def train_benchmark(throws: int = 8192, repeats: int = 1) -> dict:
     best: dict[str, dict[str, float]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         for r in range(repeats):
-            for name, (n_envs, *venv) in configs.items():
+            for name, (n_envs, vec_env, threads) in configs.items():
                 steps = {"n_steps": ROLLOUT_THROWS // n_envs}
-                cfg = resolve_config("ppo", throws, 0, n_envs=n_envs, knots=knots, overrides=steps)
-                run = _learn_speed(cfg, tuple(venv), throws, Path(tmp) / f"{name}_{r}")
+                config = TrainConfig(
+                    "ppo",
+                    throws,
+                    0,
+                    n_envs=n_envs,
+                    knots=knots,
+                    overrides=steps,
+                    vec_env=vec_env,
+                    env_threads=threads,
+                )
+                run = _learn_speed(resolve_config(config), throws, Path(tmp) / f"{name}_{r}")
                 if name not in best or run["learn_s"] < best[name]["learn_s"]:
                     best[name] = run
         results["setup_s_train_rl_k16"] = _setup_time(Path(tmp) / "setup")

@@ -27,95 +27,34 @@ saying so), with new baskets, and keeps the earlier evaluations and logs.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import shlex
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+if TYPE_CHECKING:
+    from baselines.rl.config import TrainConfig
 
 
 def main(argv: list[str] | None = None) -> int:
     """Parse arguments, train under the lock of --out; return the exit code."""
     started = time.perf_counter()
-    from baselines.rl.hyperparams import ALGOS
-    from baselines.rl.train import N_EVAL_BASKETS
-    from baselines.rl.wrappers import ENV_ID, GOAL_ENV_ID, VEC_ENVS
+    from baselines.rl.config import add_arguments, coarse_knots, config_from_arguments
+    from baselines.rl.hyperparams import hyperparams_path
 
     p = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    p.add_argument("--algo", choices=list(ALGOS), default="ppo")
+    add_arguments(p)  # one flag per TrainConfig field
     p.add_argument(
-        "--env-id",
-        choices=[ENV_ID, GOAL_ENV_ID],
-        default=ENV_ID,
-        help=f"{GOAL_ENV_ID}: the goal-conditioned env, SAC / TD3 with HerReplayBuffer "
-        "(its entries in the YAML files)",
-    )
-    p.add_argument(
-        "--timesteps",
-        type=int,
-        default=None,
-        help="env throws in all (default: the YAML's n_timesteps)",
-    )
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", type=Path, default=Path("results/train_rl"))
-    p.add_argument("--n-envs", type=int, default=None, help="default: the YAML's n_envs")
-    box = p.add_mutually_exclusive_group()
-    box.add_argument(
-        "--narrow",
-        dest="narrow",
-        action="store_true",
-        default=None,
-        help="narrow the action box to the library's region (LibraryBox)",
-    )
-    box.add_argument(
-        "--no-narrow",
-        dest="narrow",
-        action="store_false",
-        help="act on the raw action box of BasketThrow-v0",
-    )
-    hp = p.add_mutually_exclusive_group()
-    hp.add_argument(
-        "--hyperparams", type=Path, default=None, help="another RL-Zoo-format YAML file"
-    )
-    hp.add_argument(
         "--residual",
         action="store_true",
         help="residual RL on the paper's LWR: the hyperparameters of "
         "baselines/hyperparams/<algo>_residual.yml (the agent corrects LWR's action)",
-    )
-    p.add_argument("--eval-freq", type=int, default=10_000, help="throws between evaluations")
-    p.add_argument("--n-eval-baskets", type=int, default=N_EVAL_BASKETS)
-    p.add_argument("--checkpoint-freq", type=int, default=20_000, help="throws between checkpoints")
-    p.add_argument(
-        "--resume", action="store_true", help="continue from the last checkpoint under --out"
-    )
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument(
-        "--vec-env",
-        choices=VEC_ENVS,
-        default=None,
-        help="the training VecEnv: the native vector env (default: n_envs throws per step; "
-        f"DummyVecEnv for {GOAL_ENV_ID}), SB3's SubprocVecEnv or DummyVecEnv (the same seed "
-        "trains the same agent)",
-    )
-    p.add_argument(
-        "--env-threads",
-        type=int,
-        default=None,
-        help="threads the vector env simulates on (default: every core, at most one per "
-        "sub-env (with numba; one per 4 without); fewer can be faster when other work "
-        "keeps the cores busy)",
-    )
-    p.add_argument("--verbose", type=int, default=0)
-    p.add_argument(
-        "--torch-threads",
-        type=int,
-        default=1,
-        help="torch threads of the learner process (default 1: the envs get the cores; "
-        "runs are bitwise reproducible only at a fixed count)",
     )
     p.add_argument(
         "--interior-knots",
@@ -125,56 +64,38 @@ def main(argv: list[str] | None = None) -> int:
         "examples (default: the env's 42, 338 action dims)",
     )
     args = p.parse_args(argv)
-
-    from baselines.outputs import run_locked
-
     command = "python scripts/train_rl.py " + " ".join(
         shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:])
     )
-    return run_locked(args.out, lambda: run(args, command, started))
+    if args.residual and args.hyperparams is not None:
+        p.error("--residual picks the hyperparameter file: do not pass --hyperparams too")
+    knots = None if args.interior_knots is None else coarse_knots(args.interior_knots)
+    config = config_from_arguments(args, command=command, knots=knots)
+    if args.residual:
+        residual = hyperparams_path(config.algo).with_name(f"{config.algo}_residual.yml")
+        if not residual.exists():
+            print(f"error: --residual: there is no {residual}", file=sys.stderr)
+            return 2
+        config = dataclasses.replace(config, hyperparams=residual)
+
+    from baselines.outputs import run_locked
+
+    return run_locked(config.out, lambda: run(config, started))
 
 
-def run(args: argparse.Namespace, command: str, started: float | None = None) -> int:
-    """Train with the parsed ``args``, write curve.csv and report; return the exit code.
+def run(config: TrainConfig, started: float | None = None) -> int:
+    """Train as ``config`` says, write curve.csv and report; return the exit code.
     ``started``: ``time.perf_counter()`` at the start (the run's wall and set-up times count
     from there)."""
     from baselines.rl.curves import write_curve
-    from baselines.rl.hyperparams import hyperparams_path
-    from baselines.rl.train import coarse_knots, train
+    from baselines.rl.train import train
 
-    hyperparams = args.hyperparams
-    if args.residual:
-        hyperparams = hyperparams_path(args.algo).with_name(f"{args.algo}_residual.yml")
-        if not hyperparams.exists():
-            print(f"error: --residual: there is no {hyperparams}", file=sys.stderr)
-            return 2
-    result = train(
-        args.algo,
-        args.timesteps,
-        args.seed,
-        args.out,
-        n_envs=args.n_envs,
-        narrow=args.narrow,
-        hyperparams=hyperparams,
-        eval_freq=args.eval_freq,
-        n_eval_baskets=args.n_eval_baskets,
-        checkpoint_freq=args.checkpoint_freq,
-        resume=args.resume,
-        progress_bar=not args.no_progress,
-        vec_env=args.vec_env,
-        env_threads=args.env_threads,
-        verbose=args.verbose,
-        command=command,
-        knots=None if args.interior_knots is None else coarse_knots(args.interior_knots),
-        torch_threads=args.torch_threads,
-        started=started,
-        env_id=args.env_id,
-    )
-    curve = write_curve(result.evaluations_path, args.out / "curve.csv")
+    result = train(config, started=started)
+    curve = write_curve(result.evaluations_path, config.out / "curve.csv")
     last = curve[-1] if curve else None
     print(
-        f"trained {args.algo} for {result.total_timesteps} throws in "
-        f"{result.wall_time_s:.0f} s; wrote {args.out}"
+        f"trained {config.algo} for {result.total_timesteps} throws in "
+        f"{result.wall_time_s:.0f} s; wrote {config.out}"
     )
     if last:
         best = min(curve, key=lambda r: r["mean_error_cm"])

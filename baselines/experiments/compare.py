@@ -22,6 +22,7 @@ import numpy as np
 import throw_env  # noqa: F401  (registers BasketThrow-v0)
 from baselines.experiments.judge import physics_errors
 from baselines.policies import SynthesisPolicy
+from baselines.rl.defaults import DEFAULT_GRID
 from baselines.synthesizers import PAPER_LWR, TUNED_NAME, interior_knots, method_named
 from throw_env.codec import SplineActionCodec
 from throw_env.task import PAPER_AREA
@@ -43,7 +44,7 @@ __all__ = [
 
 COMPARE_SEED = 2007
 """Seed of the comparison's random baskets (the agents' training evaluation uses another)."""
-COMPARE_GRID = 0.5
+COMPARE_GRID = DEFAULT_GRID
 """Training-grid side (m) of the synthesizers' joint-space library: 45 examples."""
 CSV_FIELDS = (
     "policy",

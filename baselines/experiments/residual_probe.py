@@ -14,7 +14,8 @@ from typing import Any
 import numpy as np
 
 from baselines.experiments.learning import physics_executor
-from baselines.rl.residual import ResidualMap, ResidualSpec
+from baselines.rl.residual import ResidualMap
+from baselines.rl.residual_spec import ResidualSpec
 from throw_env.codec import SplineActionCodec
 from throw_env.task import goal_xyz, judge
 

@@ -2,23 +2,25 @@
 #   python -m rl_zoo3.train --algo ppo --env BasketThrow-v0 --gym-packages throw_env \
 #       --conf-file baselines/hyperparams/ppo.yml --env-kwargs render_mode:None
 # (SB3's make_vec_env defaults to render_mode="rgb_array", which would render every throw.)
-# Both shipped agents were trained with these values: the default one,
-# baselines/agents/ppo_basket_throw (16 interior knots selected from the examples, 156 action
-# dims), by
-#   python scripts/train_rl.py --algo ppo --timesteps 300000 --seed 0 --interior-knots 16 \
-#       --out results/agents/ppo_k16_s0 --no-progress
-# and baselines/agents/ppo_basket_throw_338 (the env's default knots, 338 action dims) by the
-# same command without --interior-knots (--out results/agents/ppo_narrow_s0).
+# The shipped agents baselines/agents/ppo_basket_throw (16 interior knots selected from the
+# examples, 156 action dims) and ppo_basket_throw_338 (the env's default knots, 338 action
+# dims) were trained with these values by the study (scripts/study.py, methods "ppo" and
+# "ppo338": 5 seeds of 300000 throws each); each is its method's median seed's final model,
+# as its record's "selected_by" says. One seed's run is
+#   python scripts/train_rl.py --algo ppo --timesteps 300000 --seed <seed> --interior-knots 16 \
+#       --out results/agents/ppo_k16_s<seed> --no-progress
+# (without --interior-knots for the 338-dim one).
 # One episode = one throw, so gamma / gae_lambda do not matter (the advantage is the
-# reward minus the value of the basket). The LibraryBox wrapper narrows the action box to
-# the region the 45 examples span (prior knowledge from the examples); remove the
-# env_wrapper entry (or pass --no-narrow to scripts/train_rl.py) for the raw action box.
+# reward minus the value of the basket). The LibraryBox wrapper maps the agent's actions into
+# the region of the action box the 45 examples span (prior knowledge from the examples);
+# remove the env_wrapper entry (or pass --no-library-box to scripts/train_rl.py) for the
+# env's whole action box.
 BasketThrow-v0:
   n_envs: 2
   n_timesteps: !!float 3e5
   policy: 'MlpPolicy'
   env_wrapper:
-    - baselines.rl.wrappers.LibraryBox:
+    - baselines.rl.library_box.LibraryBox:
         margin: 0.1
         min_half_width: 0.002
   n_steps: 1024

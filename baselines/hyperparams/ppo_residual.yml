@@ -5,8 +5,10 @@
 #   python -m rl_zoo3.train --algo ppo --env BasketThrow-v0 --gym-packages throw_env \
 #       --conf-file baselines/hyperparams/ppo_residual.yml --env-kwargs render_mode:None
 # The shipped agent baselines/agents/ppo_residual_basket_throw was trained with these values by
-#   python scripts/train_rl.py --algo ppo --residual --timesteps 100000 --seed 0 --eval-freq 5000 \
-#       --out results/agents/ppo_residual_s0 --no-progress
+# the study (scripts/study.py, method "residual": 5 seeds of 100000 throws); it is the median
+# seed's final model, as its record's "selected_by" says. One seed's run is
+#   python scripts/train_rl.py --algo ppo --residual --timesteps 100000 --seed <seed> \
+#       --eval-freq 5000 --out results/agents/ppo_residual_s<seed> --no-progress
 # One episode = one throw: gamma / gae_lambda do not matter. 128 steps x 8 envs = 1024
 # throws per rollout (about 98 updates in 100k throws); pi [64, 64] for a 2-D -> 1-D map.
 # scale 0.05 (T's action units, +-32.5 ms) is 14x the mean T correction LWR needs

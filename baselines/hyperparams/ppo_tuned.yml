@@ -7,7 +7,7 @@ BasketThrow-v0:
   n_timesteps: 300000.0
   policy: MlpPolicy
   env_wrapper:
-  - baselines.rl.wrappers.LibraryBox:
+  - baselines.rl.library_box.LibraryBox:
       margin: 0.1
       min_half_width: 0.002
   n_steps: 1024

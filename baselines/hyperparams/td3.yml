@@ -5,7 +5,7 @@ BasketThrow-v0:
   n_timesteps: !!float 1e5
   policy: 'MlpPolicy'
   env_wrapper:
-    - baselines.rl.wrappers.LibraryBox:
+    - baselines.rl.library_box.LibraryBox:
         margin: 0.1
         min_half_width: 0.002
   noise_type: 'normal'
@@ -26,7 +26,7 @@ BasketThrowGoal-v0:
   n_timesteps: !!float 5e4
   policy: 'MultiInputPolicy'
   env_wrapper:
-    - baselines.rl.wrappers.LibraryBox:
+    - baselines.rl.library_box.LibraryBox:
         margin: 0.1
         min_half_width: 0.002
   replay_buffer_class: 'baselines.rl.replay.RewardInfoHerReplayBuffer'  # SB3's HerReplayBuffer, copying only info["unstable"]

@@ -24,7 +24,9 @@ import gymnasium as gym
 import numpy as np
 
 from baselines.rl.curves import read_curve, write_curve
+from baselines.rl.defaults import ENV_ID
 from baselines.rl.hyperparams import algo_class, check_algo
+from baselines.rl.library_box import BoxTransform
 from baselines.rl.record import (
     RECORD_FORMAT,
     RUN_RECORD,
@@ -36,8 +38,9 @@ from baselines.rl.record import (
     zip_algo,
     zip_timesteps,
 )
+from baselines.rl.residual_spec import ResidualSpec
+from baselines.rl.transforms import ActionTransform
 from baselines.rl.weights import WEIGHTS_SUFFIX, load_policy, policy_spec, save_weights
-from baselines.rl.wrappers import ENV_ID
 from throw_env.codec import ActionBox, SplineActionCodec
 from throw_env.goal_env import goal_observation
 
@@ -64,7 +67,7 @@ DEFAULT_AGENT = "ppo_basket_throw"
 """The default shipped agent: PPO on 16 interior knots (156 action dims), in LibraryBox."""
 CURVE_NOTE = (
     "mean/median/max error (cm) and success rate of the deterministic policy on the fixed "
-    "training-evaluation baskets (baselines.rl.train.eval_baskets) vs env throws"
+    "training-evaluation baskets (baselines.rl.config.eval_baskets) vs env throws"
 )
 TRUST_NOTE = "runs code from the file: SB3 zips hold cloudpickled objects"
 """What loading an SB3 zip with ``trusted=True`` does."""
@@ -78,47 +81,58 @@ class UntrustedAgentError(ValueError):
 
 # -------------------------------------------------------------------------- agent
 class ThrowAgent:
-    """A trained SB3 policy and the codec and box that map its actions onto the env's.
+    """A trained SB3 policy, the codec of the env it acts on and the transform its actions
+    go through.
 
     Attributes:
         model: the SB3 policy network (``stable_baselines3.common.policies.BasePolicy``:
             PPO's ``ActorCriticPolicy``, ``SACPolicy``, ``TD3Policy``), in evaluation mode.
         codec: the :class:`SplineActionCodec` of the env it acts on (:meth:`make_env`).
-        box: the :class:`ActionBox` its actions map through (``LibraryBox``), or None
-            when it acts on the env's whole box.
-        metadata: its record (algo, seed, narrow, policy, total_timesteps,
-            best_model_timesteps, wall_time_s_total, command, hyperparameters, versions,
-            curve, ...) and ``model_timesteps`` (env throws after which its weights were
-            saved, when known).
+        transform: the :class:`~baselines.rl.transforms.ActionTransform` that maps the
+            policy's actions onto the env's: the examples' box
+            (:class:`~baselines.rl.library_box.BoxTransform`), the residual on LWR
+            (:class:`~baselines.rl.residual.ResidualMap`), or None for the env's own box.
+        metadata: its record (algo, seed, policy, total_timesteps, best_model_timesteps,
+            wall_time_s_total, command, hyperparameters, versions, curve, ...) and
+            ``model_timesteps`` (env throws after which its weights were saved, when known).
     """
 
     def __init__(
         self,
         model: Any,
         codec: SplineActionCodec,
-        box: ActionBox | None = None,
+        transform: ActionTransform | None = None,
         metadata: dict[str, Any] | None = None,
     ) -> None:
-        self.codec = codec
+        if transform is not None and tuple(transform.env_action_shape) != (codec.size,):
+            raise ValueError(
+                f"the transform maps onto {tuple(transform.env_action_shape)} actions, the "
+                f"codec's action has {codec.size} entries"
+            )
         n_actions = int(np.prod(model.action_space.shape))
-        if n_actions != self._policy_actions():
+        expected = codec.size if transform is None else int(np.prod(transform.action_space.shape))
+        if n_actions != expected:
             raise ValueError(
                 f"the model outputs {n_actions} action entries, the agent acts with "
-                f"{self._policy_actions()} (its codec's action has {codec.size})"
+                f"{expected} (its codec's action has {codec.size})"
             )
-        if box is not None and box.low.size != codec.size:
-            raise ValueError(f"the box has {box.low.size} entries, the codec's action {codec.size}")
         self.model = model
-        self.box = box
+        self.codec = codec
+        self.transform = transform
         self.metadata = dict(metadata or {})
 
-    def _policy_actions(self) -> int:
-        """Entries of the policy network's action: the codec's (a residual agent's fewer)."""
-        return self.codec.size
+    @property
+    def box(self) -> ActionBox | None:
+        """The sub-box of the env's actions it acts in (``LibraryBox``), or None."""
+        return self.transform.box if isinstance(self.transform, BoxTransform) else None
 
     def __repr__(self) -> str:
         algo = self.metadata.get("algo", "rl")
-        where = "in its LibraryBox" if self.box is not None else "on the whole box"
+        spec = getattr(self.transform, "spec", None)
+        if spec is not None:
+            where = f"a residual on {spec.method} ({spec.entries}, scale {spec.scale})"
+        else:
+            where = "in its LibraryBox" if self.box is not None else "on the whole box"
         return f"ThrowAgent({algo}, {self.codec.size} action dims, {where})"
 
     @property
@@ -180,8 +194,10 @@ class ThrowAgent:
             episode_start=episode_start,
             deterministic=deterministic,
         )
-        if self.box is not None:
-            action = self.box.to_env(action)
+        if self.transform is not None:
+            single = np.ndim(action) == 1
+            batch = self.transform(observation, np.atleast_2d(action))
+            action = batch[0] if single else batch
         return np.asarray(action, dtype=np.float32), state
 
 
@@ -341,17 +357,17 @@ def load(
 
 
 def _agent(policy: Any, codec: SplineActionCodec, box: ActionBox | None, meta: dict) -> ThrowAgent:
-    """The agent of a loaded policy and its record: a
-    :class:`~baselines.rl.residual.ResidualAgent` (LWR refitted from the record's
-    ``"residual"`` settings) if the record has them, else a :class:`ThrowAgent`."""
+    """The agent of a loaded policy and its record: acting through the residual on LWR
+    (refitted from the record's ``"residual"`` settings) if the record has them, else
+    through ``box`` (None: the env's own box)."""
     if meta.get("residual") is None:
-        return ThrowAgent(policy, codec, box, meta)
-    from baselines.rl.residual import ResidualAgent, ResidualMap, ResidualSpec
+        return ThrowAgent(policy, codec, None if box is None else BoxTransform(box), meta)
+    from baselines.rl.residual import ResidualMap
 
     if box is not None:
         raise ValueError("a residual agent's record has no action box (box must be null)")
     residual = ResidualMap.for_codec(ResidualSpec.from_dict(meta["residual"]), codec)
-    return ResidualAgent(policy, residual, meta)
+    return ThrowAgent(policy, codec, residual, meta)
 
 
 # ------------------------------------------------------------------------- save

@@ -14,9 +14,7 @@ its SHA-256.
 from __future__ import annotations
 
 import os
-import re
 import warnings
-import zipfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -25,50 +23,10 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
 from baselines.outputs import atomic_path
-from baselines.rl.runlog import RunLog
+from baselines.rl.runlog import CHECKPOINT_PREFIX, RunLog, replay_buffer_path
 from baselines.rl.weights import WEIGHTS_SUFFIX, save_weights
 
-__all__ = [
-    "CHECKPOINT_PREFIX",
-    "RunCheckpointCallback",
-    "ThrowEvalCallback",
-    "checkpoint_timesteps",
-    "checkpoints",
-    "latest_checkpoint",
-    "replay_buffer_path",
-    "save_model",
-]
-
-CHECKPOINT_PREFIX = "rl_model"
-"""Checkpoints are ``checkpoints/rl_model_<throws>_steps.zip`` (SB3's naming)."""
-
-
-def checkpoints(out: str | Path, complete_only: bool = True) -> list[Path]:
-    """Model checkpoints in ``out/checkpoints``, most timesteps first; with
-    ``complete_only``, only files that are readable zips."""
-    found = []
-    for p in (Path(out) / "checkpoints").glob(f"{CHECKPOINT_PREFIX}_*_steps.zip"):
-        m = re.fullmatch(rf"{CHECKPOINT_PREFIX}_(\d+)_steps\.zip", p.name)
-        if m and (not complete_only or zipfile.is_zipfile(p)):
-            found.append((int(m.group(1)), p))
-    return [p for _, p in sorted(found, reverse=True)]
-
-
-def latest_checkpoint(out: str | Path) -> Path | None:
-    """The complete checkpoint with most timesteps in ``out/checkpoints`` (None if none)."""
-    found = checkpoints(out)
-    return found[0] if found else None
-
-
-def checkpoint_timesteps(checkpoint: str | Path) -> int:
-    """The env throws after which ``checkpoint`` (``rl_model_<throws>_steps.zip``) was saved."""
-    return int(Path(checkpoint).stem.split("_")[-2])
-
-
-def replay_buffer_path(checkpoint: str | Path) -> Path:
-    """The replay buffer saved beside ``checkpoint``."""
-    p = Path(checkpoint)
-    return p.with_name(f"{CHECKPOINT_PREFIX}_replay_buffer_{checkpoint_timesteps(p)}_steps.pkl")
+__all__ = ["RunCheckpointCallback", "ThrowEvalCallback", "save_model"]
 
 
 def save_model(model: Any, out: Path, stem: str, run: RunLog) -> None:

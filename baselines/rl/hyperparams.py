@@ -1,6 +1,6 @@
 """Algorithms and their hyperparameters, in RL Zoo's conventions.
 
-- :data:`ALGOS`: the one table of algorithms, name -> SB3 class (imported on first use);
+- :data:`ALGOS`: the one table of algorithms, name -> SB3 class, as RL Zoo's;
 - :func:`load_hyperparams`: the ``BasketThrow-v0`` entry of a YAML file in RL Zoo's format
   (``baselines/hyperparams/<algo>.yml``), read with ``yaml.safe_load`` (which understands
   the ``!!float`` tags of RL Zoo's files);
@@ -9,43 +9,39 @@
   literals, ``dict(...)`` calls, activation classes of ``torch.nn`` and optimizers of
   ``torch.optim`` by name, nothing else; :func:`format_policy_kwargs` writes such a string;
 - :func:`algo_kwargs`: the algorithm's keyword arguments from such an entry;
-- :func:`library_box_kwargs`: the :class:`~baselines.rl.wrappers.LibraryBox` arguments its
-  ``env_wrapper`` lists.
+- :func:`env_wrappers`: the action transforms its ``env_wrapper`` lists, with their
+  arguments (read in one place: :func:`baselines.rl.config.resolve_config` builds them).
 """
 
 from __future__ import annotations
 
 import ast
 import keyword
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
+from stable_baselines3 import PPO, SAC, TD3
 
-from baselines.rl.wrappers import DEFAULT_GRID, DEFAULT_MARGIN, DEFAULT_MIN_HALF_WIDTH, ENV_ID
+from baselines.rl.defaults import ENV_ID, LIBRARY_BOX, RESIDUAL_LWR, WRAPPER_ALIASES
 
 __all__ = [
     "ACTIVATIONS",
     "ALGOS",
-    "LIBRARY_BOX",
     "OPTIMIZERS",
     "REPLAY_BUFFERS",
     "algo_class",
     "algo_kwargs",
     "check_algo",
+    "env_wrappers",
     "format_policy_kwargs",
     "hyperparams_path",
-    "library_box_kwargs",
     "load_hyperparams",
     "parse_policy_kwargs",
 ]
 
-LIBRARY_BOX = "baselines.rl.wrappers.LibraryBox"
-"""The dotted name under which a YAML file's ``env_wrapper`` lists :class:`LibraryBox`."""
-RESIDUAL_LWR = "baselines.rl.residual.ResidualLWR"
-"""The dotted name of :class:`baselines.rl.residual.ResidualLWR` in ``env_wrapper``."""
 ACTIVATIONS = ("ELU", "GELU", "Identity", "LeakyReLU", "ReLU", "SELU", "SiLU", "Sigmoid", "Tanh")
 """The ``torch.nn`` classes ``policy_kwargs`` may name (as ``nn.X``, ``th.nn.X`` or
 ``torch.nn.X``)."""
@@ -77,28 +73,7 @@ _NOT_ALGO_KWARGS = (
 """Keys of an RL Zoo entry that configure the run, not the algorithm's constructor."""
 
 
-class _AlgoTable(Mapping):
-    """Algorithm name -> SB3 class; Stable-Baselines3 is imported on the first lookup."""
-
-    _classes: ClassVar[dict[str, str]] = {"ppo": "PPO", "sac": "SAC", "td3": "TD3"}
-
-    def __getitem__(self, name: str) -> type:
-        attr = self._classes[name]
-        import stable_baselines3
-
-        return getattr(stable_baselines3, attr)
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._classes)
-
-    def __len__(self) -> int:
-        return len(self._classes)
-
-    def __repr__(self) -> str:
-        return f"ALGOS({', '.join(f'{k}: {v}' for k, v in self._classes.items())})"
-
-
-ALGOS: Mapping[str, type] = _AlgoTable()
+ALGOS: dict[str, type] = {"ppo": PPO, "sac": SAC, "td3": TD3}
 """The algorithms, as RL Zoo's ``ALGOS``: ``{"ppo": PPO, "sac": SAC, "td3": TD3}``."""
 
 
@@ -299,7 +274,10 @@ def format_policy_kwargs(kwargs: Mapping[str, Any]) -> str:
 
 # ------------------------------------------------------------------ algorithm kwargs
 def _schedule(value: Any) -> Any:
-    """RL Zoo's ``"lin_<v0>"`` (linear decay from v0 to 0 over the run) or a number."""
+    """RL Zoo's ``"lin_<v0>"`` (linear decay from v0 to 0 over the run: RL Zoo's
+    ``linear_schedule``, ``progress_remaining * v0``) or a number. SB3's ``LinearSchedule``
+    computes ``v0 + (1 - progress_remaining) (0 - v0)``, which differs in the last bits: the
+    runs trained with ``lin_`` would not be reproduced."""
     if not isinstance(value, str):
         return value
     if value.startswith("lin_"):
@@ -355,33 +333,27 @@ def _replay_buffer(name: Any) -> type:
     return RewardInfoHerReplayBuffer
 
 
-def library_box_kwargs(hp: dict[str, Any]) -> dict[str, float] | None:
-    """The :func:`~baselines.rl.wrappers.library_box` arguments (grid, margin,
-    min_half_width) of the :data:`LIBRARY_BOX` entry in ``env_wrapper``; None if it lists none.
+def env_wrappers(hp: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """The action transforms a YAML entry's ``env_wrapper`` (RL Zoo format) lists:
+    dotted name (:data:`~baselines.rl.defaults.LIBRARY_BOX` or
+    :data:`~baselines.rl.defaults.RESIDUAL_LWR`; an earlier name is read as today's,
+    :data:`~baselines.rl.defaults.WRAPPER_ALIASES`) -> its keyword arguments.
 
     Raises:
-        ValueError: if ``env_wrapper`` lists another wrapper (training applies only this one).
+        ValueError: if ``env_wrapper`` lists another wrapper (training applies only these).
     """
     wrappers = hp.get("env_wrapper") or []
     if isinstance(wrappers, str | dict):
         wrappers = [wrappers]
-    found = None
+    found: dict[str, dict[str, Any]] = {}
     for w in wrappers:
         name = w if isinstance(w, str) else next(iter(w))
-        if name == RESIDUAL_LWR:  # read by baselines.rl.residual.residual_spec
-            continue
-        if name != LIBRARY_BOX:
+        kwargs = {} if isinstance(w, str) else dict(w[name] or {})
+        name = WRAPPER_ALIASES.get(name, name)
+        if name not in (LIBRARY_BOX, RESIDUAL_LWR):
             raise ValueError(
                 f"env_wrapper {name!r} is not supported; the only ones are {LIBRARY_BOX} "
                 f"and {RESIDUAL_LWR}"
             )
-        kwargs = {} if isinstance(w, str) else dict(w[name] or {})
-        unknown = set(kwargs) - {"grid", "margin", "min_half_width"}
-        if unknown:
-            raise ValueError(f"{LIBRARY_BOX} takes grid, margin, min_half_width; got {unknown}")
-        found = {
-            "grid": float(kwargs.get("grid", DEFAULT_GRID)),
-            "margin": float(kwargs.get("margin", DEFAULT_MARGIN)),
-            "min_half_width": float(kwargs.get("min_half_width", DEFAULT_MIN_HALF_WIDTH)),
-        }
+        found[name] = kwargs
     return found

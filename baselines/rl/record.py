@@ -8,7 +8,8 @@ checkpoints). Format :data:`RECORD_FORMAT`:
   limits, T and s_r ranges);
 - ``box``: :meth:`ActionBox.to_dict` of the sub-box it acts in (``LibraryBox``), stored
   exactly, or null for the env's whole box; ``box_made_by`` says how it was computed;
-- ``algo``, ``seed``, ``narrow``, ``hyperparams``, ``overrides``, ``n_envs``;
+- ``algo``, ``seed``, ``narrow`` (whether it acts in the box: the format's name for it),
+  ``hyperparams``, ``overrides``, ``n_envs``;
 - ``policy``: how to rebuild the policy network without unpickling anything
   (:func:`baselines.rl.weights.policy_spec`: the policy class from a whitelist, the
   observation and action spaces, ``policy_kwargs`` in RL Zoo's string form);

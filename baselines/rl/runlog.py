@@ -23,7 +23,9 @@ from __future__ import annotations
 
 import json
 import platform
+import re
 import time
+import zipfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -39,9 +41,49 @@ from baselines.rl.weights import policy_spec
 if TYPE_CHECKING:
     from stable_baselines3.common.base_class import BaseAlgorithm
 
-    from baselines.rl.config import TrainConfig
+    from baselines.rl.config import TrainSetup
 
-__all__ = ["RunLog", "monitor_folder", "run_record"]
+__all__ = [
+    "CHECKPOINT_PREFIX",
+    "RunLog",
+    "checkpoint_timesteps",
+    "checkpoints",
+    "latest_checkpoint",
+    "monitor_folder",
+    "replay_buffer_path",
+    "run_record",
+]
+
+CHECKPOINT_PREFIX = "rl_model"
+"""Checkpoints are ``checkpoints/rl_model_<throws>_steps.zip`` (SB3's naming)."""
+
+
+def checkpoints(out: str | Path, complete_only: bool = True) -> list[Path]:
+    """Model checkpoints in ``out/checkpoints``, most timesteps first; with
+    ``complete_only``, only files that are readable zips."""
+    found = []
+    for p in (Path(out) / "checkpoints").glob(f"{CHECKPOINT_PREFIX}_*_steps.zip"):
+        m = re.fullmatch(rf"{CHECKPOINT_PREFIX}_(\d+)_steps\.zip", p.name)
+        if m and (not complete_only or zipfile.is_zipfile(p)):
+            found.append((int(m.group(1)), p))
+    return [p for _, p in sorted(found, reverse=True)]
+
+
+def latest_checkpoint(out: str | Path) -> Path | None:
+    """The complete checkpoint with most timesteps in ``out/checkpoints`` (None if none)."""
+    found = checkpoints(out)
+    return found[0] if found else None
+
+
+def checkpoint_timesteps(checkpoint: str | Path) -> int:
+    """The env throws after which ``checkpoint`` (``rl_model_<throws>_steps.zip``) was saved."""
+    return int(Path(checkpoint).stem.split("_")[-2])
+
+
+def replay_buffer_path(checkpoint: str | Path) -> Path:
+    """The replay buffer saved beside ``checkpoint``."""
+    p = Path(checkpoint)
+    return p.with_name(f"{CHECKPOINT_PREFIX}_replay_buffer_{checkpoint_timesteps(p)}_steps.pkl")
 
 
 def monitor_folder(segment: int, start: int) -> str:
@@ -76,7 +118,7 @@ def _jsonable(value: Any) -> Any:
     return str(value)
 
 
-def run_record(cfg: TrainConfig, model: BaseAlgorithm, total: int, **facts: Any) -> dict[str, Any]:
+def run_record(setup: TrainSetup, model: BaseAlgorithm, total: int, **facts: Any) -> dict[str, Any]:
     """The run's record (:func:`baselines.rl.record.agent_record`) at the start of a part:
     the settings, the network's description and ``facts``; ``total`` is the run's target
     (env throws, whole rollouts)."""
@@ -85,19 +127,20 @@ def run_record(cfg: TrainConfig, model: BaseAlgorithm, total: int, **facts: Any)
     except ValueError as exc:  # overrides with classes the safe format cannot name
         print(f"the run's weights cannot be described safely ({exc}); only its zips load")
         policy = {}
+    cfg = setup.config
     return agent_record(
         cfg.algo,
         cfg.seed,
-        cfg.codec,
-        cfg.box,
-        box_made_by=cfg.box_made_by,
-        residual=None if cfg.residual is None else cfg.residual.to_dict(),
+        setup.codec,
+        setup.box,
+        box_made_by=setup.box_made_by,
+        residual=None if setup.residual is None else setup.residual.to_dict(),
         env_id=cfg.env_id,
-        n_envs=cfg.n_envs,
-        requested_timesteps=cfg.total_timesteps,
+        n_envs=setup.n_envs,
+        requested_timesteps=setup.total_timesteps,
         total_timesteps=int(total),
         rollout_throws=rollout_throws(model),
-        hyperparams=_jsonable(cfg.hyperparams),
+        hyperparams=_jsonable(setup.hyperparams),
         overrides={k: str(v) for k, v in cfg.overrides.items()},
         eval_baskets={"n": cfg.n_eval_baskets, "seed": EVAL_SEED},
         torch_threads=cfg.torch_threads,
@@ -205,8 +248,6 @@ class RunLog:
         """(checkpoint, replay buffer or None) that the run in ``out`` wrote and that are
         unchanged (SHA-256 as recorded), most throws first; says on stdout why each other
         checkpoint file there is passed over."""
-        from baselines.rl.callbacks import checkpoints
-
         listed = _read(out / RUN_RECORD).get("checkpoints") or {}
         for path in checkpoints(out, complete_only=False):
             entry = listed.get(path.name)

@@ -1,13 +1,13 @@
 """On-disk cache of what a training run derives from the example library before it learns:
 the coarse knots (:func:`~baselines.rl.config.coarse_knots`) and the examples' actions that
-the library box is taken from (:func:`~baselines.rl.wrappers.library_box`).
+the library box is taken from (:func:`~baselines.rl.library_box.library_box`).
 
 It lives beside the example libraries (:func:`throw_env.demos.cache.cache_dir`:
 ``$BASKET_THROW_CACHE``, else ``~/.cache/basket-throw``; ``BASKET_THROW_CACHE=off`` turns
 both off) and is keyed like them: :func:`throw_env.demos.cache.cache_key` of the function
 and its arguments (the design, the code and the package versions the library build depends
 on), plus SciPy's version and a fingerprint of the code that derives the result from the library
-(every ``synthesis`` module, the action codec and this package's config and wrappers). An entry
+(every ``synthesis`` module, the action codec and this package's config and library box). An entry
 equals a fresh computation bit for bit; a file holds its own key and is used only if that
 key is the one asked for.
 
@@ -52,7 +52,7 @@ def _source_files() -> list[Path]:
     """The files whose code turns a library into the cached results."""
     files = sorted(Path(synthesis.__file__).resolve().parent.glob("*.py"))
     files.append(Path(throw_env.codec.__file__).resolve())
-    files += [_HERE / name for name in ("config.py", "wrappers.py", "setup_cache.py")]
+    files += [_HERE / name for name in ("config.py", "library_box.py", "setup_cache.py")]
     return files
 
 

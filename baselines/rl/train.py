@@ -4,9 +4,10 @@ The agent outputs the env's whole action: every B-spline coefficient, T and s_r 
 entries: 338 with the env's default knots, 156 with :func:`coarse_knots` (16)). One
 episode is one throw, so "timesteps" and "env throws" are the same count everywhere.
 
-With ``narrow`` (the default of the packaged hyperparameters) the agent acts inside
-:class:`~baselines.rl.wrappers.LibraryBox`, the region of the action box the 45 example
+With ``library_box`` (the default of the packaged hyperparameters) the agent acts inside
+:class:`~baselines.rl.library_box.LibraryBox`, the region of the action box the 45 example
 throws span plus a margin: prior knowledge taken from the examples, reported separately.
+The run's settings are one :class:`~baselines.rl.config.TrainConfig`.
 
 Training follows RL Zoo's conventions: one YAML file per algorithm
 (:mod:`baselines.rl.hyperparams`), the envs simulated on the cores (the native vector
@@ -38,20 +39,23 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from baselines.outputs import output_lock, remove_temporaries
+from baselines.rl.callbacks import RunCheckpointCallback, ThrowEvalCallback, save_model
 from baselines.rl.config import (
     EVAL_SEED,
     N_EVAL_BASKETS,
     TrainConfig,
+    TrainSetup,
     coarse_knots,
     eval_baskets,
     resolve_config,
     rollout_throws,
     target_timesteps,
 )
+from baselines.rl.defaults import VECTOR_ENV_IDS
 from baselines.rl.hyperparams import algo_class, algo_kwargs
 from baselines.rl.runlog import RunLog, run_record
+from baselines.rl.vecenv import make_env
 from baselines.rl.weights import WEIGHTS_SUFFIX
-from baselines.rl.wrappers import ENV_ID, VEC_ENVS, VECTOR_ENV_IDS, make_env
 
 if TYPE_CHECKING:
     from stable_baselines3.common.base_class import BaseAlgorithm
@@ -63,6 +67,7 @@ __all__ = [
     "N_EVAL_BASKETS",
     "TrainConfig",
     "TrainResult",
+    "TrainSetup",
     "coarse_knots",
     "eval_baskets",
     "resolve_config",
@@ -81,52 +86,47 @@ def default_vec_env(env_id: str) -> str:
     return "vector" if env_id in VECTOR_ENV_IDS else "dummy"
 
 
-def build_envs(
-    cfg: TrainConfig,
-    monitor_dir: Path,
-    start: int,
-    vec_env: str | None = None,
-    env_threads: int | None = None,
-) -> tuple[VecEnv, VecEnv]:
-    """(training VecEnv of the kind ``vec_env`` (None: :func:`default_vec_env`), evaluation
-    VecEnv on the fixed baskets).
-    The vector env simulates on ``env_threads`` threads (None: the default of
-    :func:`baselines.rl.vecenv.env_threads`).
+def build_envs(setup: TrainSetup, monitor_dir: Path, start: int) -> tuple[VecEnv, VecEnv]:
+    """(training VecEnv of the config's ``vec_env`` kind (None: :func:`default_vec_env`) on
+    its ``env_threads`` (None: the default of :func:`baselines.rl.vecenv.env_threads`),
+    evaluation VecEnv on the fixed baskets).
 
     Training env i is seeded ``seed + start + i``: a run resumed after ``start`` throws
     draws new baskets. Its Monitor logs go to ``monitor_dir`` (one folder per part). The
     evaluation env is one single env (``DummyVecEnv``) cycling through the fixed baskets.
     """
+    cfg = setup.config
     env = make_env(
-        cfg.n_envs,
+        setup.n_envs,
         cfg.seed + start,
-        box=cfg.box,
-        vec_env=default_vec_env(cfg.env_id) if vec_env is None else vec_env,
+        box=setup.box,
+        vec_env=default_vec_env(cfg.env_id) if cfg.vec_env is None else cfg.vec_env,
         monitor_dir=str(monitor_dir),
-        env_kwargs=cfg.env_kwargs,
-        n_threads=env_threads,
-        residual=cfg.residual,
+        env_kwargs=setup.env_kwargs,
+        n_threads=cfg.env_threads,
+        residual=setup.residual,
         env_id=cfg.env_id,
     )
     eval_env = make_env(
         1,
         EVAL_SEED,
-        box=cfg.box,
+        box=setup.box,
         vec_env="dummy",
         baskets=eval_baskets(cfg.n_eval_baskets),
-        env_kwargs=cfg.env_kwargs,
-        residual=cfg.residual,
+        env_kwargs=setup.env_kwargs,
+        residual=setup.residual,
         env_id=cfg.env_id,
     )
     return env, eval_env
 
 
-def create_model(cfg: TrainConfig, env: VecEnv, out: Path, verbose: int) -> BaseAlgorithm:
-    """A new model, seeded ``cfg.seed``."""
-    kw = algo_kwargs(cfg.hyperparams, int(np.prod(env.action_space.shape)), cfg.seed)
+def create_model(setup: TrainSetup, env: VecEnv, out: Path, verbose: int) -> BaseAlgorithm:
+    """A new model, seeded with the config's ``seed``, logging to ``out/tb``."""
+    cfg = setup.config
+    kw = algo_kwargs(setup.hyperparams, int(np.prod(env.action_space.shape)), cfg.seed)
     kw.update(cfg.overrides)
     return algo_class(cfg.algo)(
-        cfg.hyperparams.get("policy", "MlpPolicy"),
+        setup.hyperparams.get("policy", "MlpPolicy"),
         env,
         device="cpu",
         verbose=verbose,
@@ -135,9 +135,7 @@ def create_model(cfg: TrainConfig, env: VecEnv, out: Path, verbose: int) -> Base
     )
 
 
-def resume_model(
-    cfg: TrainConfig, out: Path, verbose: int
-) -> tuple[BaseAlgorithm, Path, Path | None] | None:
+def resume_model(setup: TrainSetup) -> tuple[BaseAlgorithm, Path, Path | None] | None:
     """(model, checkpoint, its replay buffer or None) of the newest checkpoint in ``out``
     that the run wrote, unchanged, and that loads; None if there is none. Each checkpoint
     passed over is named with the reason on stdout. A model with SB3's ``HerReplayBuffer``
@@ -147,16 +145,17 @@ def resume_model(
     Raises:
         ValueError: if the checkpoint was trained with another number of envs.
     """
+    cfg, out, verbose = setup.config, setup.config.out, setup.config.verbose
     cls = algo_class(cfg.algo)
-    her = "replay_buffer_class" in cfg.hyperparams
+    her = "replay_buffer_class" in setup.hyperparams
     load_env = None
     if her:
         load_env = make_env(
-            cfg.n_envs,
+            setup.n_envs,
             cfg.seed,
-            box=cfg.box,
+            box=setup.box,
             vec_env="dummy",
-            env_kwargs=cfg.env_kwargs,
+            env_kwargs=setup.env_kwargs,
             env_id=cfg.env_id,
         )
     for ckpt, buffer in RunLog.verified_checkpoints(out):
@@ -167,24 +166,24 @@ def resume_model(
         except Exception as exc:  # any failure: fall back to an earlier one
             print(f"checkpoint {ckpt} does not load ({exc!r}); falling back to the previous one")
             continue
-        if model.n_envs != cfg.n_envs:
+        if model.n_envs != setup.n_envs:
             raise ValueError(
                 f"{ckpt} was trained with n_envs={model.n_envs}; resume it with the same "
-                f"(got {cfg.n_envs})"
+                f"(got {setup.n_envs})"
             )
         return model, ckpt, buffer
     return None
 
 
 def continue_model(
-    model: BaseAlgorithm, cfg: TrainConfig, env: VecEnv, buffer: Path | None, start: int
+    model: BaseAlgorithm, setup: TrainSetup, env: VecEnv, buffer: Path | None, start: int
 ) -> None:
     """Attach a resumed ``model`` to ``env``, move its seeds on to ``seed + start`` (SB3's
     loading re-seeds with the run's first seed, which would replay the first baskets and
     samples) and read its replay buffer (SAC / TD3) when there is one."""
     model.set_env(env)
-    model.set_random_seed(cfg.seed + start)
-    if not cfg.off_policy:
+    model.set_random_seed(setup.config.seed + start)
+    if not setup.off_policy:
         return
     if buffer is not None:
         try:
@@ -196,11 +195,10 @@ def continue_model(
 
 
 def make_callbacks(
-    cfg: TrainConfig,
+    setup: TrainSetup,
     eval_env: VecEnv,
     run: RunLog,
     resumed_at: int | None,
-    verbose: int,
     on_evaluation: Callable[[dict[str, float]], None] | None = None,
 ) -> CallbackList:
     """The evaluation (with the earlier history up to ``resumed_at`` throws when resuming;
@@ -209,14 +207,13 @@ def make_callbacks(
     checkpoint's throw count is in the history it resumes with."""
     from stable_baselines3.common.callbacks import CallbackList
 
-    from baselines.rl.callbacks import RunCheckpointCallback, ThrowEvalCallback
-
+    cfg, verbose = setup.config, setup.config.verbose
     eval_cb = ThrowEvalCallback(
         eval_env,
         run,
         on_evaluation,
         n_eval_episodes=cfg.n_eval_baskets,
-        eval_freq=max(1, cfg.eval_freq // cfg.n_envs),
+        eval_freq=max(1, cfg.eval_freq // setup.n_envs),
         deterministic=True,
         verbose=verbose,
         warn=False,
@@ -224,7 +221,7 @@ def make_callbacks(
     if resumed_at is not None:
         eval_cb.restore(run.out / "evaluations.npz", resumed_at)
     ckpt_cb = RunCheckpointCallback(
-        cfg.checkpoint_freq, run, save_replay_buffer=cfg.off_policy, verbose=verbose
+        cfg.checkpoint_freq, run, save_replay_buffer=setup.off_policy, verbose=verbose
     )
     return CallbackList([eval_cb, ckpt_cb])
 
@@ -245,31 +242,13 @@ class TrainResult:
 
 
 def train(
-    algo: str = "ppo",
-    total_timesteps: int | None = None,
-    seed: int = 0,
-    out: str | Path = "results/train_rl",
+    config: TrainConfig,
     *,
-    n_envs: int | None = None,
-    narrow: bool | None = None,
-    hyperparams: str | Path | None = None,
-    eval_freq: int = 10_000,
-    n_eval_baskets: int = N_EVAL_BASKETS,
-    checkpoint_freq: int = 20_000,
-    resume: bool = False,
-    progress_bar: bool = True,
-    vec_env: str | None = None,
-    env_threads: int | None = None,
-    overrides: dict[str, Any] | None = None,
-    verbose: int = 0,
-    command: str | None = None,
-    knots: np.ndarray | None = None,
-    torch_threads: int = 1,
     started: float | None = None,
-    env_id: str = ENV_ID,
     on_evaluation: Callable[[dict[str, float]], None] | None = None,
 ) -> TrainResult:
-    """Train a SB3 agent on ``BasketThrow-v0`` and save it under ``out``.
+    """Train a SB3 agent on ``BasketThrow-v0`` as ``config`` says and save it under its
+    ``out``.
 
     Writes ``out/final_model.pt`` and ``out/best_model.pt`` (safe weights, to share and
     load; best by the periodic evaluation: PPO's deterministic policy may collapse now and
@@ -284,139 +263,66 @@ def train(
 
     The run ends at exactly ``total_timesteps`` rounded up to whole rollouts (PPO:
     ``n_steps * n_envs`` throws, SAC / TD3: ``train_freq * n_envs``; 300,000 with PPO's
-    2 x 1024 becomes 301,056), resumed or not; the record keeps both numbers.
+    2 x 1024 becomes 301,056), resumed or not; the record keeps both numbers. A resumed
+    run is not bitwise the uninterrupted one (the optimizer's and samplers' RNG states
+    are not in the checkpoint).
 
     Args:
-        algo: ``"ppo"``, ``"sac"`` or ``"td3"``.
-        total_timesteps: env throws in all (default: the YAML file's ``n_timesteps``).
-        seed: seed of the agent and of the training envs (env i gets ``seed + i``; a
-            resumed run ``seed + i + throws done``, and the samplers ``seed + throws
-            done``). Same seed, same run (a resumed run is not bitwise the uninterrupted
-            one: the optimizer's and samplers' RNG states are not in the checkpoint).
-        out: output folder.
-        n_envs: parallel envs (default: the YAML file's ``n_envs``).
-        narrow: act inside :class:`~baselines.rl.wrappers.LibraryBox` (default: whether
-            the YAML file lists it in ``env_wrapper``).
-        hyperparams: another YAML file in RL Zoo's format.
-        eval_freq: env throws between evaluations on the fixed baskets.
-        n_eval_baskets: number of fixed evaluation baskets (:func:`eval_baskets`).
-        checkpoint_freq: env throws between checkpoints (saved at the first rollout
-            boundary after each multiple).
-        resume: continue from the newest checkpoint in ``out/checkpoints`` that this run
-            wrote (with its replay buffer and evaluation history) up to
-            ``total_timesteps``. The run's folder is trusted as this run's: do not resume
-            in a folder from someone else.
-        progress_bar: show SB3's progress bar.
-        vec_env: the training VecEnv (:func:`~baselines.rl.wrappers.make_env`):
-            ``"vector"`` (default: the native vector env, ``n_envs`` throws per step on
-            ``env_threads`` threads), ``"subproc"`` (SB3's ``SubprocVecEnv``, one process
-            per env) or ``"dummy"`` (``DummyVecEnv``); the same seed trains the same agent
-            on each. None: ``"vector"``, or ``"dummy"`` for an env without a native vector
-            env (:func:`default_vec_env`).
-        env_threads: threads the vector env simulates on (None:
-            :func:`baselines.rl.vecenv.env_threads`: every available core, at most one per
-            sub-env with numba, one per 4 without). On a machine whose cores are busy with
-            other work, fewer threads can be faster.
-        overrides: algorithm keyword arguments replacing the YAML file's.
-        verbose: SB3 verbosity.
-        command: the command line to record.
-        knots: the env's knot vector, i.e. the agent's action space (default: the env's
-            pinned ``throw_env.knots.DEFAULT_KNOTS``, 338 action entries); see
-            :func:`coarse_knots`.
-        torch_threads: torch's intra-op threads in this (the learner's) process, set with
-            ``torch.set_num_threads`` after the model is built and before learning (the
-            shipped agents' runs did the same), and left so when ``train`` returns. 1
-            (default): the small networks gain nothing from more, the env's threads get
-            the cores, and a run is reproducible bit for bit only at a fixed thread count.
+        config: the run's settings (:class:`~baselines.rl.config.TrainConfig`).
         started: ``time.perf_counter()`` when this part of the run began (default: now);
             its wall time and set-up time (``setup_s`` of the record's segment: seconds
             until learning starts) count from there.
-        env_id: ``"BasketThrow-v0"`` or ``"BasketThrowGoal-v0"`` (the goal-conditioned
-            env, :mod:`throw_env.goal_env`: its YAML entries train SAC / TD3 with SB3's
-            ``HerReplayBuffer``).
         on_evaluation: called after each evaluation, once ``evaluations.npz`` holds it,
             with ``{"throws", "mean_error_cm", "median_error_cm", "success_rate"}`` (a
             study reports these to Ray Tune, :mod:`baselines.study`).
 
     Raises:
         baselines.outputs.OutputLockedError: if another run holds ``out``.
-        ValueError: for an unknown ``vec_env`` (or bad settings, :func:`resolve_config`).
+        ValueError: for bad settings (:func:`resolve_config`).
     """
-    if vec_env is not None and vec_env not in VEC_ENVS:
-        raise ValueError(f"vec_env must be one of {VEC_ENVS}, got {vec_env!r}")
-    cfg = resolve_config(
-        algo,
-        total_timesteps,
-        seed,
-        n_envs=n_envs,
-        narrow=narrow,
-        hyperparams=hyperparams,
-        knots=knots,
-        eval_freq=eval_freq,
-        checkpoint_freq=checkpoint_freq,
-        n_eval_baskets=n_eval_baskets,
-        overrides=overrides,
-        torch_threads=torch_threads,
-        env_id=env_id,
-    )
-    out = Path(out)
-    with output_lock(out):
-        return _train(
-            cfg,
-            out,
-            resume,
-            progress_bar,
-            (vec_env, env_threads),
-            verbose,
-            command,
-            started,
-            on_evaluation,
-        )
+    setup = resolve_config(config)
+    with output_lock(config.out):
+        return _train(setup, started, on_evaluation)
 
 
 def _train(
-    cfg: TrainConfig,
-    out: Path,
-    resume: bool,
-    progress_bar: bool,
-    venv: tuple[str | None, int | None],
-    verbose: int,
-    command: str | None,
+    setup: TrainSetup,
     started: float | None,
-    on_evaluation: Callable[[dict[str, float]], None] | None = None,
+    on_evaluation: Callable[[dict[str, float]], None] | None,
 ) -> TrainResult:
-    """:func:`train` once its settings are resolved and it holds the lock of ``out``;
-    ``venv`` is (``vec_env``, ``env_threads``)."""
+    """:func:`train` once its settings are resolved and it holds the lock of ``out``."""
     import torch
 
+    cfg = setup.config
+    out = cfg.out
     t_start = time.perf_counter() if started is None else float(started)
     for folder in (out, out / "checkpoints"):
         remove_temporaries(folder)  # of a killed earlier part
-    found = resume_model(cfg, out, verbose) if resume else None
-    if resume and found is None:
+    found = resume_model(setup) if cfg.resume else None
+    if cfg.resume and found is None:
         print(f"--resume: no checkpoint of this run under {out / 'checkpoints'}; starting afresh")
     model, resumed_from, buffer = found if found is not None else (None, None, None)
     start = 0 if model is None else int(model.num_timesteps)
     run = RunLog(out, start, resumed_from, started=t_start)
-    env, eval_env = build_envs(cfg, run.monitor_dir, start, *venv)
+    env, eval_env = build_envs(setup, run.monitor_dir, start)
     if model is None:
-        model = create_model(cfg, env, out, verbose)
+        model = create_model(setup, env, out, cfg.verbose)
     else:
-        continue_model(model, cfg, env, buffer, start)
+        continue_model(model, setup, env, buffer, start)
         print(f"resuming from {resumed_from} at {start} throws")
-    total = target_timesteps(cfg.total_timesteps, start, rollout_throws(model))
-    if total != cfg.total_timesteps:
+    total = target_timesteps(setup.total_timesteps, start, rollout_throws(model))
+    if total != setup.total_timesteps:
         print(
-            f"total_timesteps {cfg.total_timesteps} rounded up to {total}: whole rollouts of "
+            f"total_timesteps {setup.total_timesteps} rounded up to {total}: whole rollouts of "
             f"{rollout_throws(model)} throws"
         )
     torch.set_num_threads(cfg.torch_threads)
     resumed = None if resumed_from is None else str(resumed_from)
-    facts = {"command": command, "resumed_from": resumed}
-    facts.update(vec_env=venv[0] or default_vec_env(cfg.env_id), env_threads=venv[1])
-    run.begin(run_record(cfg, model, total, complete=False, **facts))
+    facts = {"command": cfg.command, "resumed_from": resumed}
+    facts.update(vec_env=cfg.vec_env or default_vec_env(cfg.env_id), env_threads=cfg.env_threads)
+    run.begin(run_record(setup, model, total, complete=False, **facts))
     resumed_at = None if resumed_from is None else start
-    callbacks = make_callbacks(cfg, eval_env, run, resumed_at, verbose, on_evaluation)
+    callbacks = make_callbacks(setup, eval_env, run, resumed_at, on_evaluation)
     run.segment["setup_s"] = run.wall_time_s
     run.write(start)
     if total > model.num_timesteps:
@@ -424,15 +330,13 @@ def _train(
             total - model.num_timesteps,
             callback=callbacks,
             # off-policy log_interval counts episodes (= throws), PPO's rollouts
-            log_interval=1000 if cfg.off_policy else 1,
+            log_interval=1000 if setup.off_policy else 1,
             tb_log_name=cfg.algo.upper(),
             reset_num_timesteps=resumed_from is None,
-            progress_bar=progress_bar,
+            progress_bar=cfg.progress_bar,
         )
     env.close()
     eval_env.close()
-    from baselines.rl.callbacks import save_model
-
     save_model(model, out, "final_model", run)
     if f"best_model{WEIGHTS_SUFFIX}" not in run.record["weights"]:  # never evaluated
         save_model(model, out, "best_model", run)

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.rl.wrappers import GOAL_ENV_ID
+from baselines.rl.defaults import GOAL_ENV_ID
 
 __all__ = [
     "METHODS",
@@ -122,7 +122,7 @@ def rl_method(
     ) -> None:
         if _rl_complete(folder, budget):
             return
-        from baselines.rl.train import coarse_knots, train
+        from baselines.rl.train import TrainConfig, coarse_knots, train
 
         kwargs: dict[str, Any] = {"env_threads": 1, "torch_threads": 1, **train_kwargs}
         kwargs.update(options)
@@ -134,16 +134,18 @@ def rl_method(
             )
         knots = coarse_knots(interior_knots) if interior_knots else None
         train(
-            algo,
-            budget,
-            seed,
-            folder,
-            resume=True,
-            knots=knots,
-            progress_bar=False,
+            TrainConfig(
+                algo,
+                budget,
+                seed,
+                folder,
+                resume=True,
+                knots=knots,
+                progress_bar=False,
+                command=f"baselines.study trial {algo} seed {seed} budget {budget}",
+                **kwargs,
+            ),
             on_evaluation=report,
-            command=f"baselines.study trial {algo} seed {seed} budget {budget}",
-            **kwargs,
         )
 
     knots_text = f"{interior_knots} interior knots" if interior_knots else "the env's knots"

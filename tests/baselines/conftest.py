@@ -7,18 +7,20 @@ TINY_PPO = {"n_steps": 64, "batch_size": 64, "n_epochs": 1}
 
 def train_tiny_ppo(out: Path, **kwargs):
     """A 128-throw PPO run in one process (seconds): enough to save, load and act."""
-    from baselines.rl.train import train
+    from baselines.rl.train import TrainConfig, train
 
     return train(
-        "ppo",
-        128,
-        seed=0,
-        out=out,
-        n_envs=1,
-        eval_freq=64,
-        n_eval_baskets=2,
-        checkpoint_freq=128,
-        progress_bar=False,
-        overrides=TINY_PPO,
-        **kwargs,
+        TrainConfig(
+            "ppo",
+            128,
+            seed=0,
+            out=out,
+            n_envs=1,
+            eval_freq=64,
+            n_eval_baskets=2,
+            checkpoint_freq=128,
+            progress_bar=False,
+            overrides=TINY_PPO,
+            **kwargs,
+        )
     )

@@ -11,10 +11,10 @@ import throw_env  # noqa: F401  (registers the envs)
 from baselines.rl import agent as rl_agent
 from baselines.rl.config import coarse_knots, eval_baskets
 from baselines.rl.curves import read_curve
+from baselines.rl.defaults import GOAL_ENV_ID
 from baselines.rl.hyperparams import algo_kwargs, load_hyperparams
 from baselines.rl.replay import REWARD_INFO_KEYS, RewardInfoHerReplayBuffer
-from baselines.rl.train import train
-from baselines.rl.wrappers import GOAL_ENV_ID
+from baselines.rl.train import TrainConfig, train
 
 N_SAMPLED_GOAL = 4
 TINY_HER = {
@@ -148,9 +148,9 @@ def test_tiny_her_run_learns_loads_as_a_safe_agent_and_resumes(tmp_path):
         knots=coarse_knots(16),
         env_id=GOAL_ENV_ID,
     )
-    first = train("td3", 320, **settings)
+    first = train(TrainConfig("td3", 320, **settings))
     assert first.metadata["env_id"] == GOAL_ENV_ID and first.metadata["vec_env"] == "dummy"
-    result = train("td3", 640, **settings, resume=True)
+    result = train(TrainConfig("td3", 640, **settings, resume=True))
     assert result.resumed_from is not None and result.total_timesteps == 640
     curve = read_curve(out / "evaluations.npz")
     assert [r["timesteps"] for r in curve] == [320, 640]
@@ -176,7 +176,9 @@ def test_tiny_her_run_learns_loads_as_a_safe_agent_and_resumes(tmp_path):
         env.reset(options={"basket": basket})
         assert -env.step(action)[1] == pytest.approx(error, abs=1e-9)
 
-    untrained = train("td3", 2, **{**settings, "out": tmp_path / "untrained", "eval_freq": 2})
+    untrained = train(
+        TrainConfig("td3", 2, **{**settings, "out": tmp_path / "untrained", "eval_freq": 2})
+    )
     before = -np.load(untrained.evaluations_path)["results"][0].mean()
     after = min(r["mean_error_cm"] for r in curve) / 100
     assert after < 0.6 * before, (before, after)

@@ -1,4 +1,4 @@
-"""baselines.rl.residual: residual RL on the paper's LWR (wrappers, record, agent, learning)."""
+"""baselines.rl.residual: residual RL on the paper's LWR (transform, record, agent, learning)."""
 
 import gymnasium as gym
 import numpy as np
@@ -10,19 +10,13 @@ import throw_env  # noqa: F401
 from baselines.experiments.compare import comparison_goals, evaluate_policy_physics
 from baselines.policies import SynthesisPolicy
 from baselines.rl import agent as rl_agent
-from baselines.rl.config import resolve_config
+from baselines.rl.config import TrainConfig, resolve_config, transform_settings
 from baselines.rl.hyperparams import hyperparams_path, load_hyperparams
-from baselines.rl.residual import (
-    DEFAULT_SCALE,
-    ResidualAgent,
-    ResidualLWR,
-    ResidualMap,
-    ResidualSpec,
-    VecResidual,
-    residual_spec,
-)
+from baselines.rl.residual import ResidualLWR, ResidualMap
+from baselines.rl.residual_spec import DEFAULT_SCALE, ResidualSpec
 from baselines.rl.train import train
-from baselines.rl.wrappers import make_env
+from baselines.rl.transforms import TransformedVectorEnv, VecTransform
+from baselines.rl.vecenv import make_env
 from baselines.synthesizers import PAPER_LWR
 from throw_env.codec import ActionBox
 
@@ -56,7 +50,8 @@ def test_zero_residual_is_lwrs_throw_on_single_and_vector_envs(lwr_policy):
     )
     # the vector env (the training path of train()): same baskets as its seeded sub-envs
     venv = make_env(4, 7, residual=ResidualSpec())
-    assert isinstance(venv.venv, VecResidual) and venv.action_space.shape == (1,)
+    assert isinstance(venv.venv, VecTransform) and venv.action_space.shape == (1,)
+    assert isinstance(venv.venv.transform, ResidualMap)
     obs = venv.reset()
     _, _, _, infos = venv.step(np.zeros((4, 1), np.float32))
     single = gym.make("BasketThrow-v0")
@@ -65,6 +60,14 @@ def test_zero_residual_is_lwrs_throw_on_single_and_vector_envs(lwr_policy):
         np.testing.assert_array_equal(o, obs[i])
         e = single.step(lwr_policy.predict(o)[0])[4]["error_m"]
         assert abs(info["error_m"] - e) <= 1e-12
+    # the same transform on Gymnasium's vector env: the same throws
+    gvec = TransformedVectorEnv(
+        gym.make_vec("BasketThrow-v0", num_envs=4, n_threads=1), venv.venv.transform
+    )
+    gobs, _ = gvec.reset(seed=7)
+    np.testing.assert_array_equal(gobs, obs)
+    info = gvec.step(np.zeros((4, 1), np.float32))[4]
+    np.testing.assert_array_equal(info["final_info"]["error_m"], [i["error_m"] for i in infos])
 
 
 def test_the_residual_moves_only_its_entries_by_at_most_scale(lwr_policy):
@@ -92,10 +95,10 @@ def test_the_residual_moves_only_its_entries_by_at_most_scale(lwr_policy):
 
 
 def test_spec_yaml_and_record():
-    spec = residual_spec(load_hyperparams("ppo", YAML))
+    spec = transform_settings(load_hyperparams("ppo", YAML))[1]
     assert spec == ResidualSpec() and spec.scale == DEFAULT_SCALE
     assert ResidualSpec.from_dict(spec.to_dict()) == spec
-    assert residual_spec(load_hyperparams("ppo")) is None  # the packaged PPO: LibraryBox
+    assert transform_settings(load_hyperparams("ppo"))[1] is None  # the packaged PPO: LibraryBox
     for bad, match in (
         ({"scale": 0.0}, "scale"),
         ({"scale": float("nan")}, "scale"),
@@ -106,11 +109,11 @@ def test_spec_yaml_and_record():
             ResidualSpec(**bad)
     hp = {"env_wrapper": [{"baselines.rl.residual.ResidualLWR": {"scal": 0.1}}]}
     with pytest.raises(ValueError, match="scal"):
-        residual_spec(hp)
+        transform_settings(hp)
     with pytest.raises(ValueError, match="keys"):
         ResidualSpec.from_dict({"scale": 0.1, "code": "rm -rf"})
     with pytest.raises(ValueError, match="LibraryBox"):
-        resolve_config("ppo", 1024, hyperparams=YAML, narrow=True)
+        resolve_config(TrainConfig("ppo", 1024, hyperparams=YAML, library_box=True))
     with pytest.raises(ValueError, match="box"):
         make_env(1, 0, residual=spec, box=ActionBox([-1.0], [1.0]))
     with pytest.raises(ValueError, match="design"):
@@ -133,8 +136,8 @@ def tiny_run(tmp_path_factory):
         checkpoint_freq=1024,
         progress_bar=False,
     )
-    train("ppo", 1024, **settings)
-    result = train("ppo", 2048, resume=True, **settings)
+    train(TrainConfig("ppo", 1024, **settings))
+    result = train(TrainConfig("ppo", 2048, resume=True, **settings))
     assert result.resumed_from is not None and result.total_timesteps == 2048
     assert result.metadata["residual"] == ResidualSpec().to_dict()
     return out
@@ -145,7 +148,7 @@ def test_a_tiny_residual_run_improves_on_lwr_and_reloads(tiny_run, lwr_policy, t
     goals = comparison_goals(100)  # the comparison's held-out baskets, not the training ones
     lwr_errors, _ = evaluate_policy_physics(lwr_policy, lwr_policy.codec, goals)
     agent = rl_agent.load(tiny_run / "final_model.pt")
-    assert isinstance(agent, ResidualAgent) and agent.box is None
+    assert isinstance(agent.transform, ResidualMap) and agent.box is None
     assert agent.metadata["residual"] == ResidualSpec().to_dict()
     errors, _ = evaluate_policy_physics(agent, agent.codec, goals)
     # 2048 throws of seed 0 (1024 + 1024 resumed) take a quarter off LWR's mean miss on baskets
@@ -161,7 +164,7 @@ def test_a_tiny_residual_run_improves_on_lwr_and_reloads(tiny_run, lwr_policy, t
     # the safe format: exported, then loaded from its record alone
     path = rl_agent.export_agent(tiny_run, tmp_path, name="residual", model="final_model")
     again = rl_agent.load(path)
-    assert isinstance(again, ResidualAgent) and "residual" in repr(again).lower()
+    assert isinstance(again.transform, ResidualMap) and "residual" in repr(again).lower()
     np.testing.assert_array_equal(again.predict(goals[:5].astype(np.float32))[0], full)
 
 
@@ -182,7 +185,7 @@ def test_an_untrained_ppo_agent_throws_close_to_lwr():
 def test_the_shipped_residual_agent_is_lwr_plus_a_bounded_t_correction(lwr_policy):
     path = rl_agent.shipped_agent_path().with_name("ppo_residual_basket_throw.pt")
     agent = rl_agent.load(path)
-    assert isinstance(agent, ResidualAgent) and agent.box is None
+    assert isinstance(agent.transform, ResidualMap) and agent.box is None
     meta = agent.metadata
     spec = ResidualSpec.from_dict(meta["residual"])
     # the residual study's selected trial: its median seed's final model, evaluated last
@@ -207,4 +210,4 @@ def test_the_wrapper_passes_both_env_checkers():
     env = ResidualLWR(gym.make("BasketThrow-v0"), scale=0.02, entries="timing")
     sb3_check(env, warn=True)
     gym_check(env, skip_render_check=True)  # recreates it from env.spec: its arguments
-    assert env.spec.make().residual.spec == env.residual.spec
+    assert env.spec.make().transform.spec == env.transform.spec

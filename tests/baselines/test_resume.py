@@ -17,10 +17,11 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 from baselines.rl import agent as rl_agent
-from baselines.rl import callbacks, hyperparams
+from baselines.rl import hyperparams, runlog
 from baselines.rl.curves import read_curve
 from baselines.rl.record import RUN_RECORD, zip_timesteps
 from baselines.rl.train import (
+    TrainConfig,
     build_envs,
     continue_model,
     resolve_config,
@@ -28,7 +29,7 @@ from baselines.rl.train import (
     target_timesteps,
     train,
 )
-from baselines.rl.wrappers import make_env
+from baselines.rl.vecenv import make_env
 
 from .test_untrusted_files import _crafted_zip
 
@@ -50,7 +51,7 @@ SETTINGS = dict(
 def run_256(tmp_path_factory):
     """A finished 256-throw PPO run (checkpoints at 128 and 256), copied per test."""
     out = tmp_path_factory.mktemp("run") / "run"
-    train("ppo", 256, out=out, **SETTINGS)
+    train(TrainConfig("ppo", 256, out=out, **SETTINGS))
     return out
 
 
@@ -70,8 +71,8 @@ def test_the_run_length_is_whole_rollouts():
 
 
 def test_a_resumed_run_draws_new_baskets(run):
-    cfg = resolve_config("ppo", 512, 3, n_envs=2, overrides=TINY)
-    model, ckpt, _ = resume_model(cfg, run, verbose=0)
+    cfg = resolve_config(TrainConfig("ppo", 512, 3, run, n_envs=2, overrides=TINY))
+    model, ckpt, _ = resume_model(cfg)
     assert ckpt.name == "rl_model_256_steps.zip"
     env, eval_env = build_envs(cfg, run / "monitor" / "probe", 256)
     continue_model(model, cfg, env, None, 256)
@@ -92,7 +93,7 @@ def test_resume_loads_only_the_runs_own_unchanged_checkpoints(run, capsys):
     newest = ckpt_dir / "rl_model_256_steps.zip"
     with zipfile.ZipFile(newest, "a") as z:
         z.writestr("extra", "changed")
-    result = train("ppo", 384, out=run, resume=True, **SETTINGS)
+    result = train(TrainConfig("ppo", 384, out=run, resume=True, **SETTINGS))
     said = capsys.readouterr().out
     assert not marker.exists()
     assert "rl_model_9984_steps.zip is not in the run's record" in said
@@ -113,7 +114,7 @@ def test_a_recorded_checkpoint_that_does_not_load_falls_back(run, capsys):
 
     record["checkpoints"][broken.name]["sha256"] = sha256_file(broken)
     (run / RUN_RECORD).write_text(json.dumps(record))
-    result = train("ppo", 256, out=run, resume=True, **SETTINGS)
+    result = train(TrainConfig("ppo", 256, out=run, resume=True, **SETTINGS))
     assert f"checkpoint {broken} does not load" in capsys.readouterr().out
     assert result.resumed_from.name == "rl_model_128_steps.zip"
     assert result.total_timesteps == 256
@@ -191,16 +192,18 @@ def test_a_run_killed_twice_finishes_like_an_uninterrupted_one(tmp_path):
     assert "taking over the lock" in result.stderr
 
     straight = train(
-        "ppo",
-        768,
-        seed=2,
-        out=tmp_path / "straight",
-        n_envs=2,
-        eval_freq=256,
-        n_eval_baskets=2,
-        checkpoint_freq=128,
-        progress_bar=False,
-        hyperparams=conf,
+        TrainConfig(
+            "ppo",
+            768,
+            seed=2,
+            out=tmp_path / "straight",
+            n_envs=2,
+            eval_freq=256,
+            n_eval_baskets=2,
+            checkpoint_freq=128,
+            progress_bar=False,
+            hyperparams=conf,
+        )
     )
     record = json.loads((out / RUN_RECORD).read_text())
     assert zip_timesteps(out / "final_model.zip") == 768 == straight.total_timesteps
@@ -221,7 +224,7 @@ def test_a_run_killed_twice_finishes_like_an_uninterrupted_one(tmp_path):
     assert record["wall_time_s_total"] > record["wall_time_s_this_run"] > 0
     assert (
         sorted(record["checkpoints"])
-        == sorted(p.name for p in callbacks.checkpoints(out))
+        == sorted(p.name for p in runlog.checkpoints(out))
         == sorted(f"rl_model_{n}_steps.zip" for n in range(128, 769, 128))
     )
     assert rl_agent.load(out / "final_model.pt").metadata["model_timesteps"] == 768

@@ -1,4 +1,4 @@
-"""baselines.rl: wrappers, hyperparameters, training and resuming, the agent record, load."""
+"""baselines.rl: the action box, hyperparameters, training and resuming, the agent record, load."""
 
 import json
 import shutil
@@ -12,9 +12,11 @@ pytest.importorskip("stable_baselines3")
 
 import throw_env  # noqa: F401
 from baselines.rl import agent as rl_agent
-from baselines.rl import callbacks, hyperparams, wrappers
+from baselines.rl import callbacks, hyperparams, library_box, runlog, vecenv
+from baselines.rl.config import transform_settings
 from baselines.rl.curves import read_curve
-from baselines.rl.train import coarse_knots, eval_baskets, train
+from baselines.rl.defaults import DEFAULT_MIN_HALF_WIDTH, LIBRARY_BOX
+from baselines.rl.train import TrainConfig, coarse_knots, eval_baskets, train
 from throw_env.codec import ActionBox
 
 from .conftest import train_tiny_ppo
@@ -41,7 +43,7 @@ SHIPPED_KINDS = {  # (algo, action dims, goal-conditioned) of each agent in SHIP
 }
 
 
-# ----------------------------------------------------------------------- wrappers
+# -------------------------------------------------------------------- library box
 def test_library_box_contains_every_example_and_maps_affinely(joint_library_05):
     from baselines.interpolation import NearestExample
 
@@ -50,37 +52,37 @@ def test_library_box_contains_every_example_and_maps_affinely(joint_library_05):
     examples = NearestExample(knots=codec.knots).fit(joint_library_05)
     actions, clipped = codec.encode_batch(examples.synthesize_batch(joint_library_05.goals))
     assert not clipped.any()
-    box = wrappers.library_box(codec)
+    box = library_box.library_box(codec)
     assert box.low.shape == box.high.shape == (338,)
     assert np.all(box.low <= actions.min(0)) and np.all(actions.max(0) <= box.high)
-    assert np.all(box.high - box.low >= 2 * wrappers.DEFAULT_MIN_HALF_WIDTH - 1e-12)
-    wrapped = wrappers.LibraryBox(env, box=box)
-    assert wrapped.action_space == env.action_space and wrapped.box is box
+    assert np.all(box.high - box.low >= 2 * DEFAULT_MIN_HALF_WIDTH - 1e-12)
+    wrapped = library_box.LibraryBox(env, box=box)
+    assert wrapped.action_space == env.action_space and wrapped.transform.box is box
     np.testing.assert_array_equal(wrapped.action(-np.ones(338)), box.low.astype(np.float32))
     np.testing.assert_array_equal(wrapped.action(np.ones(338)), box.high.astype(np.float32))
     with pytest.raises(ValueError, match="margin"):
-        wrappers.library_box(codec, margin=-1.0)
-    with pytest.raises(ValueError, match="entries"):
-        wrappers.LibraryBox(env, box=ActionBox(-np.ones(3), np.ones(3)))
+        library_box.library_box(codec, margin=-1.0)
+    with pytest.raises(ValueError, match="shape"):
+        library_box.LibraryBox(env, box=ActionBox(-np.ones(3), np.ones(3)))
 
 
 def test_fixed_baskets_cycle_and_make_env_is_seeded():
     baskets = eval_baskets(3)
     np.testing.assert_array_equal(baskets, eval_baskets(3))
-    env = wrappers.FixedBaskets(gym.make("BasketThrow-v0"), baskets)
+    env = vecenv.FixedBaskets(gym.make("BasketThrow-v0"), baskets)
     seen = [env.reset()[0] for _ in range(4)]
     np.testing.assert_allclose(seen[0], baskets[0].astype(np.float32))
     np.testing.assert_allclose(seen[3], seen[0])
-    v1 = wrappers.make_env(2, seed=7)
-    v2 = wrappers.make_env(2, seed=7, vec_env="dummy")
+    v1 = vecenv.make_env(2, seed=7)
+    v2 = vecenv.make_env(2, seed=7, vec_env="dummy")
     np.testing.assert_array_equal(v1.reset(), v2.reset())
     assert v1.action_space.shape == (338,) and v1.get_attr("render_mode") == [None, None]
     with pytest.raises(ValueError, match="n_envs"):
-        wrappers.make_env(0)
+        vecenv.make_env(0)
     with pytest.raises(ValueError, match="vec_env"):
-        wrappers.make_env(2, vec_env="async")
+        vecenv.make_env(2, vec_env="async")
     with pytest.raises(ValueError, match="fixed baskets"):
-        wrappers.make_env(2, baskets=baskets)
+        vecenv.make_env(2, baskets=baskets)
 
 
 # -------------------------------------------------------------------- hyperparams
@@ -88,11 +90,7 @@ def test_fixed_baskets_cycle_and_make_env_is_seeded():
 def test_hyperparameter_files_load_safely_in_rl_zoo_format(algo):
     hp = hyperparams.load_hyperparams(algo)
     assert hp["policy"] == "MlpPolicy" and isinstance(hp["n_timesteps"], float)
-    assert hyperparams.library_box_kwargs(hp) == {
-        "grid": 0.5,
-        "margin": 0.1,
-        "min_half_width": 0.002,
-    }
+    assert transform_settings(hp) == ({"grid": 0.5, "margin": 0.1, "min_half_width": 0.002}, None)
     kwargs = hyperparams.algo_kwargs(hp, 338, seed=3)
     assert kwargs["seed"] == 3 and isinstance(kwargs["policy_kwargs"], dict)
     assert isinstance(kwargs["learning_rate"], float)
@@ -105,10 +103,13 @@ def test_algorithm_table_and_unknown_names():
     with pytest.raises(ValueError, match="algo"):
         hyperparams.load_hyperparams("a2c")
     with pytest.raises(ValueError, match="not supported"):
-        hyperparams.library_box_kwargs({"env_wrapper": ["gymnasium.wrappers.ClipAction"]})
-    with pytest.raises(ValueError, match="takes grid"):
-        hyperparams.library_box_kwargs({"env_wrapper": [{hyperparams.LIBRARY_BOX: {"mar": 1}}]})
-    assert hyperparams.library_box_kwargs({}) is None
+        transform_settings({"env_wrapper": ["gymnasium.wrappers.ClipAction"]})
+    with pytest.raises(ValueError, match="takes"):
+        transform_settings({"env_wrapper": [{LIBRARY_BOX: {"mar": 1}}]})
+    assert transform_settings({}) == (None, None)
+    # the name the YAML files used before the box's module was named after it
+    legacy = {"env_wrapper": [{"baselines.rl.wrappers.LibraryBox": {"margin": 0.2}}]}
+    assert transform_settings(legacy)[0] == {"grid": 0.5, "margin": 0.2, "min_half_width": 0.002}
 
 
 def test_policy_kwargs_are_parsed_without_eval():
@@ -174,7 +175,7 @@ def test_short_run_trains_records_loads_and_resumes(tmp_path, algo, overrides):
         progress_bar=False,
         overrides=overrides,
     )
-    r1 = train(algo, 256, **settings)
+    r1 = train(TrainConfig(algo, 256, **settings))
     assert r1.total_timesteps == 256
     for stem in ("final_model", "best_model"):
         assert (out / f"{stem}.zip").exists() and (out / f"{stem}.pt").exists(), stem
@@ -182,14 +183,14 @@ def test_short_run_trains_records_loads_and_resumes(tmp_path, algo, overrides):
     assert sorted(p.name for p in out.iterdir() if p.name.startswith(".")) == []
     assert list((out / "tb").iterdir())
     assert [c["timesteps"] for c in read_curve(out / "evaluations.npz")] == [128, 256]
-    ckpt = callbacks.latest_checkpoint(out)
+    ckpt = runlog.latest_checkpoint(out)
     assert ckpt is not None and ckpt.name == "rl_model_256_steps.zip"
     if algo == "sac":
-        assert callbacks.replay_buffer_path(ckpt).exists()
+        assert runlog.replay_buffer_path(ckpt).exists()
 
     record = rl_agent.read_record(out / "train_meta.json")
     env = gym.make("BasketThrow-v0")
-    box = wrappers.library_box(env.unwrapped.codec)
+    box = library_box.library_box(env.unwrapped.codec)
     assert record["complete"] and record["algo"] == algo and record["narrow"]
     assert record["codec"] == env.unwrapped.codec.to_dict() and record["box"] == box.to_dict()
     assert record["total_timesteps"] == 256 and record["torch_threads"] == 1
@@ -206,7 +207,7 @@ def test_short_run_trains_records_loads_and_resumes(tmp_path, algo, overrides):
     np.testing.assert_array_equal(zipped.predict(eval_baskets(5))[0], actions)
     assert rl_agent.load(ckpt, trusted=True).codec == agent.codec
 
-    r2 = train(algo, 384, **settings, resume=True)
+    r2 = train(TrainConfig(algo, 384, **settings, resume=True))
     assert r2.resumed_from == ckpt and r2.total_timesteps == 384
     assert [c["timesteps"] for c in read_curve(out / "evaluations.npz")] == [128, 256, 384]
     meta = r2.metadata
@@ -271,12 +272,11 @@ def test_agent_on_a_coarser_action_space_and_bare_zips(tmp_path):
 def test_a_run_ending_between_two_evaluations_evaluates_its_final_model(tmp_path):
     """Whole rollouts of 64 throws end the run at 128, past the evaluations at 48 and 96:
     the last row is the final model's, so a study's final row measures what it ships."""
-    from baselines.rl.train import train
     from tests.baselines.conftest import TINY_PPO
 
     out = tmp_path / "run"
-    train("ppo", 100, seed=0, out=out, n_envs=1, eval_freq=48, n_eval_baskets=2,
-          checkpoint_freq=128, progress_bar=False, overrides=TINY_PPO)  # fmt: skip
+    train(TrainConfig("ppo", 100, seed=0, out=out, n_envs=1, eval_freq=48, n_eval_baskets=2,
+          checkpoint_freq=128, progress_bar=False, overrides=TINY_PPO))  # fmt: skip
     assert [r["timesteps"] for r in read_curve(out / "evaluations.npz")] == [48, 96, 128]
     assert rl_agent.load(out / "final_model.pt").metadata["model_timesteps"] == 128
 
@@ -363,7 +363,7 @@ def test_stored_agent_box_equals_the_recomputed_one(path):
     record = rl_agent.read_record(path.with_suffix(".json"))
     made_by = {k: v for k, v in record["box_made_by"].items() if k != "function"}
     agent = rl_agent.load(path)
-    recomputed = wrappers.library_box(agent.codec, **made_by)
+    recomputed = library_box.library_box(agent.codec, **made_by)
     assert record["box"] == recomputed.to_dict()
     np.testing.assert_array_equal(agent.box.low, recomputed.low)
     np.testing.assert_array_equal(agent.box.high, recomputed.high)

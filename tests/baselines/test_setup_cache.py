@@ -7,8 +7,9 @@ import pytest
 
 import synthesis.knots
 import throw_env.demos
-from baselines.rl import setup_cache, wrappers
+from baselines.rl import library_box, setup_cache
 from baselines.rl.config import coarse_knots
+from baselines.rl.defaults import DEFAULT_GRID
 
 
 @pytest.fixture
@@ -16,7 +17,7 @@ def cache(tmp_path, monkeypatch, joint_library_05):
     """An empty cache folder; the example library is the session's (no rebuild)."""
     monkeypatch.setenv("BASKET_THROW_CACHE", str(tmp_path))
     monkeypatch.setattr(throw_env.demos, "make_library", lambda grid, space: joint_library_05)
-    monkeypatch.setattr(wrappers, "_EXAMPLE_ACTIONS", {})
+    monkeypatch.setattr(library_box, "_EXAMPLE_ACTIONS", {})
     return tmp_path
 
 
@@ -41,18 +42,18 @@ def test_coarse_knots_are_computed_once_and_read_back_equal(cache, joint_library
 
 def test_library_box_examples_are_cached_per_codec(cache, monkeypatch):
     codec = gym.make("BasketThrow-v0", knots=coarse_knots(8)).unwrapped.codec
-    fresh = wrappers._fit_example_actions(codec, wrappers.DEFAULT_GRID)
-    box = wrappers.library_box(codec)
-    monkeypatch.setattr(wrappers, "_EXAMPLE_ACTIONS", {})
-    monkeypatch.setattr(wrappers, "_fit_example_actions", _refuse)
-    again = wrappers.library_box(codec)
+    fresh = library_box._fit_example_actions(codec, DEFAULT_GRID)
+    box = library_box.library_box(codec)
+    monkeypatch.setattr(library_box, "_EXAMPLE_ACTIONS", {})
+    monkeypatch.setattr(library_box, "_fit_example_actions", _refuse)
+    again = library_box.library_box(codec)
     np.testing.assert_array_equal(again.low, box.low)
     np.testing.assert_array_equal(again.high, box.high)
-    stored = wrappers._example_actions(codec, wrappers.DEFAULT_GRID)
+    stored = library_box._example_actions(codec, DEFAULT_GRID)
     assert stored.tobytes() == fresh.tobytes() and not stored.flags.writeable
     other = gym.make("BasketThrow-v0").unwrapped.codec  # the default knots: not cached yet
     with pytest.raises(AssertionError, match="computed again"):
-        wrappers.library_box(other)
+        library_box.library_box(other)
 
 
 def test_unreadable_or_foreign_files_are_recomputed_and_the_cache_can_be_off(cache, monkeypatch):

@@ -154,7 +154,7 @@ def test_sb3_adapter_equals_dummy_vec_env() -> None:
     pytest.importorskip("stable_baselines3")
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from throw_env.sb3_vec import make_sb3_vec_env
+    from baselines.rl.sb3_vec import make_sb3_vec_env
 
     ours = make_sb3_vec_env(n_envs=N, seed=3, monitor=False)
     dummy = DummyVecEnv([BasketThrowEnv for _ in range(N)])

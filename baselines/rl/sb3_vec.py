@@ -1,8 +1,9 @@
 """Stable-Baselines3 on the native vector env: :class:`SB3VectorEnv` and :func:`make_sb3_vec_env`.
 
-This module imports stable-baselines3 (the extra ``rl``); nothing else in ``throw_env`` does.
+The adapter between the world (``throw_env``, which knows nothing of Stable-Baselines3) and
+the RL layer:
 
-    from throw_env.sb3_vec import make_sb3_vec_env
+    from baselines.rl.sb3_vec import make_sb3_vec_env
     venv = make_sb3_vec_env("BasketThrow-v0", n_envs=16, seed=0)  # VecMonitor'ed
     PPO("MlpPolicy", venv).learn(100_000)
 
@@ -22,6 +23,7 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
+from baselines.rl.defaults import ENV_ID
 from throw_env.vector import BasketThrowVectorEnv, throw_infos
 
 __all__ = ["SB3VectorEnv", "make_sb3_vec_env"]
@@ -104,7 +106,7 @@ class SB3VectorEnv(VecEnv):
 
 
 def make_sb3_vec_env(
-    env_id: str = "BasketThrow-v0",
+    env_id: str = ENV_ID,
     n_envs: int = 8,
     seed: int | None = None,
     monitor: bool = True,
