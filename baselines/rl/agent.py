@@ -31,6 +31,7 @@ from baselines.rl.record import (
     RECORD_FORMAT,
     RUN_RECORD,
     agent_record,
+    checked_env_id,
     current_format,
     find_record,
     read_record,
@@ -143,7 +144,8 @@ class ThrowAgent:
     def make_env(self, **kwargs: Any) -> gym.Env:
         """``gym.make(env_id, knots=codec.knots, duration_range=..., release_phase_range=...,
         **kwargs)``: the env whose action space it acts on; ``env_id`` is the record's
-        (``"BasketThrow-v0"``, or ``"BasketThrowGoal-v0"`` for a goal-conditioned agent).
+        (``"BasketThrow-v0"``, or ``"BasketThrowGoal-v0"`` for a goal-conditioned agent;
+        :func:`~baselines.rl.record.read_record` admits no other).
 
         Raises:
             ValueError: if ``kwargs`` give the env another codec than the agent's.
@@ -154,7 +156,7 @@ class ThrowAgent:
             "release_phase_range": self.codec.release_phase_range,
             **kwargs,
         }
-        env = gym.make(self.metadata.get("env_id", ENV_ID), **kwargs)
+        env = gym.make(checked_env_id(self.metadata.get("env_id", ENV_ID)), **kwargs)
         if env.unwrapped.codec != self.codec:
             env.close()
             raise ValueError(

@@ -10,6 +10,10 @@ checkpoints). Format :data:`RECORD_FORMAT`:
   exactly, or null for the env's whole box; ``box_made_by`` says how it was computed;
 - ``algo``, ``seed``, ``narrow`` (whether it acts in the box: the format's name for it),
   ``hyperparams``, ``overrides``, ``n_envs``;
+- ``env_id``: the registered env it acts on, one of
+  :data:`~baselines.rl.defaults.AGENT_ENV_IDS` (absent: ``BasketThrow-v0``); a record is
+  data, so any other id is refused when it is read (Gymnasium would import the module
+  named before a colon);
 - ``policy``: how to rebuild the policy network without unpickling anything
   (:func:`baselines.rl.weights.policy_spec`: the policy class from a whitelist, the
   observation and action spaces, ``policy_kwargs`` in RL Zoo's string form);
@@ -34,6 +38,7 @@ from pathlib import Path
 from typing import Any
 
 from baselines.outputs import write_json
+from baselines.rl.defaults import AGENT_ENV_IDS
 from baselines.rl.hyperparams import check_algo
 from throw_env.codec import ActionBox, SplineActionCodec
 
@@ -41,6 +46,7 @@ __all__ = [
     "RECORD_FORMAT",
     "RUN_RECORD",
     "agent_record",
+    "checked_env_id",
     "find_record",
     "read_record",
     "write_record",
@@ -73,6 +79,20 @@ def agent_record(
     }
 
 
+def checked_env_id(env_id: Any) -> str:
+    """``env_id`` if it is one of :data:`~baselines.rl.defaults.AGENT_ENV_IDS`.
+
+    Raises:
+        ValueError: for any other value (``"module:Env-v0"`` would make Gymnasium import
+            ``module``).
+    """
+    if not isinstance(env_id, str) or env_id not in AGENT_ENV_IDS:
+        raise ValueError(
+            f"env_id must be one of the registered envs {AGENT_ENV_IDS}, got {env_id!r}"
+        )
+    return env_id
+
+
 def write_record(record: dict[str, Any], path: str | Path) -> Path:
     """Write ``record`` as JSON at ``path`` atomically (temporary file + rename)."""
     return write_json(path, record)
@@ -99,6 +119,11 @@ def read_record(path: str | Path) -> dict[str, Any]:
     missing = [k for k in _REQUIRED if k not in record]
     if missing:
         raise ValueError(f"{path}: the agent record lacks {missing}")
+    if "env_id" in record:
+        try:
+            checked_env_id(record["env_id"])
+        except ValueError as exc:
+            raise ValueError(f"{path}: {exc}") from None
     try:
         codec = SplineActionCodec.from_dict(record["codec"])
         box = None if record["box"] is None else ActionBox.from_dict(record["box"])

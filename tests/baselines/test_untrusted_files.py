@@ -106,6 +106,35 @@ def test_a_crafted_weights_file_is_refused_without_running_it(tmp_path):
         rl_agent.load(tmp_path / "agent.pt")
 
 
+def test_a_record_naming_another_env_module_imports_nothing(tmp_path, monkeypatch):
+    """Gymnasium imports the module before a colon of an env id: a record is data, so an
+    ``env_id`` other than the project's registered envs is refused when it is read."""
+    import gymnasium as gym
+
+    marker = tmp_path / "marker"
+    (tmp_path / "pwn.py").write_text(f"open({str(marker)!r}, 'w').close()\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    shipped = rl_agent.shipped_agent_path()
+    record = json.loads(shipped.with_suffix(".json").read_text())
+    record["env_id"] = "pwn:Evil-v0"
+    (tmp_path / "agent.json").write_text(json.dumps(record))
+    shutil.copy(shipped, tmp_path / "agent.pt")
+    with pytest.raises(ValueError, match="env_id must be one of the registered envs"):
+        rl_agent.load(tmp_path / "agent.pt")
+    with pytest.raises(ValueError, match=r"agent\.json"):
+        rl_agent.read_record(tmp_path / "agent.json")
+    # an agent made in code with such metadata does not make the env either
+    agent = rl_agent.load(shipped)
+    agent.metadata["env_id"] = "pwn:Evil-v0"
+    with pytest.raises(ValueError, match="registered envs"):
+        agent.make_env()
+    assert not marker.exists()
+    # the payload is live: Gymnasium itself imports the module (and then finds no env)
+    with pytest.raises(gym.error.Error):
+        gym.make("pwn:Evil-v0")
+    assert marker.exists()
+
+
 def test_the_shipped_agents_load_without_unpickling_anything(monkeypatch):
     """The safe format never calls pickle's full unpickler (torch's weights-only loader has
     its own restricted one)."""
