@@ -19,7 +19,7 @@ from baselines.rl.defaults import DEFAULT_MIN_HALF_WIDTH, LIBRARY_BOX
 from baselines.rl.train import TrainConfig, coarse_knots, eval_baskets, train
 from throw_env.codec import ActionBox
 
-from .conftest import train_tiny_ppo
+from .helpers import train_tiny_ppo
 
 ROOT = Path(__file__).resolve().parents[2]
 TINY_PPO = {"n_steps": 64, "batch_size": 64, "n_epochs": 2}
@@ -272,7 +272,7 @@ def test_agent_on_a_coarser_action_space_and_bare_zips(tmp_path):
 def test_a_run_ending_between_two_evaluations_evaluates_its_final_model(tmp_path):
     """Whole rollouts of 64 throws end the run at 128, past the evaluations at 48 and 96:
     the last row is the final model's, so a study's final row measures what it ships."""
-    from tests.baselines.conftest import TINY_PPO
+    from tests.baselines.helpers import TINY_PPO
 
     out = tmp_path / "run"
     train(TrainConfig("ppo", 100, seed=0, out=out, n_envs=1, eval_freq=48, n_eval_baskets=2,

@@ -246,7 +246,7 @@ def test_mixed_budgets_are_refused():
 # ------------------------------------------------------------------ shipping
 def test_shipping_exports_the_median_seeds_final_model_with_the_rule(tmp_path):
     from baselines.study.ship import SELECTION_RULE, ship_selected
-    from tests.baselines.conftest import train_tiny_ppo
+    from tests.baselines.helpers import train_tiny_ppo
 
     out = tmp_path / "study"
     finals = {0: 5.0, 1: 1.0, 2: 3.0, 3: 9.0, 4: 2.0}  # cm; the median is seed 2's 3.0

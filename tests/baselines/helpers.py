@@ -1,4 +1,4 @@
-"""Helpers shared by the baselines tests."""
+"""Helpers shared by the baselines tests (imported, not a conftest: pytest does not import it)."""
 
 from pathlib import Path
 
