@@ -10,7 +10,7 @@ ones already held.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Self
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -20,9 +20,6 @@ from synthesis.bspline import DEGREE, basis_count
 from synthesis.examples import SplineExamples, spline_normal_equations
 from synthesis.goals import GoalDomain
 from synthesis.kernel import kernel_radii, knn_radii
-
-if TYPE_CHECKING:
-    from synthesis.lwr import LWRSynthesizer
 
 
 class ExampleStore:
@@ -34,7 +31,7 @@ class ExampleStore:
     ``radii``, ``goals`` and the private arrays of the solvers.
     """
 
-    def extend(self, examples: SplineExamples) -> LWRSynthesizer:
+    def extend(self, examples: SplineExamples) -> Self:
         """Add spline examples on the synthesizer's knots to the fitted ones; return self.
 
         Only the new examples' normal equations are computed (exactly, see

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from baselines.experiments.compare import agent_example_goals
-from baselines.experiments.reports import markdown
+from baselines.experiments.formats import markdown
 
 __all__ = [
     "REACH_CM",

@@ -18,7 +18,6 @@ The folder of a run holds (every file written atomically, :mod:`baselines.output
 
 from __future__ import annotations
 
-import csv
 import io
 import json
 import time
@@ -29,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from baselines.experiments import learning as lr
+from baselines.experiments.formats import csv_text, markdown
 from baselines.experiments.learning_active import active_baskets
 from baselines.outputs import (
     output_lock,
@@ -71,11 +71,7 @@ class LearningRunError(ValueError):
 
 def curve_csv(rows: list[dict[str, Any]]) -> str:
     """The learning curve as CSV text (:data:`CURVE_FIELDS`)."""
-    buffer = io.StringIO(newline="")
-    writer = csv.DictWriter(buffer, fieldnames=list(CURVE_FIELDS), extrasaction="ignore")
-    writer.writeheader()
-    writer.writerows(rows)
-    return buffer.getvalue()
+    return csv_text(rows, CURVE_FIELDS, extrasaction="ignore")
 
 
 def _save_log(path: Path, log: lr.ThrowLog) -> None:
@@ -287,8 +283,6 @@ def runs_markdown(runs: list[Path], targets_cm: tuple[float, ...] = ()) -> str:
     """A markdown table of finished runs (their folders): the start, the last curve row
     (held-out physics errors, cm), the learning throws after which the mean first reached
     each of ``targets_cm`` (cm), and whether the whole test grid was synthesizable."""
-    from baselines.experiments.reports import markdown
-
     header = ["start", "baskets", "seed", "throws", "start mean / max (cm)"]
     header += ["mean / median / max (cm)", "success"]
     header += [f"throws to <= {t:g} cm" for t in targets_cm]

@@ -7,14 +7,14 @@ printed in cm and times in s, with the unit in the column name.
 
 from __future__ import annotations
 
-import csv
-import io
 import json
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from baselines.experiments.budget import MethodCurve, reach_markdown, reach_rows
 from baselines.experiments.compare import CSV_FIELDS, PolicyResult
+from baselines.experiments.formats import csv_text, markdown
 from baselines.experiments.tables import TABLES
 from baselines.outputs import write_text
 from throw_env.task import SUCCESS_RADIUS
@@ -32,23 +32,6 @@ __all__ = [
 ]
 
 _TITLES = {"I": "Table I (positions + velocities)", "II": "Table II (positions only)"}
-
-
-def _csv_text(rows: Iterable[dict[str, Any]], fields: Sequence[str]) -> str:
-    buffer = io.StringIO(newline="")
-    writer = csv.DictWriter(buffer, fieldnames=list(fields))
-    writer.writeheader()
-    writer.writerows(rows)
-    return buffer.getvalue()
-
-
-def markdown(header: Sequence[str], rows: Iterable[Sequence[str]], align: str = "") -> str:
-    """A markdown table (ends with a newline); ``align``: one letter per column, ``"r"``
-    right-aligns it, anything else (or a missing letter) leaves the default."""
-    rule = "".join("---:|" if a == "r" else "---|" for a in align.ljust(len(header)))
-    lines = ["| " + " | ".join(header) + " |", "|" + rule]
-    lines += ["| " + " | ".join(row) + " |" for row in rows]
-    return "\n".join(lines) + "\n"
 
 
 def _pair(mean: float | None, worst: float | None) -> str:
@@ -96,7 +79,7 @@ def write_rows(rows: Sequence[dict[str, Any]], out: str | Path, stem: str) -> tu
     """Write table rows as ``<stem>.csv`` and their markdown (:func:`tables_markdown`) as
     ``<stem>.md`` under ``out``; return both paths."""
     out = Path(out)
-    csv_path = write_text(out / f"{stem}.csv", _csv_text(rows, list(rows[0])))
+    csv_path = write_text(out / f"{stem}.csv", csv_text(rows, list(rows[0])))
     md_path = write_text(out / f"{stem}.md", tables_markdown(rows))
     return csv_path, md_path
 
@@ -240,7 +223,7 @@ def write_comparison(
     goals_desc: str,
     out: str | Path,
     wall_s: float | None = None,
-    curves: Sequence[Any] = (),
+    curves: Sequence[MethodCurve] = (),
     appendix: str = "",
 ) -> list[Path]:
     """Write ``compare.csv`` (one row per policy, :data:`CSV_FIELDS`), ``compare.json``
@@ -248,20 +231,18 @@ def write_comparison(
     :class:`~baselines.experiments.budget.MethodCurve`), ``reach.csv`` (those rows, if
     any) and ``compare.md`` (:func:`comparison_markdown`, then ``appendix``) under ``out``;
     return their paths."""
-    from baselines.experiments.budget import reach_markdown, reach_rows
-
     out = Path(out)
     rows = [r.row() for r in results]
     reach = reach_rows(curves)
     paths = [
-        write_text(out / "compare.csv", _csv_text(rows, CSV_FIELDS)),
+        write_text(out / "compare.csv", csv_text(rows, CSV_FIELDS)),
         write_text(
             out / "compare.json",
             json.dumps({"answer": answer, "rows": rows, "throws_to_reach": reach}, indent=2),
         ),
     ]
     if reach:
-        paths.append(write_text(out / "reach.csv", _csv_text(reach, list(reach[0]))))
+        paths.append(write_text(out / "reach.csv", csv_text(reach, list(reach[0]))))
     table = reach_markdown(curves) if curves else None
     md = comparison_markdown(results, answer, goals_desc, wall_s, table) + appendix
     return [*paths, write_text(out / "compare.md", md)]

@@ -27,8 +27,6 @@ Outputs (:func:`write_report`): ``report.md``, ``final.csv``, ``reach.csv``,
 from __future__ import annotations
 
 import contextlib
-import csv
-import io
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from baselines.experiments.formats import csv_text, markdown
 from baselines.outputs import save_figure, write_text
 
 __all__ = [
@@ -290,18 +289,13 @@ def _reach_text(entry: tuple[float, float, float, int], n: int) -> str:
 
 
 def _csv(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
-    buffer = io.StringIO(newline="")
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(header)
-    writer.writerows(rows)
-    return buffer.getvalue()
+    """CSV of list ``rows`` under ``header`` (``\\n`` line ends)."""
+    return csv_text((dict(zip(header, r, strict=True)) for r in rows), header, lineterminator="\n")
 
 
 def report_markdown(summaries: Sequence[MethodSummary], descriptions: Mapping[str, str]) -> str:
     """The report's tables as markdown: the final IQMs with CIs, throws to reach each of
     :data:`REACH_CM`, and the selected (median) seed of each method."""
-    from baselines.experiments.reports import markdown
-
     header = ["method", "budget (throws)", "seeds", "IQM mean error (cm) [95% CI]"]
     header += ["IQM success [95% CI]", "median seed (selected)", "per-seed final mean error (cm)"]
     rows = [

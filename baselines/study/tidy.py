@@ -9,11 +9,11 @@ its budget; the report uses only trials that reached it.
 from __future__ import annotations
 
 import csv
-import io
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
+from baselines.experiments.formats import csv_text
 from baselines.outputs import write_text
 from baselines.study.methods import ROW_FIELDS, get_method
 
@@ -44,11 +44,8 @@ def study_rows(runs: str | Path, trials: Iterable[Mapping[str, Any]]) -> list[di
 
 def tidy_csv(rows: Iterable[Mapping[str, Any]]) -> str:
     """``rows`` as CSV text with the :data:`TIDY_FIELDS` columns."""
-    buffer = io.StringIO(newline="")
-    writer = csv.DictWriter(buffer, fieldnames=list(TIDY_FIELDS), lineterminator="\n")
-    writer.writeheader()
-    writer.writerows({k: row[k] for k in TIDY_FIELDS} for row in rows)
-    return buffer.getvalue()
+    picked = ({k: row[k] for k in TIDY_FIELDS} for row in rows)
+    return csv_text(picked, TIDY_FIELDS, lineterminator="\n")
 
 
 def write_tidy(path: str | Path, rows: Iterable[Mapping[str, Any]]) -> Path:

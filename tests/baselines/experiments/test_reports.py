@@ -31,11 +31,6 @@ ROWS = [
 ]  # fmt: skip
 
 
-def test_markdown_table_layout_and_alignment():
-    text = reports.markdown(["a", "b", "c"], [["1", "2", "3"]], align="lr")
-    assert text == "| a | b | c |\n|---|---:|---|\n| 1 | 2 | 3 |\n"
-
-
 def test_tables_markdown_formats_cm_pairs_and_shows_physics_only_where_run():
     text = reports.tables_markdown(ROWS)
     table_1, table_2 = text.split("### Table II")
