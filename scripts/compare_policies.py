@@ -78,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--no-learning", action="store_true", help="leave the learning-from-throws runs out"
     )
-    p.add_argument("--workers", type=int, default=2, help="physics worker processes")
+    p.add_argument("--threads", type=int, default=2, help="physics threads")
     p.add_argument(
         "--study",
         type=Path,
@@ -132,9 +132,9 @@ def compare_policies(args: argparse.Namespace) -> int:
             started.append(msg)
         bar.set_postfix_str(msg[:60])
 
-    results = compare.run_comparison(goals, agents, n_workers=args.workers, progress=progress)
+    results = compare.run_comparison(goals, agents, n_threads=args.threads, progress=progress)
     learned, learned_curves = learned_results(
-        runs, args.out / "learning", goals, args.workers, progress
+        runs, args.out / "learning", goals, args.threads, progress
     )
     n_synthesizers = sum(1 for r in results if r.n_examples)
     results[n_synthesizers:n_synthesizers] = learned  # before the agents

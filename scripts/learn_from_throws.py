@@ -54,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
         help="relabel each throw at these heights relative to the aimed basket's (m); "
         "default 0 (the aimed height only)",
     )
-    p.add_argument("--workers", type=int, default=2, help="physics threads")
+    p.add_argument("--threads", type=int, default=2, help="physics threads")
     p.add_argument(
         "--plot", type=Path, nargs="+", default=None, help="draw these finished runs' curves"
     )
@@ -110,7 +110,7 @@ def learn(args: argparse.Namespace) -> int:
 
     try:
         state = run_learning(
-            args.out, settings, args.throws, physics_executor(args.workers), progress=show
+            args.out, settings, args.throws, physics_executor(args.threads), progress=show
         )
     except LearningRunError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -27,7 +27,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--n-goals", type=int, default=1500, help="random baskets (default 1500)")
     p.add_argument("--seed", type=int, default=0, help="seed of the baskets (default 0)")
     p.add_argument("--out", type=Path, default=Path("results/residual_probe"))
-    p.add_argument("--workers", type=int, default=2, help="physics threads")
+    p.add_argument("--threads", type=int, default=2, help="physics threads")
     args = p.parse_args(argv)
 
     from baselines.outputs import run_locked
@@ -47,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
         print("error: --n-goals must be a positive integer", file=sys.stderr)
         return 2
     goals = PAPER_AREA.sample(np.random.default_rng(args.seed), args.n_goals)
-    result = {"seed": args.seed, **timing_probe(goals, n_workers=args.workers)}
+    result = {"seed": args.seed, **timing_probe(goals, n_threads=args.threads)}
     write_json(args.out / "residual_probe.json", result)
     print(json.dumps(result, indent=2))
     print(f"wrote {args.out}/residual_probe.json")

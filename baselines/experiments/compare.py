@@ -20,8 +20,8 @@ import gymnasium as gym
 import numpy as np
 
 import throw_env  # noqa: F401  (registers BasketThrow-v0)
-from baselines.experiments.judge import physics_errors
 from baselines.experiments.methods import METHODS, TUNED_NAME, interior_knots, method_named
+from baselines.experiments.throw_errors import physics_errors
 from baselines.policies import SynthesisPolicy
 from throw_env.codec import SplineActionCodec
 from throw_env.task import PAPER_AREA
@@ -142,7 +142,7 @@ def evaluate_policy_physics(
     codec: SplineActionCodec,
     goals: np.ndarray,
     layout: str = "paper",
-    n_workers: int = 2,
+    n_threads: int = 2,
     chunk: int = 1024,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Errors (Q,) (m) and success flags (Q,) of ``policy`` on baskets (Q, 2) (m).
@@ -160,7 +160,7 @@ def evaluate_policy_physics(
             for s in range(0, len(goals), chunk)
         ]
     )
-    errors = physics_errors(codec.decode_batch(actions), goals, layout, n_workers)
+    errors = physics_errors(codec.decode_batch(actions), goals, layout, n_threads)
     return errors.error_m, errors.is_success
 
 
@@ -195,11 +195,11 @@ def _agent_result(
     env_codec: SplineActionCodec,
     goals: np.ndarray,
     layout: str,
-    n_workers: int,
+    n_threads: int,
 ) -> PolicyResult:
     """An agent's row: its actions decoded by its own codec (``agent.codec``)."""
     meta = agent.metadata
-    errors, success = evaluate_policy_physics(agent, agent.codec, goals, layout, n_workers)
+    errors, success = evaluate_policy_physics(agent, agent.codec, goals, layout, n_threads)
     prior = (
         "action box narrowed to the 45 examples' coefficient range (LibraryBox)"
         if meta.get("narrow")
@@ -293,7 +293,7 @@ def load_agents(
 def run_comparison(
     goals: np.ndarray,
     agents: Sequence[tuple[str, Any]],
-    n_workers: int = 2,
+    n_threads: int = 2,
     progress: Callable[[str], None] | None = None,
 ) -> list[PolicyResult]:
     """Fit the synthesizers on the 45-example joint-space library and evaluate them and the
@@ -303,7 +303,7 @@ def run_comparison(
     say = progress or (lambda s: None)
     env = gym.make("BasketThrow-v0")
     try:
-        return _run(goals, agents, env, n_workers, say)
+        return _run(goals, agents, env, n_threads, say)
     finally:
         env.close()
 
@@ -312,7 +312,7 @@ def _run(
     goals: np.ndarray,
     agents: Sequence[tuple[str, Any]],
     env: gym.Env,
-    n_workers: int,
+    n_threads: int,
     say: Callable[[str], None],
 ) -> list[PolicyResult]:
     from throw_env.demos import make_library
@@ -327,7 +327,7 @@ def _run(
         synth = factory().fit(library)
         fit_time = time.perf_counter() - t
         policy = SynthesisPolicy(synth, env)
-        errors, success = evaluate_policy_physics(policy, codec, goals, layout, n_workers)
+        errors, success = evaluate_policy_physics(policy, codec, goals, layout, n_threads)
         results.append(
             PolicyResult(
                 name,
@@ -346,7 +346,7 @@ def _run(
         )
     for name, agent in agents:
         say(f"evaluating {name}")
-        results.append(_agent_result(name, agent, codec, goals, layout, n_workers))
+        results.append(_agent_result(name, agent, codec, goals, layout, n_threads))
     return results
 
 

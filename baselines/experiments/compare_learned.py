@@ -82,7 +82,7 @@ def learned_results(
     runs: Sequence[LearnedRun],
     folder: str | Path,
     goals: np.ndarray,
-    n_workers: int = 2,
+    n_threads: int = 2,
     progress: Callable[[str], None] | None = None,
 ) -> tuple[list[PolicyResult], dict[str, list[dict[str, Any]]]]:
     """Run (or continue) each run in ``folder/<run.folder>``, evaluate its grown synthesizer
@@ -99,12 +99,12 @@ def learned_results(
             if missing_data(out):  # only its record is here (the npz are not in git): remake
                 for name in RECORD_FILES:
                     (out / name).unlink(missing_ok=True)
-            state = run_learning(out, run.settings, run.throws, physics_executor(n_workers))
+            state = run_learning(out, run.settings, run.throws, physics_executor(n_threads))
             t = time.perf_counter()
             synth = load_learned(out)
             fit_s = time.perf_counter() - t
             policy = SynthesisPolicy(synth, env)
-            errors, success = evaluate_policy_physics(policy, codec, goals, layout, n_workers)
+            errors, success = evaluate_policy_physics(policy, codec, goals, layout, n_threads)
             notes = (
                 f"{run.throws} learning throws in {state['wall_s']:.0f} s, refitted in "
                 f"{fit_s:.2f} s; made by `{run.command}`"

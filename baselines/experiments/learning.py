@@ -302,8 +302,8 @@ Executor = Callable[[np.ndarray, SynthesisBatch], Any]
 :class:`throw_env.batch.BatchResult`."""
 
 
-def physics_executor(n_workers: int = 2) -> Executor:
-    """:func:`throw_env.batch.evaluate_movements` on ``n_workers`` threads."""
+def physics_executor(n_threads: int = 2) -> Executor:
+    """:func:`throw_env.batch.evaluate_movements` on ``n_threads`` threads."""
 
     def run(goals: np.ndarray, batch: SynthesisBatch) -> Any:
         from throw_env.batch import evaluate_movements
@@ -314,7 +314,7 @@ def physics_executor(n_workers: int = 2) -> Executor:
             batch.durations,
             batch.release_phases,
             batch.knots,
-            n_workers=n_workers,
+            n_workers=n_threads,
         )
 
     return run

@@ -24,11 +24,11 @@ DEFAULT_STEP = 0.002
 """Finite-difference step on T's action entry (action units: 1.3 ms)."""
 
 
-def _misses(codec: SplineActionCodec, actions: np.ndarray, goals: np.ndarray, n_workers: int):
+def _misses(codec: SplineActionCodec, actions: np.ndarray, goals: np.ndarray, n_threads: int):
     """(signed miss (Q, 3) (m): crossing point minus rim centre, error (Q,) (m)) in physics."""
     batch = codec.decode_batch(actions)
     world = goal_xyz(goals, "paper")
-    r = physics_executor(n_workers)(goals, batch)
+    r = physics_executor(n_threads)(goals, batch)
     ideal = judge(r.release_position, r.release_velocity, world, r.unstable, max_error=np.inf)
     return ideal.crossing_point - world, r.error_m
 
@@ -38,7 +38,7 @@ def timing_probe(
     spec: ResidualSpec | None = None,
     codec: SplineActionCodec | None = None,
     step: float = DEFAULT_STEP,
-    n_workers: int = 2,
+    n_threads: int = 2,
 ) -> dict[str, Any]:
     """LWR's misses at ``goals`` (Q, 2) (m) and the T corrections that cancel them.
 
@@ -49,7 +49,7 @@ def timing_probe(
             ``entries`` are not used.
         codec: the env's action codec (default: ``BasketThrow-v0``'s).
         step: finite-difference step on T's action entry (action units).
-        n_workers: physics threads.
+        n_threads: physics threads.
 
     Returns:
         ``lwr_mean_cm``, ``lwr_max_cm`` (its error), ``lateral_max_m`` (largest miss across
@@ -73,13 +73,13 @@ def timing_probe(
     residual = ResidualMap.for_codec(duration, codec)
     goals = np.asarray(goals, dtype=float)
     base = residual.base(goals)
-    miss, error = _misses(codec, base, goals, n_workers)
+    miss, error = _misses(codec, base, goals, n_threads)
     moved, _ = _misses(
-        codec, residual.to_env(base, np.full((len(goals), 1), step)), goals, n_workers
+        codec, residual.to_env(base, np.full((len(goals), 1), step)), goals, n_threads
     )
     slope = (moved[:, 0] - miss[:, 0]) / step
     correction = -miss[:, 0] / slope
-    _, corrected = _misses(codec, residual.to_env(base, correction[:, None]), goals, n_workers)
+    _, corrected = _misses(codec, residual.to_env(base, correction[:, None]), goals, n_threads)
     return {
         "n_goals": len(goals),
         "lwr_mean_cm": float(error.mean() * 100),

@@ -18,18 +18,18 @@ from typing import Any
 
 import numpy as np
 
-from baselines.experiments.judge import (
-    ThrowErrors,
-    ballistic_errors,
-    ideal_errors,
-    physics_errors,
-)
 from baselines.experiments.methods import (
     METHODS,
     TUNED_NAME,
     Method,
     interior_knots,
     method_named,
+)
+from baselines.experiments.throw_errors import (
+    ThrowErrors,
+    ballistic_errors,
+    ideal_errors,
+    physics_errors,
 )
 from synthesis.knots import fit_examples, select_common_knots
 from synthesis.library import MovementLibrary

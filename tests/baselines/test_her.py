@@ -171,7 +171,7 @@ def test_tiny_her_run_learns_loads_as_a_safe_agent_and_resumes(tmp_path):
 
     from baselines.experiments.compare import evaluate_policy_physics
 
-    errors, _ = evaluate_policy_physics(agent, agent.codec, baskets[:4], n_workers=1)
+    errors, _ = evaluate_policy_physics(agent, agent.codec, baskets[:4], n_threads=1)
     for basket, error, action in zip(baskets[:4], errors, actions[:4], strict=True):
         env.reset(options={"basket": basket})
         assert -env.step(action)[1] == pytest.approx(error, abs=1e-9)

@@ -50,7 +50,7 @@ def test_a_learning_run_of_the_comparison_is_judged_like_every_policy(tmp_path, 
     settings = LearningSettings(start_grid=1.0, round_size=4, n_held_out=4, n_candidates=8)
     run = LearnedRun(settings, 8)
     goals = np.array([[2.0, 1.0], [4.0, 0.5], [3.3, 1.7]])
-    results, curves = learned_results([run], tmp_path, goals, n_workers=1)
+    results, curves = learned_results([run], tmp_path, goals, n_threads=1)
     (row,) = results
     assert row.policy == run.label and (row.n_examples, row.n_env_throws) == (15, 8)
     assert [c["throws"] for c in curves[run.label]] == [0, 4, 8]
@@ -60,7 +60,7 @@ def test_a_learning_run_of_the_comparison_is_judged_like_every_policy(tmp_path, 
     codec = env.unwrapped.codec
     errors, _ = evaluate_policy_physics(SynthesisPolicy(synth, env), codec, goals, "paper", 1)
     np.testing.assert_array_equal(row.errors_m, errors)
-    again, curves_again = learned_results([run], tmp_path, goals, n_workers=1)
+    again, curves_again = learned_results([run], tmp_path, goals, n_threads=1)
     assert curves_again == curves  # the same rows, timings included: nothing was rerun
     np.testing.assert_array_equal(again[0].errors_m, row.errors_m)
     assert "--start-grid 1.0 --throws 8" in row.notes

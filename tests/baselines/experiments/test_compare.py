@@ -69,7 +69,7 @@ def test_physics_evaluation_of_a_policy_is_what_env_step_returns(env, joint_libr
     codec = env.unwrapped.codec
     policy = SynthesisPolicy(LWRSynthesizer(knots=codec.knots).fit(joint_library_05), env)
     goals = GOALS.astype(np.float32).astype(np.float64)  # what the policy observes
-    errors, success = compare.evaluate_policy_physics(policy, codec, goals, n_workers=1, chunk=3)
+    errors, success = compare.evaluate_policy_physics(policy, codec, goals, n_threads=1, chunk=3)
     actions, _ = policy.predict(goals)
     step = []
     for goal, action in zip(goals, actions, strict=True):
@@ -91,7 +91,7 @@ def test_agents_are_judged_like_synthesizers_on_their_own_action_space(env, join
     coarse = SynthesisAgent(
         LWRSynthesizer(knots=coarse_knots).fit(joint_library_05), coarse_codec, narrow=True
     )
-    results = compare.run_comparison(GOALS, [("same", same), ("coarse", coarse)], n_workers=1)
+    results = compare.run_comparison(GOALS, [("same", same), ("coarse", coarse)], n_threads=1)
     names = [r.policy for r in results]
     assert names == [n for n, _ in compare.synthesizers(codec.knots)] + ["same", "coarse"]
     paper, by_name = results[0], {r.policy: r for r in results}
@@ -138,7 +138,7 @@ def _rows(out):
 
 def test_compare_policies_without_agents_end_to_end(tmp_path):
     out = tmp_path / "cmp"
-    argv = ["--n-goals", "5", "--out", str(out), "--workers", "1", "--no-agent", "--no-learning"]
+    argv = ["--n-goals", "5", "--out", str(out), "--threads", "1", "--no-agent", "--no-learning"]
     assert _script().main(argv) == 0
     rows = _rows(out)
     assert [r["policy"] for r in rows] == [n for n, _ in compare.synthesizers(np.zeros(12))]
@@ -171,7 +171,7 @@ def test_compare_policies_with_the_shipped_agents_end_to_end(tmp_path):
     from baselines.rl.agent import shipped_agent_paths
 
     out = tmp_path / "cmp"
-    argv = ["--n-goals", "6", "--out", str(out), "--workers", "1", "--no-learning"]
+    argv = ["--n-goals", "6", "--out", str(out), "--threads", "1", "--no-learning"]
     assert _script().main(argv) == 0
     rows = _rows(out)
     agents = rows[4:]

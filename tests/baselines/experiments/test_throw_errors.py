@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from baselines.experiments.judge import (
+from baselines.experiments.throw_errors import (
     ThrowErrors,
     ball_release_states,
     ballistic_errors,
@@ -84,7 +84,7 @@ def test_joint_release_states_need_the_arm_and_physics_agrees_with_the_ideal_jud
     with pytest.raises(ValueError, match="Arm"):
         ball_release_states(batch, "joint")
     ideal = ideal_errors(batch, goals, "joint", Arm())
-    physics = physics_errors(batch, goals, n_workers=1)
+    physics = physics_errors(batch, goals, n_threads=1)
     # the controller tracks the commanded movement: physics adds well under a millimetre
     np.testing.assert_allclose(physics.error_m, ideal.error_m, rtol=0, atol=1e-3)
     assert physics.is_success.all() and ideal.error_m.max() < 0.05

@@ -1,4 +1,5 @@
-"""Judging synthesized throws: the paper's ideal ballistic judge (Eq. 13), and physics.
+"""The errors of synthesized throws: by the paper's ideal ballistic judge (Eq. 13), and in
+physics.
 
 The ideal judge flies the ball freely from the synthesized (commanded) release state to
 the basket's rim plane (:func:`throw_env.task.judge`, unclipped); the physics judge
@@ -119,11 +120,11 @@ def ideal_errors(
 
 
 def physics_errors(
-    batch: SynthesisBatch, goals: np.ndarray, layout: str = "paper", n_workers: int = 2
+    batch: SynthesisBatch, goals: np.ndarray, layout: str = "paper", n_threads: int = 2
 ) -> ThrowErrors:
     """Errors of joint-space movements executed in MuJoCo (the env's controller, flight and
-    error clip) at goals (Q, 2) (m); ``layout`` and ``n_workers`` (processes) as in
-    :func:`throw_env.batch.evaluate_movements`."""
+    error clip) at goals (Q, 2) (m); ``layout`` as in :func:`throw_env.batch.evaluate_movements`,
+    which steps them on ``n_threads`` threads."""
     from throw_env.batch import evaluate_movements
 
     result = evaluate_movements(
@@ -133,6 +134,6 @@ def physics_errors(
         batch.release_phases,
         batch.knots,
         layout=layout,
-        n_workers=n_workers,
+        n_workers=n_threads,
     )
     return ThrowErrors(result.error_m, result.reached, result.is_success)
