@@ -109,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     command = "python scripts/study.py " + shlex.join(argv if argv is not None else sys.argv[1:])
 
-    from baselines.study.methods import get_method
+    from baselines.study.registry import get_method
     from baselines.study.run import StudyError, StudySpec, parse_assignments, run_study
 
     try:
@@ -172,7 +172,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def report(out: Path, no_figures: bool) -> int:
     """Write the report of the study in ``out`` from its ``study.csv``; return 0."""
-    from baselines.study.methods import get_method
+    from baselines.study.registry import get_method
     from baselines.study.report import write_report
     from baselines.study.run import study_wall_s
     from baselines.study.tidy import read_tidy

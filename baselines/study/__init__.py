@@ -1,7 +1,7 @@
 """Multi-seed studies: methods x seeds at a stated throw budget, each (method, seed) one
 Ray Tune trial, reported with rliable.
 
-- :mod:`~baselines.study.methods`: the method registry (name -> what one trial runs and
+- :mod:`~baselines.study.registry`: the method registry (name -> what one trial runs and
   how its learning curve is read back from its run folder); no Ray needed.
 - :mod:`~baselines.study.tidy`: the study's tidy CSV (one row per evaluation of a trial).
 - :mod:`~baselines.study.report`: IQM and 95 % stratified-bootstrap confidence intervals,

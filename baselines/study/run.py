@@ -35,7 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from baselines.outputs import output_lock, write_json
-from baselines.study.methods import get_method
+from baselines.study.registry import get_method
 from baselines.study.tidy import run_folder, study_rows, write_tidy
 
 __all__ = ["EXPERIMENT", "StudyError", "StudySpec", "run_study", "run_trial", "start_ray"]
@@ -53,7 +53,7 @@ class StudySpec:
     """A study: every method of ``methods`` with every seed of ``seeds``.
 
     Attributes:
-        methods: method names (:data:`baselines.study.methods.METHODS`).
+        methods: method names (:data:`baselines.study.registry.METHODS`).
         seeds: seeds (the same for every method).
         budgets: env throws per trial by method (missing: the method's default).
         options: the methods' keyword arguments by method (see :class:`~.methods.Method`).

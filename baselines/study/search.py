@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from baselines.outputs import output_lock, write_text
-from baselines.study.methods import get_method
+from baselines.study.registry import get_method
 
 __all__ = ["SEARCH_SPACES", "search_trial", "tune_hyperparams", "tuned_entry", "tuned_yaml"]
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from baselines.study.methods import get_method
+from baselines.study.registry import get_method
 from baselines.study.report import finished_trials, median_seed
 from baselines.study.tidy import read_tidy, run_folder
 

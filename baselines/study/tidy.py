@@ -15,7 +15,7 @@ from typing import Any
 
 from baselines.experiments.formats import csv_text
 from baselines.outputs import write_text
-from baselines.study.methods import ROW_FIELDS, get_method
+from baselines.study.registry import ROW_FIELDS, get_method
 
 __all__ = ["TIDY_FIELDS", "read_tidy", "run_folder", "study_rows", "tidy_csv", "write_tidy"]
 

@@ -1,36 +1,17 @@
 """The study's pieces that need no Ray: the report's statistics (rliable), the tidy CSV,
-the method registry, and that Ray stays optional."""
+shipping and merging (the registry: tests/baselines/study/test_registry.py)."""
 
 from __future__ import annotations
 
 import importlib.util
 import itertools
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 from baselines.study import report
-from baselines.study.methods import METHODS, get_method
 from baselines.study.tidy import TIDY_FIELDS, read_tidy, run_folder, study_rows, write_tidy
-
-
-def test_importing_the_package_and_env_does_not_import_ray():
-    code = (
-        "import sys, throw_env, baselines, baselines.study, baselines.study.methods, "
-        "baselines.study.tidy, baselines.rl.train; "
-        "print(sorted(m for m in ('ray', 'rliable', 'optuna') if m in sys.modules))"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "[]"
-
-
-def test_unknown_method_is_refused_with_the_list():
-    with pytest.raises(ValueError, match="learn15"):
-        get_method("nope")
-    assert {"ppo", "learn15", "learn45"} <= set(METHODS)
 
 
 # ------------------------------------------------------------------ tidy CSV

@@ -140,7 +140,7 @@ def test_search_writes_a_tuned_yaml_that_loads(tmp_path):
     untouched = {k: v for k, v in packaged.items() if k not in ("learning_rate", "policy_kwargs")}
     assert {k: entry[k] for k in untouched} == untouched
     # the best of the trials: the one whose run's final evaluation has the smallest error
-    from baselines.study.methods import get_method
+    from baselines.study.registry import get_method
 
     finals = []
     for folder in (tmp_path / "search" / "runs").iterdir():

@@ -1,4 +1,4 @@
-"""The study's methods: name -> :class:`Method` (what one trial runs, and its curve).
+"""The study's method registry: name -> :class:`Method` (what one trial runs, and its curve).
 
 A trial is one (method, seed, budget): :attr:`Method.run` trains or learns in the trial's
 run folder until ``budget`` env throws are done, calling ``report`` with one row after
