@@ -49,10 +49,8 @@ normal equations falls below this share of the matching diagonal entry (singular
 reach 0 or below)."""
 CONDITION_TOLERANCE = 1e-3
 """The knots a synthesizer is fitted on are refused when the smallest eigenvalue of some
-example's normal equations, scaled to a unit diagonal, falls below this. Well-sampled
-throws stay above 0.012 (the designed libraries at 250-500 Hz, on their own knots or the
-env's); fits below 1e-4 were off by more than 1 cm between their samples in fuzzing, and
-none above 1e-3."""
+example's normal equations, scaled to a unit diagonal, falls below this (how well-sampled
+throws compare with it: ``docs/reliability.md``, "Degenerate example sets")."""
 
 _REMEDY = (
     "sample the examples more densely, or fit on fewer knots (a coarser fixed knot vector, "
@@ -128,7 +126,7 @@ def undetermined_fit(grams: np.ndarray, thorough: bool = True) -> tuple[int, int
         grams: the fits' Gram matrices (banded, bandwidth 5).
         thorough: test the smallest eigenvalue of each Gram matrix scaled to a unit
             diagonal against :data:`CONDITION_TOLERANCE`; otherwise only the Cholesky
-            pivots against :data:`PIVOT_TOLERANCE` (about ten times faster).
+            pivots against :data:`PIVOT_TOLERANCE` (cheaper).
 
     Returns:
         (k, j): the fit and an unknown it leaves (nearly) undetermined (the first small

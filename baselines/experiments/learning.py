@@ -20,9 +20,9 @@ throws in the plane y = 0, so y' is zero to rounding (below 1e-16 m). The loop:
 Why the aimed height only: a throw also passes exactly through every other height of its
 descending branch, but at those goals its movement belongs to another family of throws (a
 steeper or flatter entry than the synthesizer's own throws there); neighbouring examples
-from different families make the local linear model fit a gradient that is not there.
-Measured (``relabel_offsets``): adding the crossings 2 cm or 10 cm above and below the
-aimed height made the held-out error grow instead of shrink (see the design notes).
+from different families make the local linear model fit a gradient that is not there
+(``relabel_offsets`` adds such crossings; what they did to the held-out error:
+``docs/design_notes.md``, "Learning from throws").
 
 A run's folder (:mod:`.learning_run`) is saved atomically after every round, and a rerun
 continues it exactly.

@@ -27,7 +27,7 @@ _AXIS_WORDS = {"x": "distance", "y": "sideways offset", "z": "height"}
 """How an area's axis is named on a figure: ``basket <word> <axis> (m)``."""
 MAP_FLOOR_CM = 0.01
 """Bottom (cm) of the comparison's logarithmic error colour scale: below the best
-synthesizer's median error (learning from throws: about 0.01-0.03 cm)."""
+synthesizer's median error (``docs/results/compare/compare.md``)."""
 _TIMING_GRID = 0.05
 """Spacing (m) of the goals on which the timing surface is drawn."""
 

@@ -1,17 +1,17 @@
 """Shipping a study's agent by its stated rule: the median seed, the weights its final
 evaluation measured.
 
-The luckiest checkpoint of one seed flatters a method (a PPO run's best evaluation can
-sit several cm below where it ends); the study instead ships, for an RL method, the seed
-whose final mean error is the median of the trials that reached the budget
-(:func:`baselines.study.report.median_seed`; the lower middle one of an even count), and
-of that seed exactly the weights its final row measured: those saved at the budget's
-evaluation. A run ends at whole rollouts, past its budget (PPO: 301,056 throws for
-300,000), and one PPO update can move the mean error by several cm; runs now evaluate the
-model they end with (their last row), but runs made before did not (their last row is at
-the budget, one update earlier). So the weights kept by the run (``final_model.pt``,
-``best_model.pt``) are searched for the ones saved at the final row's throw count, and
-shipping refuses when neither is. The agent's record says all this in ``selected_by``.
+The luckiest checkpoint of one seed flatters a method; the study instead ships, for an RL
+method, the seed whose final mean error is the median of the trials that reached the
+budget (:func:`baselines.study.report.median_seed`; the lower middle one of an even
+count), and of that seed exactly the weights its final row measured: those saved at the
+budget's evaluation. A run ends at whole rollouts, past its budget, and one update can
+move the mean error a lot (how much: ``docs/design_notes.md``, "Shipping by rule"); runs
+now evaluate the model they end with (their last row), but runs made before did not
+(their last row is at the budget, one update earlier). So the weights kept by the run
+(``final_model.pt``, ``best_model.pt``) are searched for the ones saved at the final row's
+throw count, and shipping refuses when neither is. The agent's record says all this in
+``selected_by``.
 """
 
 from __future__ import annotations
