@@ -1,7 +1,7 @@
 """Result files written safely: atomically, and by one run at a time per output folder.
 
 - Atomic writes (:func:`atomic_path`, :func:`write_text`, :func:`write_bytes`,
-  :func:`write_json`, :func:`copy_file`, :func:`save_figure`): the file is written under a
+  :func:`write_json`, :func:`save_figure`): the file is written under a
   temporary name in the same folder and moved into place with ``os.replace``, so a reader
   (or a run killed half-way) never sees half a file: it finds the old file or the new one.
 - A lock on an output folder (:func:`output_lock`, :func:`run_locked`): ``<out>/.lock``,
@@ -22,7 +22,6 @@ import hashlib
 import json
 import os
 import re
-import shutil
 import socket
 import sys
 import time
@@ -36,7 +35,6 @@ __all__ = [
     "LOCK_NAME",
     "OutputLockedError",
     "atomic_path",
-    "copy_file",
     "output_lock",
     "remove_temporaries",
     "run_locked",
@@ -115,14 +113,6 @@ def write_text(path: str | Path, text: str) -> Path:
 def write_json(path: str | Path, value: Any, indent: int = 2) -> Path:
     """Write ``value`` as JSON (ending with a newline) to ``path`` atomically."""
     return write_text(path, json.dumps(value, indent=indent) + "\n")
-
-
-def copy_file(source: str | Path, path: str | Path) -> Path:
-    """Copy ``source`` to ``path`` atomically; return ``path``."""
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        shutil.copyfile(source, tmp)
-    return path
 
 
 def save_figure(fig: Any, path: str | Path, **kwargs: Any) -> Path:

@@ -67,7 +67,7 @@ _SYNTHESIZERS = (
     ("Eq. 5 coefficient interpolation", "Eq. 5 coefficient interpolation"),
     ("nearest example", "nearest example"),
 )
-"""(row label, the method of :data:`~baselines.experiments.methods.METHODS` it is)."""
+"""(row label, the method of :data:`~baselines.experiments.tables.METHODS` it is)."""
 
 
 @dataclass

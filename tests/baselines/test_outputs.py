@@ -59,9 +59,8 @@ def test_a_failed_write_leaves_the_old_file_and_no_temporary_file(tmp_path):
     assert outputs.remove_temporaries(path.parent) == [left] and not left.exists()
     (tmp_path / "a" / ".hidden").unlink()
     outputs.write_bytes(path, b"new")
-    outputs.copy_file(path, tmp_path / "a" / "copy.json")
-    assert sorted(p.name for p in path.parent.iterdir()) == ["copy.json", "r.json"]
-    assert (tmp_path / "a" / "copy.json").read_bytes() == b"new"
+    assert sorted(p.name for p in path.parent.iterdir()) == ["r.json"]
+    assert path.read_bytes() == b"new"
     assert outputs.sha256_file(path) == (
         "11507a0e2f5e69d5dfa40a62a1bd7b6ee57e6bcd85c67c9b8431b36fff21c437"
     )
