@@ -5,14 +5,14 @@
   temporary name in the same folder and moved into place with ``os.replace``, so a reader
   (or a run killed half-way) never sees half a file: it finds the old file or the new one.
 - A lock on an output folder (:func:`output_lock`, :func:`run_locked`): ``<out>/.lock``,
-  held with ``fcntl.flock`` and holding the owner's pid, host and command. A second run on
-  the same folder refuses (:class:`OutputLockedError`) instead of mixing its files with
-  the first one's. The kernel drops the lock when its process dies (even by ``kill -9``),
-  so a lock file left by a dead run is taken over, with a message. Locks are POSIX
-  (Linux, macOS); where ``fcntl`` is missing the folder is not locked.
+  held with ``filelock`` (``flock`` on Linux and macOS) and holding the owner's pid, host
+  and command. A second run on the same folder refuses (:class:`OutputLockedError`)
+  instead of mixing its files with the first one's. The kernel drops the lock when its
+  process dies (even by ``kill -9``), so a lock file left by a dead run is taken over,
+  with a message. The lock file is removed on release.
 
-Only the standard library is imported here, so a script can take its lock before it
-imports anything heavy.
+Only the standard library and ``filelock`` (when a lock is taken) are imported here, so a
+script can take its lock before it imports anything heavy.
 """
 
 from __future__ import annotations
@@ -27,6 +27,7 @@ import sys
 import time
 import uuid
 from collections.abc import Callable, Iterator
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -138,14 +139,18 @@ class OutputLockedError(RuntimeError):
     """Another live process holds the lock of the output folder."""
 
 
-_HELD: dict[Path, list[int]] = {}
-"""Locks this process holds: lock path -> [file descriptor, nesting depth]."""
+_HELD: dict[Path, list[Any]] = {}
+"""Locks this process holds: lock path -> [its ``filelock.FileLock``, nesting depth]."""
 
 
-def _holder(fd: int) -> str:
-    """Who the lock file open at ``fd`` says holds it (``pid N on host, command``)."""
+class _RemovedMeanwhile(Exception):
+    """The lock file was released and removed by its holder while this process opened it."""
+
+
+def _holder(lock: Path) -> str:
+    """Who the lock file ``lock`` says holds it (``pid N on host, command``)."""
     try:
-        info = json.loads(os.pread(fd, 65536, 0).decode("utf-8") or "null")
+        info = json.loads(lock.read_text(encoding="utf-8") or "null")
     except (OSError, UnicodeDecodeError, json.JSONDecodeError):
         return "an unknown process"
     if not isinstance(info, dict):
@@ -155,49 +160,55 @@ def _holder(fd: int) -> str:
     )
 
 
-def _acquire(lock: Path) -> int | None:
-    """Take ``lock``; return its open descriptor (None where ``fcntl`` is missing).
+def _claim(lock: Path, fd: int) -> None:
+    """Once ``lock`` is locked on ``fd``: refuse a file its holder removed meanwhile, say
+    whose lock a run that died left behind, and write this process's pid, host and command.
+
+    Raises:
+        _RemovedMeanwhile: if ``fd`` is no longer the file at ``lock``.
+    """
+    try:
+        same = os.stat(lock).st_ino == os.fstat(fd).st_ino
+    except FileNotFoundError:
+        same = False
+    if not same:
+        raise _RemovedMeanwhile
+    if os.fstat(fd).st_size:
+        print(
+            f"{lock}: taking over the lock left by {_holder(lock)}, which ended without "
+            f"releasing it",
+            file=sys.stderr,
+        )
+    info = {
+        "pid": os.getpid(),
+        "host": socket.gethostname(),
+        "started": time.strftime("%Y-%m-%d %H:%M:%S"),
+        "command": sys.argv,
+    }
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, (json.dumps(info) + "\n").encode("utf-8"), 0)
+
+
+def _acquire(lock: Path) -> Any:
+    """Take ``lock`` (a ``filelock.FileLock``, not waiting); return it.
 
     Raises:
         OutputLockedError: if a live process holds it.
     """
-    try:
-        import fcntl
-    except ImportError:  # not POSIX: no lock
-        return None
+    from filelock import FileLock, Timeout
+
     while True:
-        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        held = FileLock(lock, timeout=0, thread_local=False, on_acquired=partial(_claim, lock))
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            holder = _holder(fd)
-            os.close(fd)
-            raise OutputLockedError(
-                f"{lock.parent} is in use by another run ({holder}); wait for it to finish or "
-                f"write to another folder"
-            ) from None
-        try:
-            same = os.stat(lock).st_ino == os.fstat(fd).st_ino
-        except FileNotFoundError:
-            same = False
-        if not same:  # released and removed by its holder while this process opened it
-            os.close(fd)
+            held.acquire()
+        except _RemovedMeanwhile:
             continue
-        if os.fstat(fd).st_size:
-            print(
-                f"{lock}: taking over the lock left by {_holder(fd)}, which ended without "
-                f"releasing it",
-                file=sys.stderr,
-            )
-        info = {
-            "pid": os.getpid(),
-            "host": socket.gethostname(),
-            "started": time.strftime("%Y-%m-%d %H:%M:%S"),
-            "command": sys.argv,
-        }
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, (json.dumps(info) + "\n").encode("utf-8"), 0)
-        return fd
+        except Timeout:
+            raise OutputLockedError(
+                f"{lock.parent} is in use by another run ({_holder(lock)}); wait for it to "
+                f"finish or write to another folder"
+            ) from None
+        return held
 
 
 @contextlib.contextmanager
@@ -218,15 +229,14 @@ def output_lock(out: str | Path) -> Iterator[Path]:
         finally:
             _HELD[lock][1] -= 1
         return
-    fd = _acquire(lock)
-    _HELD[lock] = [-1 if fd is None else fd, 1]
+    held = _acquire(lock)
+    _HELD[lock] = [held, 1]
     try:
         yield lock
     finally:
         del _HELD[lock]
-        if fd is not None:
-            lock.unlink(missing_ok=True)  # while still holding it: no one can take it between
-            os.close(fd)
+        lock.unlink(missing_ok=True)  # while still holding it: no one can take it between
+        held.release()
 
 
 def run_locked(out: str | Path, main: Callable[[], int]) -> int:
