@@ -22,10 +22,8 @@ status 1 if anything failed.
 from __future__ import annotations
 
 import argparse
-import io
 import json
 import resource
-import struct
 import sys
 import tempfile
 import time
@@ -40,6 +38,14 @@ from scipy.spatial import ConvexHull
 
 from baselines.interpolation import CoefficientInterpolator, NearestExample
 from synthesis import LibraryFormatError, LWRSynthesizer, MovementLibrary, TimingModel
+from synthesis.hostile_files import (
+    archive,
+    deflate_bomb,
+    members,
+    npy,
+    npy_with_header,
+    patch_directory,
+)
 from synthesis.knots import fit_examples
 from throw_env.codec import ACTION_TOLERANCE
 from throw_env.env import BASKET_TOLERANCE, BasketThrowEnv
@@ -131,26 +137,6 @@ def grid(nx: int, nz: int) -> np.ndarray:
 
 
 # --------------------------------------------------------------- hostile files
-def npy(array: np.ndarray) -> bytes:
-    out = io.BytesIO()
-    np.save(out, array, allow_pickle=True)  # object arrays: a pickle the loader must refuse
-    return out.getvalue()
-
-
-def npy_header(text: str, data: bytes, version: int) -> bytes:
-    body, fmt = text.encode("latin1", "replace"), "<H" if version == 1 else "<I"
-    body += b" " * (-(8 + struct.calcsize(fmt) + len(body) + 1) % 64) + b"\n"
-    return b"\x93NUMPY" + bytes([version, 0]) + struct.pack(fmt, len(body)) + body + data
-
-
-def archive(parts: dict[str, bytes], compression: int = zipfile.ZIP_STORED) -> bytes:
-    out = io.BytesIO()
-    with zipfile.ZipFile(out, "w", compression=compression) as zf:
-        for name, data in parts.items():
-            zf.writestr(f"{name}.npy", data)
-    return out.getvalue()
-
-
 def mutate(rng: np.random.Generator, raw: bytes) -> bytes:
     """``raw`` with 1-4 random bit flips, truncations, insertions or overwrites."""
     data = bytearray(raw)
@@ -166,29 +152,12 @@ def mutate(rng: np.random.Generator, raw: bytes) -> bytes:
     return bytes(data)
 
 
-def patch(raw: bytes, offset: int, value: int, width: int = 2) -> bytes:
-    """``raw`` with the field at ``offset`` of every central-directory entry (the local
-    headers' at ``offset - 2``) set to ``value``: flags 8, method 10, size 24."""
-    data, fmt = bytearray(raw), "<H" if width == 2 else "<I"
-    for signature, base in ((b"PK\x01\x02", 0), (b"PK\x03\x04", -2)):
-        at = data.find(signature)
-        while at >= 0:
-            struct.pack_into(fmt, data, at + offset + base, value)
-            at = data.find(signature, at + 4)
-    return bytes(data)
-
-
 def bomb(rng: np.random.Generator) -> bytes:
     """A deflated member holding up to 512 MiB of zeros, its size declared or understated."""
-    size, out = int(rng.integers(1, 512)) << 20, io.BytesIO()
-    with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED, compresslevel=9) as zf:
-        with zf.open("goals.npy", "w", force_zip64=False) as member:
-            member.write(npy_header(f"{{'descr': '<f8', 'shape': ({size // 8},), }}", b"", 1))
-            block = bytes(1 << 20)
-            for _ in range(size >> 20):
-                member.write(block)
-    raw = out.getvalue()
-    return raw if rng.random() < 0.5 else patch(raw, 24, int(rng.integers(4096)), width=4)
+    raw = deflate_bomb("goals", int(rng.integers(1, 512)) << 20)
+    if rng.random() < 0.5:
+        return raw
+    return patch_directory(raw, None, file_size=int(rng.integers(4096)))
 
 
 def hostile_file(rng: np.random.Generator, raw: bytes, parts: dict) -> tuple[str, bytes]:
@@ -201,7 +170,8 @@ def hostile_file(rng: np.random.Generator, raw: bytes, parts: dict) -> tuple[str
     if kind == "mutated":
         return kind, mutate(rng, raw)
     if kind == "zip":
-        return kind, patch(raw, int(rng.choice([8, 10])), int(rng.integers(2**16)))
+        field = {8: "flag_bits", 10: "compress_type"}[int(rng.choice([8, 10]))]
+        return kind, patch_directory(raw, None, **{field: int(rng.integers(2**16))})
     if kind == "bomb":
         return kind, bomb(rng)
     if kind == "member":
@@ -216,7 +186,8 @@ def hostile_file(rng: np.random.Generator, raw: bytes, parts: dict) -> tuple[str
         text = f"{{'descr': '{rng.choice(DTYPES)}', 'fortran_order': False, 'shape': {dims}, }}"
         if rng.random() < 0.3:
             text = str(rng.choice(["(", "[", "{'a': "])) * int(rng.integers(1, 3000))
-        parts[name] = npy_header(text, rng.bytes(int(rng.integers(64))), int(rng.integers(1, 4)))
+        data, version = rng.bytes(int(rng.integers(64))), int(rng.integers(1, 4))
+        parts[name] = npy_with_header(text, data, version)
     compression = zipfile.ZIP_DEFLATED if rng.random() < 0.3 else zipfile.ZIP_STORED
     return kind, archive(parts, compression)
 
@@ -224,8 +195,7 @@ def hostile_file(rng: np.random.Generator, raw: bytes, parts: dict) -> tuple[str
 def fuzz_library_files(rng: np.random.Generator, n: int, folder: Path) -> list[Tally]:
     tally = Tally("MovementLibrary.load", (LibraryFormatError,))
     raw = library(grid(2, 2), rate=50.0).save(folder / "valid.npz").read_bytes()
-    with zipfile.ZipFile(io.BytesIO(raw)) as zf:
-        parts = {info.filename[:-4]: zf.read(info) for info in zf.infolist()}
+    parts = members(raw)
     path = folder / "hostile.npz"
 
     def check(result: object) -> str | None:

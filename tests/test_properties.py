@@ -23,10 +23,10 @@ from scipy.spatial import ConvexHull
 
 from baselines.interpolation import CoefficientInterpolator, NearestExample
 from synthesis import LibraryFormatError, LWRSynthesizer, MovementLibrary, TimingModel
+from synthesis import hostile_files as hostile
 from throw_env.codec import ACTION_TOLERANCE
 from throw_env.env import BASKET_TOLERANCE, BasketThrowEnv
 
-from .synthesis import hostile
 from .synthesis.helpers import (
     curved_shape,
     grid_goals,

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from synthesis import LibraryFormatError, MovementLibrary
+from synthesis import hostile_files as hostile
 
-from . import hostile
 from .helpers import curved_shape, grid_goals, linear_duration, make_library
 
 

@@ -1,13 +1,32 @@
-"""Crafting hostile library files: ``.npy`` members with chosen headers, zip archives with
-chosen members, compression, flags and declared sizes."""
+"""Hostile library files, crafted: ``.npy`` members with chosen headers, zip archives with
+chosen members, compression, flags and declared sizes.
+
+The inputs of the untrusted-file tests (``tests/synthesis/test_library_files.py``,
+``tests/test_properties.py``) and of ``scripts/fuzz.py``; nothing of the package uses it.
+"""
+
+from __future__ import annotations
 
 import io
 import struct
 import warnings
 import zipfile
-import zlib
 
 import numpy as np
+
+__all__ = [
+    "MAGIC",
+    "archive",
+    "arrays",
+    "deflate_bomb",
+    "flip_data_byte",
+    "header",
+    "members",
+    "npy",
+    "npy_with_header",
+    "patch_directory",
+    "with_arrays",
+]
 
 MAGIC = b"\x93NUMPY"
 
@@ -68,9 +87,10 @@ def with_arrays(raw: bytes, **changes: np.ndarray) -> bytes:
     return archive(parts)
 
 
-def patch_directory(raw: bytes, name: str, **fields: int) -> bytes:
+def patch_directory(raw: bytes, name: str | None, **fields: int) -> bytes:
     """``raw`` with fields of member ``name``'s central-directory entry and local header
-    overwritten: ``flag_bits``, ``compress_type``, ``file_size`` (uncompressed)."""
+    (``None``: of every member) overwritten: ``flag_bits``, ``compress_type``,
+    ``file_size`` (uncompressed)."""
     data = bytearray(raw)
     encoded = f"{name}.npy".encode()
     central = {"flag_bits": (8, "<H"), "compress_type": (10, "<H"), "file_size": (24, "<I")}
@@ -78,7 +98,7 @@ def patch_directory(raw: bytes, name: str, **fields: int) -> bytes:
     for signature, offsets, name_at in ((b"PK\x01\x02", central, 46), (b"PK\x03\x04", local, 30)):
         at = data.find(signature)
         while at >= 0:
-            if data[at + name_at : at + name_at + len(encoded)] == encoded:
+            if name is None or data[at + name_at : at + name_at + len(encoded)] == encoded:
                 for key, value in fields.items():
                     offset, fmt = offsets[key]
                     struct.pack_into(fmt, data, at + offset, value)
@@ -99,43 +119,11 @@ def flip_data_byte(raw: bytes, name: str) -> bytes:
 def deflate_bomb(name: str, size: int) -> bytes:
     """An archive whose one deflated member ``name`` declares (and holds) a float64 array of
     ``size`` bytes of zeros: about a thousandth of that on disk."""
-    head = npy_with_header(header("<f8", (size // 8,)))
-    compressor = zlib.compressobj(9, zlib.DEFLATED, -15)
-    chunks = [compressor.compress(head)]
-    block = bytes(1 << 20)
-    for _ in range(size // len(block)):
-        chunks.append(compressor.compress(block))
-    chunks.append(compressor.flush())
-    crc = zlib.crc32(head)
-    for _ in range(size // len(block)):
-        crc = zlib.crc32(block, crc)
-    compressed = b"".join(chunks)
-    encoded = f"{name}.npy".encode()
-    total = len(head) + size // len(block) * len(block)
-    local = struct.pack(
-        "<4sHHHHHIIIHH", b"PK\x03\x04", 20, 0, 8, 0, 0, crc, len(compressed), total, len(encoded), 0
-    )
-    central = struct.pack(
-        "<4sHHHHHHIIIHHHHHII",
-        b"PK\x01\x02",
-        20,
-        20,
-        0,
-        8,
-        0,
-        0,
-        crc,
-        len(compressed),
-        total,
-        len(encoded),
-        0,
-        0,
-        0,
-        0,
-        0,
-        0,
-    )
-    body = local + encoded + compressed
-    directory = central + encoded
-    end = struct.pack("<4sHHHHIIH", b"PK\x05\x06", 0, 0, 1, 1, len(directory), len(body), 0)
-    return body + directory + end
+    out = io.BytesIO()
+    with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED, compresslevel=9) as zf:
+        with zf.open(f"{name}.npy", "w", force_zip64=False) as member:
+            member.write(npy_with_header(header("<f8", (size // 8,))))
+            block = bytes(1 << 20)
+            for _ in range(size // len(block)):
+                member.write(block)
+    return out.getvalue()
