@@ -42,7 +42,6 @@ __all__ = [
     "MethodSummary",
     "finished_trials",
     "interval",
-    "iqm",
     "median_seed",
     "summarize",
     "throws_to_reach",
@@ -63,14 +62,6 @@ _NEVER = 1e18
 """Throws to reach a target that a seed never reached, in the bootstrap."""
 
 
-def iqm(scores: np.ndarray, axis: int | None = None) -> np.ndarray:
-    """The interquartile mean: the mean of the middle 50 % (``scipy.stats.trim_mean``
-    cutting 25 % at each end, as ``rliable.metrics.aggregate_iqm``) along ``axis``."""
-    from scipy.stats import trim_mean
-
-    return trim_mean(scores, proportiontocut=0.25, axis=axis)
-
-
 @contextlib.contextmanager
 def _global_seed(seed: int) -> Iterator[None]:
     """numpy's global RNG seeded ``seed`` for the block, its state restored after."""
@@ -86,13 +77,16 @@ def _global_seed(seed: int) -> Iterator[None]:
 
 def interval(
     scores: np.ndarray,
-    func: Callable[[np.ndarray], Any] = iqm,
+    func: Callable[[np.ndarray], Any] | None = None,
     reps: int = 5000,
     seed: int = 0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(``func(scores)``, its 95 % CI of shape (2, ...)) by rliable's stratified bootstrap
-    of ``scores`` (runs x tasks [x frames]) with ``reps`` resamples, seeded ``seed``."""
-    from rliable import library
+    of ``scores`` (runs x tasks [x frames]) with ``reps`` resamples, seeded ``seed``;
+    ``func`` defaults to the interquartile mean (``rliable.metrics.aggregate_iqm``)."""
+    from rliable import library, metrics
+
+    func = metrics.aggregate_iqm if func is None else func
 
     with _global_seed(seed):
         point, ci = library.get_interval_estimates(
@@ -168,6 +162,13 @@ def _triple(scores: np.ndarray, seed: int, reps: int) -> tuple[float, float, flo
     return float(point), float(low), float(high)
 
 
+def _iqm_per_frame(scores: np.ndarray) -> np.ndarray:
+    """The IQM of runs x tasks ``scores`` at each frame (last axis)."""
+    from rliable import metrics
+
+    return np.array([metrics.aggregate_iqm(scores[..., f]) for f in range(scores.shape[-1])])
+
+
 def _curves(
     by_seed: Mapping[int, list[Mapping[str, Any]]], seed: int, reps: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -184,9 +185,7 @@ def _curves(
                 for rows in by_seed.values()
             ]
         )
-        point, ci = interval(
-            table[:, None, :], lambda x: iqm(x.reshape(-1, x.shape[-1]), 0), reps, seed
-        )
+        point, ci = interval(table[:, None, :], _iqm_per_frame, reps, seed)
         out.append(np.vstack([point, ci]))
     return np.asarray(common), out[0], out[1]
 

@@ -9,6 +9,7 @@ import json
 
 import numpy as np
 import pytest
+from scipy.stats import trim_mean
 
 from baselines.study import report
 from baselines.study.tidy import TIDY_FIELDS, read_tidy, run_folder, study_rows, write_tidy
@@ -76,12 +77,15 @@ needs_rliable = pytest.mark.skipif(
 )
 
 
-def test_iqm_is_the_mean_of_the_middle_half():
+@needs_rliable
+def test_the_interval_is_around_the_iqm_the_mean_of_the_middle_half():
     # 8 values: the middle half is the 3rd..6th smallest
     x = np.array([100.0, 1.0, 7.0, 3.0, 5.0, 2.0, 50.0, 4.0])
-    assert report.iqm(x) == pytest.approx(np.mean([3.0, 4.0, 5.0, 7.0]))
+    point = float(report.interval(x.reshape(-1, 1), reps=50)[0])
+    assert point == pytest.approx(np.mean([3.0, 4.0, 5.0, 7.0]))
     # 5 values: scipy's trim_mean cuts int(0.25 * 5) = 1 at each end
-    assert report.iqm(np.array([9.0, 1.0, 2.0, 3.0, 4.0])) == pytest.approx(3.0)
+    five = np.array([9.0, 1.0, 2.0, 3.0, 4.0]).reshape(-1, 1)
+    assert float(report.interval(five, reps=50)[0]) == pytest.approx(3.0)
 
 
 @needs_rliable
@@ -92,7 +96,8 @@ def test_bootstrap_interval_matches_the_exact_bootstrap_distribution():
     its 2.5 % and 97.5 % quantiles where they lie well inside an atom of the distribution
     (checked: more than 5 Monte Carlo standard errors from the atom's ends)."""
     scores = np.array([1.0, 2.0, 4.0, 8.0])
-    values = np.array([report.iqm(scores[list(i)]) for i in itertools.product(range(4), repeat=4)])
+    resamples = itertools.product(range(4), repeat=4)
+    values = np.array([trim_mean(scores[list(i)], 0.25) for i in resamples])
     atoms, counts = np.unique(values, return_counts=True)
     cdf = np.cumsum(counts) / counts.sum()
     reps = 10000
@@ -104,7 +109,7 @@ def test_bootstrap_interval_matches_the_exact_bootstrap_distribution():
         assert q - low_end > 5 * sigma and cdf[k] - q > 5 * sigma
         expected.append(atoms[k])
     point, ci = report.interval(scores.reshape(-1, 1), reps=reps, seed=3)
-    assert float(point) == pytest.approx(report.iqm(scores))
+    assert float(point) == pytest.approx(trim_mean(scores, 0.25))
     np.testing.assert_allclose(np.ravel(ci), expected)
 
 
