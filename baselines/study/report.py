@@ -320,24 +320,38 @@ def report_markdown(summaries: Sequence[MethodSummary], descriptions: Mapping[st
 
 def _figures(summaries: Sequence[MethodSummary], out: Path) -> list[Path]:
     """``curves.png`` (IQM with CI bands against env throws, log axes) and
-    ``profiles.png`` (performance profiles of the final mean error)."""
+    ``profiles.png`` (performance profiles of the final mean error), drawn by
+    ``rliable.plot_utils``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from rliable import plot_utils
 
+    cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    colors = {s.method: cycle[i % len(cycle)] for i, s in enumerate(summaries)}
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-    for s in summaries:
-        for ax, curve in zip(axes, (s.curve_error, s.curve_success * 100), strict=True):
+    for ax, label, key in zip(
+        axes, ("IQM mean error (cm)", "IQM success rate (%)"), ("error", "success"), strict=True
+    ):
+        for s in summaries:
+            curve = s.curve_error if key == "error" else s.curve_success * 100
             on = s.curve_throws > 0  # the log axis has no 0 (curves.csv has the start)
-            x = s.curve_throws[on]
-            (line,) = ax.plot(x, curve[0, on], label=f"{s.method} ({len(s.seeds)} seeds)")
-            ax.fill_between(x, curve[1, on], curve[2, on], color=line.get_color(), alpha=0.25)
-    for ax, label in zip(axes, ("IQM mean error (cm)", "IQM success rate (%)"), strict=True):
+            name = f"{s.method} ({len(s.seeds)} seeds)"
+            plot_utils.plot_sample_efficiency_curve(
+                s.curve_throws[on],
+                {name: curve[0, on]},
+                {name: curve[1:, on]},
+                colors={name: colors[s.method]},
+                ax=ax,
+                xlabel="env throws (learning throws; RL: training throws)",
+                ylabel=label,
+                labelsize="medium",
+                ticklabelsize="small",
+                marker="",
+                linewidth=1.5,
+            )
         ax.set_xscale("log")
-        ax.set_xlabel("env throws (learning throws; RL: training throws)")
-        ax.set_ylabel(label)
-        ax.grid(True, which="both", alpha=0.3)
     axes[0].set_yscale("log")
     axes[0].legend(fontsize=8)
     fig.suptitle("Learning curves: IQM over seeds, 95% stratified-bootstrap CI bands")
@@ -345,21 +359,21 @@ def _figures(summaries: Sequence[MethodSummary], out: Path) -> list[Path]:
     paths = [save_figure(fig, out / "curves.png", dpi=110)]
     plt.close(fig)
     fig, ax = plt.subplots(figsize=(6, 4.2))
-    for s in summaries:
-        (line,) = ax.step(TAUS_CM, s.profile[0], where="post", label=s.method)
-        ax.fill_between(
-            TAUS_CM,
-            s.profile[1][0],
-            s.profile[1][1],
-            step="post",
-            color=line.get_color(),
-            alpha=0.25,
-        )
+    plot_utils.plot_performance_profiles(
+        {s.method: s.profile[0] for s in summaries},
+        TAUS_CM,
+        {s.method: s.profile[1] for s in summaries},
+        ax=ax,
+        colors=colors,
+        alpha=0.25,
+        xlabel="tau: final mean error (cm)",
+        ylabel="fraction of seeds with error <= tau",
+        labelsize="medium",
+        ticklabelsize="small",
+        legend=True,
+        legendsize=8,
+    )
     ax.set_xscale("log")
-    ax.set_xlabel("tau: final mean error (cm)")
-    ax.set_ylabel("fraction of seeds with error <= tau")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
     ax.set_title("Performance profiles (95% CI bands)")
     fig.tight_layout()
     paths.append(save_figure(fig, out / "profiles.png", dpi=110))

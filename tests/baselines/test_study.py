@@ -164,6 +164,15 @@ def _synthetic_rows(n_seeds=5, budget=100):
 
 
 @needs_rliable
+def test_the_report_draws_its_figures(tmp_path):
+    pytest.importorskip("matplotlib")
+    paths = report.write_report(_synthetic_rows(), tmp_path, reps=50)
+    for name in ("curves.png", "profiles.png"):
+        assert tmp_path / name in paths
+        assert (tmp_path / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@needs_rliable
 def test_summary_of_synthetic_study(tmp_path):
     rows = _synthetic_rows()
     rows += [{**rows[0], "seed": 9}]  # an unfinished seed (only its 0-throw row)
