@@ -17,7 +17,7 @@ pytest.importorskip("ray.tune")
 pytest.importorskip("rliable")
 pytest.importorskip("optuna")
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 BUDGET, ROUND = 150, 50
 
 
