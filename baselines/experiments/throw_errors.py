@@ -134,6 +134,6 @@ def physics_errors(
         batch.release_phases,
         batch.knots,
         layout=layout,
-        n_workers=n_threads,
+        n_threads=n_threads,
     )
     return ThrowErrors(result.error_m, result.reached, result.is_success)
