@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.experiments.judge import (
+from baselines.experiments.throw_errors import (
     ThrowErrors,
     ballistic_errors,
     ideal_errors,

@@ -27,8 +27,6 @@ Outputs (:func:`write_report`): ``report.md``, ``final.csv``, ``reach.csv``,
 from __future__ import annotations
 
 import contextlib
-import csv
-import io
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from baselines.experiments.formats import csv_text, markdown
 from baselines.outputs import save_figure, write_text
 
 __all__ = [
@@ -43,7 +42,6 @@ __all__ = [
     "MethodSummary",
     "finished_trials",
     "interval",
-    "iqm",
     "median_seed",
     "summarize",
     "throws_to_reach",
@@ -64,14 +62,6 @@ _NEVER = 1e18
 """Throws to reach a target that a seed never reached, in the bootstrap."""
 
 
-def iqm(scores: np.ndarray, axis: int | None = None) -> np.ndarray:
-    """The interquartile mean: the mean of the middle 50 % (``scipy.stats.trim_mean``
-    cutting 25 % at each end, as ``rliable.metrics.aggregate_iqm``) along ``axis``."""
-    from scipy.stats import trim_mean
-
-    return trim_mean(scores, proportiontocut=0.25, axis=axis)
-
-
 @contextlib.contextmanager
 def _global_seed(seed: int) -> Iterator[None]:
     """numpy's global RNG seeded ``seed`` for the block, its state restored after."""
@@ -87,13 +77,16 @@ def _global_seed(seed: int) -> Iterator[None]:
 
 def interval(
     scores: np.ndarray,
-    func: Callable[[np.ndarray], Any] = iqm,
+    func: Callable[[np.ndarray], Any] | None = None,
     reps: int = 5000,
     seed: int = 0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(``func(scores)``, its 95 % CI of shape (2, ...)) by rliable's stratified bootstrap
-    of ``scores`` (runs x tasks [x frames]) with ``reps`` resamples, seeded ``seed``."""
-    from rliable import library
+    of ``scores`` (runs x tasks [x frames]) with ``reps`` resamples, seeded ``seed``;
+    ``func`` defaults to the interquartile mean (``rliable.metrics.aggregate_iqm``)."""
+    from rliable import library, metrics
+
+    func = metrics.aggregate_iqm if func is None else func
 
     with _global_seed(seed):
         point, ci = library.get_interval_estimates(
@@ -169,6 +162,13 @@ def _triple(scores: np.ndarray, seed: int, reps: int) -> tuple[float, float, flo
     return float(point), float(low), float(high)
 
 
+def _iqm_per_frame(scores: np.ndarray) -> np.ndarray:
+    """The IQM of runs x tasks ``scores`` at each frame (last axis)."""
+    from rliable import metrics
+
+    return np.array([metrics.aggregate_iqm(scores[..., f]) for f in range(scores.shape[-1])])
+
+
 def _curves(
     by_seed: Mapping[int, list[Mapping[str, Any]]], seed: int, reps: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -185,9 +185,7 @@ def _curves(
                 for rows in by_seed.values()
             ]
         )
-        point, ci = interval(
-            table[:, None, :], lambda x: iqm(x.reshape(-1, x.shape[-1]), 0), reps, seed
-        )
+        point, ci = interval(table[:, None, :], _iqm_per_frame, reps, seed)
         out.append(np.vstack([point, ci]))
     return np.asarray(common), out[0], out[1]
 
@@ -290,18 +288,13 @@ def _reach_text(entry: tuple[float, float, float, int], n: int) -> str:
 
 
 def _csv(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
-    buffer = io.StringIO(newline="")
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(header)
-    writer.writerows(rows)
-    return buffer.getvalue()
+    """CSV of list ``rows`` under ``header`` (``\\n`` line ends)."""
+    return csv_text((dict(zip(header, r, strict=True)) for r in rows), header, lineterminator="\n")
 
 
 def report_markdown(summaries: Sequence[MethodSummary], descriptions: Mapping[str, str]) -> str:
     """The report's tables as markdown: the final IQMs with CIs, throws to reach each of
     :data:`REACH_CM`, and the selected (median) seed of each method."""
-    from baselines.experiments.reports import markdown
-
     header = ["method", "budget (throws)", "seeds", "IQM mean error (cm) [95% CI]"]
     header += ["IQM success [95% CI]", "median seed (selected)", "per-seed final mean error (cm)"]
     rows = [
@@ -327,24 +320,38 @@ def report_markdown(summaries: Sequence[MethodSummary], descriptions: Mapping[st
 
 def _figures(summaries: Sequence[MethodSummary], out: Path) -> list[Path]:
     """``curves.png`` (IQM with CI bands against env throws, log axes) and
-    ``profiles.png`` (performance profiles of the final mean error)."""
+    ``profiles.png`` (performance profiles of the final mean error), drawn by
+    ``rliable.plot_utils``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from rliable import plot_utils
 
+    cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    colors = {s.method: cycle[i % len(cycle)] for i, s in enumerate(summaries)}
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-    for s in summaries:
-        for ax, curve in zip(axes, (s.curve_error, s.curve_success * 100), strict=True):
+    for ax, label, key in zip(
+        axes, ("IQM mean error (cm)", "IQM success rate (%)"), ("error", "success"), strict=True
+    ):
+        for s in summaries:
+            curve = s.curve_error if key == "error" else s.curve_success * 100
             on = s.curve_throws > 0  # the log axis has no 0 (curves.csv has the start)
-            x = s.curve_throws[on]
-            (line,) = ax.plot(x, curve[0, on], label=f"{s.method} ({len(s.seeds)} seeds)")
-            ax.fill_between(x, curve[1, on], curve[2, on], color=line.get_color(), alpha=0.25)
-    for ax, label in zip(axes, ("IQM mean error (cm)", "IQM success rate (%)"), strict=True):
+            name = f"{s.method} ({len(s.seeds)} seeds)"
+            plot_utils.plot_sample_efficiency_curve(
+                s.curve_throws[on],
+                {name: curve[0, on]},
+                {name: curve[1:, on]},
+                colors={name: colors[s.method]},
+                ax=ax,
+                xlabel="env throws (learning throws; RL: training throws)",
+                ylabel=label,
+                labelsize="medium",
+                ticklabelsize="small",
+                marker="",
+                linewidth=1.5,
+            )
         ax.set_xscale("log")
-        ax.set_xlabel("env throws (learning throws; RL: training throws)")
-        ax.set_ylabel(label)
-        ax.grid(True, which="both", alpha=0.3)
     axes[0].set_yscale("log")
     axes[0].legend(fontsize=8)
     fig.suptitle("Learning curves: IQM over seeds, 95% stratified-bootstrap CI bands")
@@ -352,21 +359,21 @@ def _figures(summaries: Sequence[MethodSummary], out: Path) -> list[Path]:
     paths = [save_figure(fig, out / "curves.png", dpi=110)]
     plt.close(fig)
     fig, ax = plt.subplots(figsize=(6, 4.2))
-    for s in summaries:
-        (line,) = ax.step(TAUS_CM, s.profile[0], where="post", label=s.method)
-        ax.fill_between(
-            TAUS_CM,
-            s.profile[1][0],
-            s.profile[1][1],
-            step="post",
-            color=line.get_color(),
-            alpha=0.25,
-        )
+    plot_utils.plot_performance_profiles(
+        {s.method: s.profile[0] for s in summaries},
+        TAUS_CM,
+        {s.method: s.profile[1] for s in summaries},
+        ax=ax,
+        colors=colors,
+        alpha=0.25,
+        xlabel="tau: final mean error (cm)",
+        ylabel="fraction of seeds with error <= tau",
+        labelsize="medium",
+        ticklabelsize="small",
+        legend=True,
+        legendsize=8,
+    )
     ax.set_xscale("log")
-    ax.set_xlabel("tau: final mean error (cm)")
-    ax.set_ylabel("fraction of seeds with error <= tau")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
     ax.set_title("Performance profiles (95% CI bands)")
     fig.tight_layout()
     paths.append(save_figure(fig, out / "profiles.png", dpi=110))
