@@ -1,11 +1,11 @@
 """Execute many (goal, movement) pairs in physics, fast, on threads.
 
-``evaluate_movements`` runs exactly what ``BasketThrowEnv.step`` runs (the controller's law
-in :class:`throw_env.executor.BatchExecutor`, equal to ``ThrowController.execute`` bit for bit,
-and the same judge, :func:`throw_env.task.judge`) without the env's codec, and also returns
+``evaluate_movements`` runs exactly what ``BasketThrowEnv.step`` runs (the controller's law,
+:mod:`throw_env.control`, in :class:`throw_env.executor.BatchExecutor`, and the same judge,
+:func:`throw_env.task.judge`) without the env's codec, and also returns
 the ideal-ballistic error of the commanded movements (the flight from the reference's own
 release state, by forward kinematics), so physics and commanded errors can be compared.
-Deterministic: the number of threads and the chunking do not change the results.
+Deterministic: the number of threads does not change the results.
 """
 
 from __future__ import annotations
@@ -59,7 +59,6 @@ def evaluate_movements(
     *,
     layout: str = "paper",
     n_workers: int = 2,
-    chunk_size: int = 512,
     wn: float | None = None,
     max_error: float | None = None,
 ) -> BatchResult:
@@ -73,9 +72,7 @@ def evaluate_movements(
         release_phases: (Q,) s_r.
         knots: the clamped quintic knot vector on [0, 1].
         layout: ``"paper"`` or ``"floor"`` (how (Q, 2) goals map to the world).
-        n_workers: threads that step the simulations (MuJoCo's) and evaluate the
-            feed-forward.
-        chunk_size: throws simulated together at most (bounds the memory).
+        n_workers: threads that run the throws.
         wn: PD natural frequency (rad/s); default :data:`throw_env.control.DEFAULT_WN`.
         max_error: error clip (m); default :data:`throw_env.task.MAX_ERROR`.
 
@@ -99,15 +96,15 @@ def evaluate_movements(
         )
     if durations.shape != (q,) or release_phases.shape != (q,):
         raise ValueError(f"durations and release_phases must have shape ({q},)")
-    if int(n_workers) < 1 or int(chunk_size) < 1:
-        raise ValueError("n_workers and chunk_size must be positive integers")
+    if int(n_workers) < 1:
+        raise ValueError(f"n_workers must be a positive integer, got {n_workers}")
     if not (np.isfinite(coefficients).all() and np.isfinite(world).all()):
         raise ValueError("coefficients and goals must be finite")
     movements = [
         SplineMovement.from_checked(knots, coefficients[i], float(durations[i]), float(phases))
         for i, phases in enumerate(release_phases)
     ]
-    executor = BatchExecutor(wn=wn, n_threads=int(n_workers), chunk_size=int(chunk_size))
+    executor = BatchExecutor(wn=wn, n_threads=int(n_workers))
     try:
         run = executor.execute(movements)
     finally:

@@ -1,56 +1,80 @@
-"""Trajectory tracking of the throwing arm: computed torque + PD at the servo rate.
+"""The controller's law: how a commanded movement becomes joint torques and a release.
+
+This module is the only place that knows it. Every throw, the env's, the batched
+executor's and the rendered one, is planned by :meth:`ThrowController.plan` and stepped by
+:func:`servo_steps` (compiled by numba, or its Python form ``servo_steps.py_func``: the same
+code, hence the same bits).
 
 The physics recipe:
 
-- RK4 at the model's timestep (2 ms, i.e. the paper's 500 Hz servo rate); contacts are
-  disabled in the simulation model (the arm's own geoms touch nothing in a throw and
-  the ball's flight is computed in closed form after release).
-- The ball is attached kinematically: until release its mass and inertia are lumped into
-  the ``hand`` body (at the ``ball_site``); the ball's own free body is gravity-compensated
-  and does not interact with anything, so it never disturbs the arm (the renderer moves it).
-- The commanded torque of step k (held over the step) is
+- RK4 at the model's timestep h (2 ms, i.e. the paper's 500 Hz servo rate); contacts are
+  disabled (the arm touches nothing in a throw and the ball's flight is computed in closed
+  form after release). Up to the release the ball rides in the hand: its mass and inertia
+  are lumped into the ``hand`` body (:func:`throw_env.dynamics.held_model`); the simulated
+  plant is the arm alone (:func:`throw_env.dynamics.arm_model`), which steps exactly as
+  the full scene does.
+- The plan, from the controller's model: the reference q_ref, qd_ref at the step starts
+  t_k = k h, the feed-forward ``tau_ff`` by ``mj_inverse`` of the reference at mid-step,
+  and the gains ``Kp = m_ii wn^2``, ``Kd = 2 m_ii wn`` from the diagonal of the joint-space
+  inertia at the start posture (ball held). The commanded torque of step k, held over the
+  step (zero-order hold), is
 
-      tau_k = tau_ff(t_k + h/2) + Kp (q_ref(t_k) - q_k) + Kd (qd_ref(t_k) - qd_k),
+      tau_k = drive_k - (Kp q_k + Kd qd_k),  drive_k = tau_ff(t_k + h/2) + Kp q_ref(t_k)
+                                                      + Kd qd_ref(t_k).
 
-  with the feed-forward ``tau_ff`` the inverse dynamics (``mj_inverse``) of the reference
-  at mid-step, precomputed along the whole reference before the loop, and the gains
-  ``Kp = m_ii wn^2``, ``Kd = 2 m_ii wn`` from the diagonal of the joint-space inertia at
-  the start posture (ball held). MuJoCo clamps the torque to the actuators' limits;
-  ``torque_saturated`` reports whether any commanded torque exceeded them.
-- The release instant t_r = s_r T generally falls between steps: the simulation runs to
-  the last step before it and takes one partial step (the model's timestep temporarily
-  set to the remainder) to reach t_r exactly. The release state is the ``ball_site``'s
-  world position and velocity (its Jacobian times the joint velocities) at t_r.
+  MuJoCo clamps it to the actuators' limits; ``torque_saturated`` reports whether any
+  commanded torque exceeded them.
+- The release t_r = s_r T generally falls between steps: the last step is a partial one
+  (a copy of the plant with its timestep set to the remainder, :func:`release_steps`). The
+  release state is the ``ball_site``'s position and its Jacobian times the joint velocities
+  at t_r (:meth:`ThrowController.release`); :meth:`ThrowController.unstable` and
+  :func:`tracking_summary` judge the run.
 
-By default (``until="release"``) the simulation stops at the release: what the arm does
-afterwards cannot change the ball's flight. ``until="end"`` runs the follow-through to T
-(the hand's lumped ball mass removed at release) and may hold the final posture longer,
-for rendering.
+A robot that is not a perfect tracker enters here, each effect in one place: a controller
+model other than the plant (``controller_model``: the plan's feed-forward and gains), the
+plant's friction and rotor inertia (the plant model's ``dof_frictionloss``,
+``dof_armature``), sensor noise on the fed-back q, qd and a torque lag or a transport
+delay of whole servo cycles (per-step arrays and a small state of :func:`servo_steps`), a
+release delay (the release time of :meth:`ThrowController.plan`) and a release-velocity
+error (:meth:`ThrowController.finish`).
 """
 
 from __future__ import annotations
 
 import copy
 import threading
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from types import SimpleNamespace
+from typing import Any
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from synthesis.bspline import SplineMovement
-from throw_env.arm import DEFAULT_MODEL_PATH, JOINT_NAMES
+from throw_env.arm import JOINT_NAMES
+from throw_env.dynamics import (
+    InverseDynamics,
+    arm_model,
+    c_function,
+    check_arm_layout,
+    compiled_choice,
+    held_model,
+    load_model,
+    python_form,
+)
 
 __all__ = [
     "DEFAULT_WN",
+    "FATAL_WARNINGS",
     "MAX_JOINT_SPEED",
+    "N_ARM",
     "ExecutionResult",
+    "ServoPlan",
     "ThrowController",
-    "execute",
-    "load_model",
     "release_steps",
+    "servo_steps",
     "tracking_summary",
 ]
 
@@ -61,19 +85,15 @@ MAX_JOINT_SPEED = 500.0
 """A joint speed above this (rad/s) marks a simulation as unstable."""
 
 N_ARM = len(JOINT_NAMES)
+"""The arm's joints (the first degrees of freedom and actuators of every model)."""
 
-
-def load_model(model_path: str | Path | None = None) -> mujoco.MjModel:
-    """The scene as a simulation model: RK4, contacts disabled, the free ball body
-    gravity-compensated (it only serves rendering). Units: the MJCF's (SI)."""
-    path = Path(model_path) if model_path is not None else DEFAULT_MODEL_PATH
-    model = mujoco.MjModel.from_xml_path(str(path))
-    model.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
-    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
-    ball = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "ball")
-    if ball >= 0:
-        model.body_gravcomp[ball] = 1.0
-    return model
+FATAL_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADCTRL,
+)
+"""MuJoCo warnings that mean the simulation blew up (checking only these is cheaper)."""
 
 
 @dataclass(frozen=True)
@@ -104,13 +124,33 @@ class ExecutionResult:
     n_steps: int
 
 
-_FATAL_WARNINGS = (
-    mujoco.mjtWarning.mjWARN_BADQACC,
-    mujoco.mjtWarning.mjWARN_BADQVEL,
-    mujoco.mjtWarning.mjWARN_BADQPOS,
-    mujoco.mjtWarning.mjWARN_BADCTRL,
-)
-"""MuJoCo warnings that mean the simulation blew up (checking only these is cheaper)."""
+@dataclass(frozen=True)
+class ServoPlan:
+    """What the controller commands, servo cycle by servo cycle (SI units).
+
+    Attributes:
+        ref_q: (n, 7) q_ref at the step starts (rad), n >= :attr:`n_steps`.
+        drive: (n, 7) ``tau_ff + Kp q_ref + Kd qd_ref`` per step (N m); a throw's has
+            n_full + 1 rows, the last the partial step's (unused when ``partial`` is 0).
+        kp: (7,) N m/rad.
+        kd: (7,) N m s/rad.
+        n_full: whole steps.
+        partial: length of the partial last step (s), 0 if none.
+        end_time: when the plan ends (s): the release for a throw.
+    """
+
+    ref_q: np.ndarray
+    drive: np.ndarray
+    kp: np.ndarray
+    kd: np.ndarray
+    n_full: int
+    partial: float
+    end_time: float
+
+    @property
+    def n_steps(self) -> int:
+        """Steps in all (the partial step counts as one)."""
+        return self.n_full + (1 if self.partial > 0 else 0)
 
 
 def release_steps(release_time: float, timestep: float) -> tuple[int, float]:
@@ -135,263 +175,257 @@ def tracking_summary(errors: np.ndarray, unstable: bool) -> tuple[float, float]:
     return float(np.sqrt(np.mean(finite**2))), float(np.abs(finite).max())
 
 
-Observer = Callable[[mujoco.MjData, float, bool], None]
-"""Called as ``observer(data, t, released)`` with kinematics up to date (for rendering)."""
+@njit(cache=True, nogil=True)
+def servo_steps(
+    mj_step: Any,
+    model: Any,
+    data: Any,
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    ctrl: np.ndarray,
+    drive: np.ndarray,
+    kp: np.ndarray,
+    kd: np.ndarray,
+    qs: np.ndarray,
+    taus: np.ndarray,
+) -> None:  # pragma: no cover - compiled
+    """The law's servo cycles, one per row k of ``qs``: read the posture q (rad) and velocity
+    qd (rad/s) of ``data`` (through its views ``qpos``, ``qvel``), record ``qs[k] = q``,
+    command ``taus[k] = drive[k] - (kp q + kd qd)`` (N m) through ``ctrl`` and call
+    ``mj_step(model, data)``. Compiled: MuJoCo's C function and the model's and data's
+    addresses; ``servo_steps.py_func``: ``mujoco.mj_step`` and the objects."""
+    n = kp.shape[0]
+    for k in range(qs.shape[0]):
+        for j in range(n):
+            q = qpos[j]
+            tau = drive[k, j] - (kp[j] * q + kd[j] * qvel[j])
+            qs[k, j] = q
+            taus[k, j] = tau
+            ctrl[j] = tau
+        mj_step(model, data)
 
 
 class ThrowController:
-    """Computed-torque + PD execution of joint-space movements on one simulation model.
+    """Computed-torque + PD execution of joint-space movements: the plan and the steps.
 
-    The controller owns its models: it copies the one it is given (or loads the scene)
-    into a model with the ball's mass lumped into the hand (up to the release) and one
-    without (the follow-through), and never writes to a model someone else holds. Its
-    scratch state is per thread, so one controller may execute movements in several
-    threads at once; the ``data`` passed to :meth:`execute` must be the caller's own.
+    The controller owns its models: the scene (:attr:`model`, the follow-through's), the
+    scene with the ball in the hand (:attr:`held_model`), the plant stepped up to the
+    release (:attr:`plant`, the arm alone) and the controller's model of it
+    (:attr:`controller_model`, the plant itself: a perfect model). Its scratch state is per
+    thread: one controller may execute movements in several threads at once.
 
     Args:
-        model: a model from :func:`load_model` (RK4; its timestep is the servo period),
-            copied; default: :func:`load_model`'s.
+        model_path: the scene (default: the package's), loaded by
+            :func:`throw_env.dynamics.load_model`.
         wn: PD natural frequency (rad/s).
+        compiled: step in the compiled loops, else in their Python form (``None``: when
+            numba's JIT can run). The results do not depend on it.
     """
 
-    def __init__(self, model: mujoco.MjModel | None = None, wn: float = DEFAULT_WN) -> None:
+    def __init__(
+        self,
+        model_path: str | Path | None = None,
+        wn: float = DEFAULT_WN,
+        compiled: bool | None = None,
+    ) -> None:
         if not (np.isfinite(wn) and wn > 0):
             raise ValueError(f"wn must be a positive frequency (rad/s), got {wn}")
-        model = load_model() if model is None else copy.copy(model)
-        self.model = model
-        """The model without the ball in the hand (the follow-through's); read-only."""
+        self.model = load_model(model_path)
+        """The scene without the ball in the hand (the follow-through's); read-only."""
         self.wn = float(wn)
-        self.timestep = float(model.opt.timestep)
-        jids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES]
-        if min(jids) < 0:
-            raise ValueError("the model lacks some of the arm's joints")
-        self.qadr = model.jnt_qposadr[jids]
-        self.vadr = model.jnt_dofadr[jids]
-        if not (
-            np.array_equal(self.qadr, np.arange(N_ARM))
-            and np.array_equal(self.vadr, np.arange(N_ARM))
-        ):
-            raise ValueError("the arm's joints must come first in qpos and qvel")
-        aids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in JOINT_NAMES]
-        if not np.array_equal(aids, np.arange(N_ARM)):
-            raise ValueError("the arm's motors must be the first actuators, in joint order")
-        self.torque_limits = np.abs(model.actuator_forcerange[:N_ARM]).min(axis=1)
-        self.site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "ball_site")
-        self.hand = int(model.site_bodyid[self.site])
-        self.ball_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "ball")
-        self.ball_qadr = (
-            int(model.jnt_qposadr[model.body_jntadr[self.ball_body]]) if self.ball_body >= 0 else -1
-        )
-        self.ball_vadr = (
-            int(model.jnt_dofadr[model.body_jntadr[self.ball_body]]) if self.ball_body >= 0 else -1
-        )
-        self._held = copy.copy(model)
-        self._set_hand(self._held, self._lumped_inertial())
+        self.timestep = float(self.model.opt.timestep)
+        check_arm_layout(self.model)
+        self.held_model = held_model(self.model)
+        """The scene with the ball's mass lumped into the hand (up to the release)."""
+        self.plant = arm_model(self.held_model, model_path)
+        """The model stepped up to the release: the arm alone (or :attr:`held_model`)."""
+        self.controller_model = self.plant
+        """The controller's model of the plant (feed-forward, gains)."""
+        self.compiled = compiled_choice(compiled)
+        self.torque_limits = np.abs(self.model.actuator_forcerange[:N_ARM]).min(axis=1)
+        self.site = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "ball_site")
+        self.ball_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "ball")
+        joint = self.model.body_jntadr[self.ball_body] if self.ball_body >= 0 else -1
+        self.ball_qadr = int(self.model.jnt_qposadr[joint]) if joint >= 0 else -1
+        self.ball_vadr = int(self.model.jnt_dofadr[joint]) if joint >= 0 else -1
+        self._inverse = InverseDynamics(self.controller_model, self.compiled)
+        self._inverse_free = InverseDynamics(self.model, self.compiled)
         self._local = threading.local()
 
-    @property
-    def held_model(self) -> mujoco.MjModel:
-        """The model simulated up to the release (the ball's mass lumped into the hand);
-        read-only."""
-        return self._held
-
-    # ------------------------------------------------------------- hand inertia
-    def _lumped_inertial(self) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
-        """Hand + ball as one rigid body (mass kg, COM m, principal quat, inertia kg m^2)."""
-        m, b = self.model, self.hand
-        mh, ch, qh, ih = (
-            float(m.body_mass[b]),
-            m.body_ipos[b].copy(),
-            m.body_iquat[b].copy(),
-            m.body_inertia[b].copy(),
-        )
-        if self.ball_body < 0:
-            return mh, ch, qh, ih
-        mb = float(m.body_mass[self.ball_body])
-        ib = m.body_inertia[self.ball_body]
-        cb = m.site_pos[self.site].copy()
-        mass = mh + mb
-        com = (mh * ch + mb * cb) / mass
-        rot = np.zeros(9)
-        mujoco.mju_quat2Mat(rot, qh)
-        rot = rot.reshape(3, 3)
-        inertia = rot @ np.diag(ih) @ rot.T + np.eye(3) * ib.mean()
-        for mass_i, c in ((mh, ch), (mb, cb)):
-            d = c - com
-            inertia += mass_i * ((d @ d) * np.eye(3) - np.outer(d, d))
-        values, vectors = np.linalg.eigh(inertia)
-        if np.linalg.det(vectors) < 0:
-            vectors[:, 0] *= -1.0
-        quat = np.zeros(4)
-        mujoco.mju_mat2Quat(quat, vectors.ravel())
-        return mass, com, quat, values
-
-    def _set_hand(
-        self, model: mujoco.MjModel, params: tuple[float, np.ndarray, np.ndarray, np.ndarray]
-    ) -> None:
-        b = self.hand
-        model.body_mass[b], model.body_ipos[b], model.body_iquat[b], model.body_inertia[b] = params
-
     def _workspace(self) -> SimpleNamespace:
-        """This thread's scratch state: MjData for inverse dynamics and the gains, a copy of
-        the held model for the partial release step (its timestep varies), a Jacobian."""
+        """This thread's scratch state: data of the plant and for the gains, copies of the
+        stepped models for partial steps (their timestep varies), the release Jacobian."""
         ws = getattr(self._local, "ws", None)
         if ws is None:
-            ws = SimpleNamespace(
-                held=mujoco.MjData(self._held),
-                free=mujoco.MjData(self.model),
-                partial=copy.copy(self._held),
-                jac=np.zeros((3, self.model.nv)),
+            ws = self._local.ws = SimpleNamespace(
+                plant=mujoco.MjData(self.plant),
+                gains=mujoco.MjData(self.controller_model),
+                partial={},
+                # the Jacobian in the scene's layout, so that J qd sums alike on every plant
+                jac=np.zeros((3, self.held_model.nv)),
             )
-            self._local.ws = ws
         return ws
 
-    # --------------------------------------------------------------- reference
-    def _inverse_dynamics(
-        self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, held: bool = True
-    ) -> np.ndarray:
-        """Joint torques (n, 7) (N m) realizing (q, qd, qdd) (n, 7), the ball held or not."""
-        ws = self._workspace()
-        inv, model = (ws.held, self._held) if held else (ws.free, self.model)
-        out = np.empty_like(q)
-        qpos, qvel, qacc = inv.qpos, inv.qvel, inv.qacc
-        for k in range(len(q)):
-            qpos[:N_ARM] = q[k]
-            qvel[:N_ARM] = qd[k]
-            qacc[:N_ARM] = qdd[k]
-            mujoco.mj_inverse(model, inv)
-            out[k] = inv.qfrc_inverse[:N_ARM]
-        return out
-
+    # -------------------------------------------------------------------- plan
     def gains(self, q0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """PD gains Kp (N m/rad) and Kd (N m s/rad), each (7,), at posture q0 (rad), with
-        the ball held."""
-        inv, model = self._workspace().held, self._held
-        inv.qpos[:N_ARM] = q0
-        mujoco.mj_fwdPosition(model, inv)
+        the ball held, from the controller's model."""
+        model, data = self.controller_model, self._workspace().gains
+        data.qpos[:N_ARM] = q0
+        mujoco.mj_fwdPosition(model, data)
         full = np.zeros((model.nv, model.nv))
-        mujoco.mj_fullM(model, inv, full)
+        mujoco.mj_fullM(model, data, full)
         m_ii = np.diag(full)[:N_ARM]
         return m_ii * self.wn**2, 2.0 * m_ii * self.wn
 
-    # ----------------------------------------------------------------- execute
-    def execute(
-        self,
-        data: mujoco.MjData,
-        movement: SplineMovement,
-        *,
-        until: str = "release",
-        hold: float | Callable[[np.ndarray, np.ndarray], float] = 0.0,
-        observer: Observer | None = None,
-        observe_every: int = 10,
-    ) -> ExecutionResult:
-        """Run ``movement`` (joint space, 7 DoF) from rest at its first posture.
-
-        Args:
-            data: simulation state (reset here); afterwards it holds the final state.
-            movement: the commanded joint trajectory with its release phase.
-            until: ``"release"`` (stop at t_r, the default and fastest) or ``"end"``
-                (follow through to T, then hold the last posture ``hold`` more seconds).
-            hold: extra seconds after T (only with ``until="end"``), or a function of the
-                release position and velocity giving them.
-            observer: called every ``observe_every`` steps, at release and at the end.
-            observe_every: steps between observer calls.
-
-        Returns:
-            :class:`ExecutionResult`; never raises on an unstable simulation.
-        """
+    def plan(self, movement: SplineMovement) -> ServoPlan:
+        """The servo cycles of ``movement`` (joint space, 7 DoF) up to its release."""
         if movement.n_dof != N_ARM:
             raise ValueError(f"movement must have {N_ARM} joint dimensions, got {movement.n_dof}")
-        if until not in ("release", "end"):
-            raise ValueError(f"until must be 'release' or 'end', got {until!r}")
-        model, h = self._held, self.timestep
-        t_r = movement.release_time
-        n_full, partial = release_steps(t_r, h)
+        h = self.timestep
+        release_time = movement.release_time
+        n_full, partial = release_steps(release_time, h)
         t_start = np.arange(n_full) * h
         t_mid = np.append(t_start + 0.5 * h, n_full * h + 0.5 * partial)
-        ref_q = movement.position(np.append(t_start, n_full * h))
-        ref_qd = movement.velocity(np.append(t_start, n_full * h))
-        ff = self._inverse_dynamics(
-            movement.position(t_mid), movement.velocity(t_mid), movement.acceleration(t_mid)
-        )
-        kp, kd = self.gains(ref_q[0])
-        drive = ff + kp * ref_q + kd * ref_qd  # tau_k = drive_k - kp q_k - kd qd_k
+        times = np.concatenate([t_start, [n_full * h], t_mid])
+        q, qd = movement.position(times), movement.velocity(times)
+        n = n_full + 1
+        ff = self._inverse(q[n:], qd[n:], movement.acceleration(t_mid))
+        kp, kd = self.gains(q[0])
+        drive = ff + kp * q[:n] + kd * qd[:n]
+        return ServoPlan(q[:n], drive, kp, kd, n_full, partial, float(release_time))
 
+    def follow_through(self, movement: SplineMovement, plan: ServoPlan, hold: float) -> ServoPlan:
+        """The servo cycles after ``movement``'s release (``plan``) to T and ``hold`` s more
+        at the last posture, the ball's mass removed, with ``plan``'s gains."""
+        h, duration = self.timestep, movement.duration
+        t_r = movement.release_time
+        times = t_r + h * np.arange(1, int(np.ceil((duration + hold - t_r) / h)) + 1)
+        start = times - h
+        mid = np.minimum(start + 0.5 * h, duration)
+        ref_q = movement.position(np.minimum(start, duration))
+        ref_qd = movement.velocity(np.minimum(start, duration))
+        ref_qd = np.where((start < duration)[:, None], ref_qd, 0.0)
+        moving = (start + 0.5 * h < duration)[:, None]
+        ff = self._inverse_free(
+            movement.position(mid),
+            np.where(moving, movement.velocity(mid), 0.0),
+            np.where(moving, movement.acceleration(mid), 0.0),
+        )
+        drive = ff + plan.kp * ref_q + plan.kd * ref_qd
+        end = float(times[-1]) if len(times) else t_r
+        return ServoPlan(ref_q, drive, plan.kp, plan.kd, len(times), 0.0, end)
+
+    # -------------------------------------------------------------------- steps
+    def start(self, model: mujoco.MjModel, data: mujoco.MjData, plan: ServoPlan) -> None:
+        """Reset ``data`` (of ``model``) to the arm at rest at the plan's first posture."""
         mujoco.mj_resetData(model, data)
-        data.qpos[:N_ARM] = ref_q[0]
-        mujoco.mj_kinematics(model, data)
-        self.pose_ball(data, data.site_xpos[self.site], np.zeros(3))
-        n_total = n_full + (1 if partial > 0 else 0)
-        qs = np.empty((n_total, N_ARM))
-        taus = np.empty((n_total, N_ARM))
-        qpos, qvel, ctrl = data.qpos[:N_ARM], data.qvel[:N_ARM], data.ctrl
-        for k in range(n_full):
-            if observer is not None and k % observe_every == 0:
-                self._observe(model, data, observer, k * h, False)
-            q = qs[k]
-            q[:] = qpos
-            tau = taus[k]
-            np.subtract(drive[k], kp * q + kd * qvel, out=tau)
-            ctrl[:] = tau
-            mujoco.mj_step(model, data)
-        if partial > 0:
-            qs[-1] = qpos
-            np.subtract(drive[-1], kp * qs[-1] + kd * qvel, out=taus[-1])
-            ctrl[:] = taus[-1]
-            step_model = self._workspace().partial
-            step_model.opt.timestep = partial
-            mujoco.mj_step(step_model, data)
-        release_pos, release_vel = self._site_state(model, data)
-        unstable = self._unstable(data) or not (
-            np.all(np.isfinite(release_pos)) and np.all(np.isfinite(release_vel))
-        )
-        errors = ref_q[:n_total] - qs
-        saturated = bool(np.any(np.abs(taus) > self.torque_limits))
-        n_steps = n_total
-        if observer is not None:
-            self._observe(self.model, data, observer, t_r, True, release_pos, release_vel, t_r)
-        if until == "end" and not unstable:
-            if callable(hold):
-                hold = float(hold(release_pos, release_vel))
-            n_steps += self._follow_through(
-                data, movement, kp, kd, hold, observer, observe_every, release_pos, release_vel
-            )
-            unstable = self._unstable(data)
-        if unstable:
-            release_pos, release_vel = np.zeros(3), np.zeros(3)
-        rmse, max_err = tracking_summary(errors, bool(unstable))
-        return ExecutionResult(
-            release_position=release_pos,
-            release_velocity=release_vel,
-            release_time=float(t_r),
-            tracking_rmse=rmse,
-            max_tracking_error=max_err,
-            torque_saturated=saturated,
-            unstable=bool(unstable),
-            n_steps=int(n_steps),
-        )
+        data.qpos[:N_ARM] = plan.ref_q[0]
 
-    # --------------------------------------------------------------- helpers
-    def _site_state(
-        self, model: mujoco.MjModel, data: mujoco.MjData
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Ball-site position (m) and velocity (m/s) of the current state."""
+    def steps(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        plan: ServoPlan,
+        qs: np.ndarray,
+        taus: np.ndarray,
+        first: int = 0,
+        stop: int | None = None,
+    ) -> None:
+        """Run the plan's servo cycles ``first`` to ``stop`` (default: the last) of
+        ``model`` on ``data``, writing each step's posture (rad) and torque (N m) into the
+        rows of ``qs`` and ``taus`` (n_steps, 7); the partial step runs on this thread's
+        copy of ``model`` with the remainder as its timestep."""
+        stop = plan.n_steps if stop is None else stop
+        views = data.qpos[:N_ARM], data.qvel[:N_ARM], data.ctrl[:N_ARM]
+        gains = plan.kp, plan.kd
+        whole = min(stop, plan.n_full)
+        if first < whole:
+            kernel, *handles = self._handles(model, data)
+            kernel(*handles, *views, plan.drive[first:whole], *gains,
+                   qs[first:whole], taus[first:whole])  # fmt: skip
+        if stop > plan.n_full >= first and plan.partial > 0:
+            partial = self._workspace().partial
+            if id(model) not in partial:
+                partial[id(model)] = copy.copy(model)
+            partial[id(model)].opt.timestep = plan.partial
+            kernel, *handles = self._handles(partial[id(model)], data)
+            last = slice(plan.n_full, plan.n_full + 1)
+            kernel(*handles, *views, plan.drive[last], *gains, qs[last], taus[last])
+
+    def _handles(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple[Any, ...]:
+        """The kernel and its ``mj_step``, model and data arguments."""
+        if self.compiled:
+            return servo_steps, c_function("mj_step"), model._address, data._address
+        return python_form(servo_steps), mujoco.mj_step, model, data
+
+    # ------------------------------------------------------------------ release
+    def release(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """Ball-site position (m) and velocity (m/s) of ``data``'s state (of ``model``)."""
         jac = self._workspace().jac
+        site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "ball_site")
         mujoco.mj_kinematics(model, data)
         mujoco.mj_comPos(model, data)
-        mujoco.mj_jacSite(model, data, jac, None, self.site)
-        pos = data.site_xpos[self.site].copy()
-        vel = jac[:, :N_ARM] @ data.qvel[:N_ARM]
-        return pos, vel
+        if model.nv == jac.shape[1]:
+            mujoco.mj_jacSite(model, data, jac, None, site)
+        else:
+            own = np.zeros((3, model.nv))
+            mujoco.mj_jacSite(model, data, own, None, site)
+            jac[:, : model.nv] = own
+        return data.site_xpos[site].copy(), jac[:, :N_ARM] @ data.qvel[:N_ARM]
 
-    def _unstable(self, data: mujoco.MjData) -> bool:
-        if any(data.warning[w].number > 0 for w in _FATAL_WARNINGS):
+    @staticmethod
+    def unstable(data: mujoco.MjData, position: np.ndarray, velocity: np.ndarray) -> bool:
+        """Whether a run blew up: a fatal MuJoCo warning (:data:`FATAL_WARNINGS`), a
+        non-finite arm state or release state (``position`` (3,) m, ``velocity`` (3,) m/s),
+        or a joint speed above :data:`MAX_JOINT_SPEED`."""
+        if any(data.warning[int(w)].number > 0 for w in FATAL_WARNINGS):
             return True
-        state = np.concatenate([data.qpos[:N_ARM], data.qvel[:N_ARM]])
-        return bool(
-            not np.all(np.isfinite(state)) or np.abs(data.qvel[:N_ARM]).max() > MAX_JOINT_SPEED
+        q, qd = data.qpos[:N_ARM], data.qvel[:N_ARM]
+        with np.errstate(invalid="ignore"):
+            return bool(
+                not (np.isfinite(q).all() and np.isfinite(qd).all())
+                or np.abs(qd).max() > MAX_JOINT_SPEED
+                or not (np.isfinite(position).all() and np.isfinite(velocity).all())
+            )
+
+    def finish(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        plan: ServoPlan,
+        qs: np.ndarray,
+        taus: np.ndarray,
+    ) -> ExecutionResult:
+        """The result of a throw's ``plan`` stepped on ``data`` (of ``model``) to its release,
+        from the postures (rad) and torques (N m) of its steps."""
+        position, velocity = self.release(model, data)
+        unstable = self.unstable(data, position, velocity)
+        if unstable:
+            position, velocity = np.zeros(3), np.zeros(3)
+        rmse, max_err = tracking_summary(plan.ref_q[: plan.n_steps] - qs, unstable)
+        return ExecutionResult(
+            release_position=position,
+            release_velocity=velocity,
+            release_time=plan.end_time,
+            tracking_rmse=rmse,
+            max_tracking_error=max_err,
+            torque_saturated=bool(np.any(np.abs(taus) > self.torque_limits)),
+            unstable=unstable,
+            n_steps=plan.n_steps,
         )
 
+    def run(self, movement: SplineMovement) -> ExecutionResult:
+        """Execute ``movement`` (joint space, 7 DoF) from rest at its first posture to its
+        release, on the plant (this thread's state); never raises on an unstable run."""
+        plan = self.plan(movement)
+        data = self._workspace().plant
+        qs, taus = np.empty((plan.n_steps, N_ARM)), np.empty((plan.n_steps, N_ARM))
+        self.start(self.plant, data, plan)
+        self.steps(self.plant, data, plan, qs, taus)
+        return self.finish(self.plant, data, plan, qs, taus)
+
+    # ------------------------------------------------------------------- scene
     def pose_ball(self, data: mujoco.MjData, pos: np.ndarray, vel: np.ndarray) -> None:
         """Put the (drawn) ball's centre at ``pos`` (3,) (m) moving at ``vel`` (3,) (m/s),
         unrotated; a model without a ball is left alone. Kinematics are not recomputed."""
@@ -403,92 +437,11 @@ class ThrowController:
         data.qvel[self.ball_vadr + 3 : self.ball_vadr + 6] = 0.0
 
     def pose(self, data: mujoco.MjData, q: np.ndarray) -> None:
-        """Reset ``data`` to the arm at rest at posture ``q`` (7,) (rad) holding the ball,
-        with kinematics up to date (e.g. to render the start of a throw)."""
+        """Reset ``data`` (of the scene) to the arm at rest at posture ``q`` (7,) (rad)
+        holding the ball, with kinematics up to date (e.g. to render a throw's start)."""
         mujoco.mj_resetData(self.model, data)
         data.qpos[:N_ARM] = q
         mujoco.mj_kinematics(self.model, data)
         self.pose_ball(data, data.site_xpos[self.site].copy(), np.zeros(3))
         mujoco.mj_kinematics(self.model, data)
         mujoco.mj_comPos(self.model, data)
-
-    def _observe(
-        self,
-        model: mujoco.MjModel,
-        data: mujoco.MjData,
-        observer: Observer,
-        t: float,
-        released: bool,
-        pos0: np.ndarray | None = None,
-        vel0: np.ndarray | None = None,
-        t_r: float = 0.0,
-    ) -> None:
-        """Put the ball where it is (in the hand, or on its exact parabola) and observe."""
-        mujoco.mj_kinematics(model, data)
-        if not released:
-            self.pose_ball(data, data.site_xpos[self.site].copy(), np.zeros(3))
-        else:
-            dt = t - t_r
-            g = np.array([0.0, 0.0, -9.81])
-            self.pose_ball(data, pos0 + vel0 * dt + 0.5 * g * dt**2, vel0 + g * dt)
-        mujoco.mj_kinematics(model, data)
-        mujoco.mj_comPos(model, data)
-        mujoco.mj_camlight(model, data)
-        observer(data, t, released)
-
-    def _follow_through(
-        self,
-        data: mujoco.MjData,
-        movement: SplineMovement,
-        kp: np.ndarray,
-        kd: np.ndarray,
-        hold: float,
-        observer: Observer | None,
-        observe_every: int,
-        pos0: np.ndarray,
-        vel0: np.ndarray,
-    ) -> int:
-        """Steps from t_r to T (then ``hold`` s at the last posture), ball mass removed."""
-        model, h, T = self.model, self.timestep, movement.duration
-        t_r = movement.release_time
-        times = t_r + h * np.arange(1, int(np.ceil((T + hold - t_r) / h)) + 1)
-        start = times - h
-        mid = np.minimum(start + 0.5 * h, T)
-        rq = movement.position(np.minimum(start, T))
-        rqd = np.where((start < T)[:, None], movement.velocity(np.minimum(start, T)), 0.0)
-        mq = movement.position(mid)
-        mqd = np.where((start + 0.5 * h < T)[:, None], movement.velocity(mid), 0.0)
-        mqdd = np.where((start + 0.5 * h < T)[:, None], movement.acceleration(mid), 0.0)
-        ff = self._inverse_dynamics(mq, mqd, mqdd, held=False)
-        for k, t in enumerate(start):
-            if observer is not None and k % observe_every == 0 and k > 0:
-                self._observe(model, data, observer, float(t), True, pos0, vel0, t_r)
-            data.ctrl[:] = (
-                ff[k] + kp * (rq[k] - data.qpos[:N_ARM]) + kd * (rqd[k] - data.qvel[:N_ARM])
-            )
-            mujoco.mj_step(model, data)
-        if observer is not None:
-            self._observe(
-                model,
-                data,
-                observer,
-                float(times[-1]) if len(times) else t_r,
-                True,
-                pos0,
-                vel0,
-                t_r,
-            )
-        return len(times)
-
-
-def execute(
-    model: mujoco.MjModel,
-    data: mujoco.MjData,
-    movement: SplineMovement,
-    wn: float = DEFAULT_WN,
-    **kwargs: object,
-) -> ExecutionResult:
-    """Execute ``movement`` on ``model`` (from :func:`load_model`); see
-    :meth:`ThrowController.execute` for the keyword arguments. Building the controller
-    costs about a millisecond; reuse a :class:`ThrowController` for many movements."""
-    return ThrowController(model, wn).execute(data, movement, **kwargs)

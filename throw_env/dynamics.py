@@ -1,19 +1,21 @@
-"""The arm alone, for speed: a model without the scene's passive parts, and the inverse
-dynamics of many reference points at once.
+"""The arm's simulation models, and the inverse dynamics of many reference points at once.
 
-Up to the release the ball rides in the hand (its mass lumped into the ``hand`` body), the
+:func:`load_model` gives the scene as a simulation model (RK4, contacts disabled) and
+:func:`held_model` its copy with the ball's mass lumped into the hand (the model up to the
+release). Up to the release the ball rides in the hand (its mass lumped into the ``hand`` body), the
 free ball body only serves rendering, the basket is a mocap body and the geoms touch
 nothing (contacts are disabled). None of them changes a single bit of the arm's motion,
 but MuJoCo still computes them every step. :func:`arm_model` compiles the scene without
 them (no ball, basket, geoms, lights or cameras) and with the held model's hand; a probe
 checks that it steps and inverts exactly like the held model (bit for bit), else the held
 model itself is used. :class:`InverseDynamics` runs ``mj_inverse`` over many points: in a
-compiled loop (numba, the optional extra ``fast``) that calls MuJoCo's C function without
-holding the GIL, or in a Python loop without numba; both give the same bits.
+compiled loop (numba) that calls MuJoCo's C function without holding the GIL, or the same
+loop's Python form (numba's ``py_func``) on MuJoCo's Python bindings; both give the same bits.
 """
 
 from __future__ import annotations
 
+import copy
 import ctypes
 import functools
 import glob
@@ -23,19 +25,87 @@ from pathlib import Path
 from typing import Any
 
 import mujoco
+import numba
 import numpy as np
+from numba import njit
 
-from throw_env.arm import DEFAULT_MODEL_PATH
+from throw_env.arm import DEFAULT_MODEL_PATH, JOINT_NAMES
 
 __all__ = [
     "InverseDynamics",
     "arm_model",
     "c_function",
+    "check_arm_layout",
     "compiled_available",
+    "compiled_choice",
+    "held_model",
+    "inverse_dynamics_loop",
+    "load_model",
+    "python_form",
     "same_arm_dynamics",
 ]
 
 _PASSIVE_BODIES = ("ball", "basket")
+
+
+def load_model(model_path: str | Path | None = None) -> mujoco.MjModel:
+    """The scene as a simulation model: RK4, contacts disabled, the free ball body
+    gravity-compensated (it only serves rendering). Units: the MJCF's (SI)."""
+    path = Path(model_path) if model_path is not None else DEFAULT_MODEL_PATH
+    model = mujoco.MjModel.from_xml_path(str(path))
+    model.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    ball = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "ball")
+    if ball >= 0:
+        model.body_gravcomp[ball] = 1.0
+    return model
+
+
+def check_arm_layout(model: mujoco.MjModel) -> None:
+    """Raise ValueError unless the arm's joints come first in ``model``'s qpos and qvel and
+    its motors are the first actuators, in joint order (the layout the law relies on)."""
+    jids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES]
+    if min(jids) < 0:
+        raise ValueError("the model lacks some of the arm's joints")
+    arm = np.arange(len(JOINT_NAMES))
+    if not (
+        np.array_equal(model.jnt_qposadr[jids], arm) and np.array_equal(model.jnt_dofadr[jids], arm)
+    ):
+        raise ValueError("the arm's joints must come first in qpos and qvel")
+    aids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in JOINT_NAMES]
+    if not np.array_equal(aids, arm):
+        raise ValueError("the arm's motors must be the first actuators, in joint order")
+
+
+def held_model(model: mujoco.MjModel) -> mujoco.MjModel:
+    """A copy of ``model`` with the ball's mass and inertia lumped into the ``hand`` body
+    (the body of the ``ball_site``, where the ball is held) as one rigid body; ``model``
+    is not written. A model without a ball body is copied as it is."""
+    held = copy.copy(model)
+    site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "ball_site")
+    ball = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "ball")
+    if site < 0 or ball < 0:
+        return held
+    hand = int(model.site_bodyid[site])
+    mh, ch, ih = float(model.body_mass[hand]), model.body_ipos[hand], model.body_inertia[hand]
+    mb, cb, ib = float(model.body_mass[ball]), model.site_pos[site], model.body_inertia[ball]
+    mass = mh + mb
+    com = (mh * ch + mb * cb) / mass
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, model.body_iquat[hand])
+    rot = rot.reshape(3, 3)
+    inertia = rot @ np.diag(ih) @ rot.T + np.eye(3) * ib.mean()
+    for mass_i, c in ((mh, ch), (mb, cb)):
+        d = c - com
+        inertia += mass_i * ((d @ d) * np.eye(3) - np.outer(d, d))
+    values, vectors = np.linalg.eigh(inertia)
+    if np.linalg.det(vectors) < 0:
+        vectors[:, 0] *= -1.0
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, vectors.ravel())
+    held.body_mass[hand], held.body_ipos[hand] = mass, com
+    held.body_iquat[hand], held.body_inertia[hand] = quat, values
+    return held
 
 
 def arm_model(held: mujoco.MjModel, model_path: str | Path | None = None) -> mujoco.MjModel:
@@ -114,19 +184,48 @@ def c_function(name: str) -> Any | None:
     return None
 
 
-def _compiled_kernel() -> tuple[Any, Any] | None:
-    """(numba kernel, mj_inverse pointer), or None without numba or the C library."""
-    try:
-        from throw_env._compiled import inverse_dynamics_loop
-    except ImportError:
-        return None
-    pointer = c_function("mj_inverse")
-    return None if pointer is None else (inverse_dynamics_loop, pointer)
+@njit(cache=True, nogil=True)
+def inverse_dynamics_loop(
+    mj_inverse: Any,
+    model: Any,
+    data: Any,
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    qacc: np.ndarray,
+    force: np.ndarray,
+    q: np.ndarray,
+    qd: np.ndarray,
+    qdd: np.ndarray,
+    out: np.ndarray,
+) -> None:  # pragma: no cover - compiled
+    """For each row k: write (q, qd, qdd)[k] into ``data`` (through its views ``qpos``,
+    ``qvel``, ``qacc``), call ``mj_inverse(model, data)`` and copy the first n entries of
+    ``qfrc_inverse`` (the view ``force``) into ``out[k]`` (N m). Compiled: MuJoCo's C
+    function and the model's and data's addresses; ``.py_func``: the Python bindings'."""
+    n = q.shape[1]
+    for k in range(q.shape[0]):
+        for j in range(n):
+            qpos[j] = q[k, j]
+            qvel[j] = qd[k, j]
+            qacc[j] = qdd[k, j]
+        mj_inverse(model, data)
+        for j in range(n):
+            out[k, j] = force[j]
 
 
 def compiled_available() -> bool:
-    """Whether the compiled loops can run (numba installed, MuJoCo's C library found)."""
-    return _compiled_kernel() is not None
+    """Whether the compiled loops can run (numba's JIT enabled, MuJoCo's C library found)."""
+    return not numba.config.DISABLE_JIT and c_function("mj_step") is not None
+
+
+def compiled_choice(compiled: bool | None) -> bool:
+    """``compiled`` resolved: None means :func:`compiled_available`; True when the compiled
+    loops cannot run raises ImportError."""
+    if compiled is None:
+        return compiled_available()
+    if compiled and not compiled_available():
+        raise ImportError("the compiled loops need numba's JIT and MuJoCo's C library")
+    return bool(compiled)
 
 
 class InverseDynamics:
@@ -136,24 +235,16 @@ class InverseDynamics:
 
     Args:
         model: the model (e.g. :func:`arm_model`'s); read only.
-        compiled: use the compiled loop (``None``: when numba is installed). The result does
-            not depend on it: each point is one ``mj_inverse`` call.
+        compiled: use the compiled loop, else its Python form (``None``:
+            :func:`compiled_available`). The result does not depend on it: each point is one
+            ``mj_inverse`` call.
     """
 
     def __init__(self, model: mujoco.MjModel, compiled: bool | None = None) -> None:
         self.model = model
-        kernel = _compiled_kernel() if compiled is not False else None
-        if compiled and kernel is None:
-            raise ImportError(
-                "the compiled inverse dynamics need numba: pip install 'basket-throw[fast]'"
-            )
-        self._kernel = kernel
-        self._local = threading.local()
-
-    @property
-    def compiled(self) -> bool:
+        self.compiled = compiled_choice(compiled)
         """Whether the compiled loop runs."""
-        return self._kernel is not None
+        self._local = threading.local()
 
     def __call__(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Torques (P, n) (N m) at P points (P, n) of positions (rad), velocities (rad/s) and
@@ -167,15 +258,17 @@ class InverseDynamics:
         if data is None:
             data = self._local.data = mujoco.MjData(self.model)
         out, n = np.empty_like(q), q.shape[1]
-        qpos, qvel, qacc, force = data.qpos[:n], data.qvel[:n], data.qacc[:n], data.qfrc_inverse
-        if self._kernel is not None:
-            kernel, pointer = self._kernel
-            address = self.model._address, data._address
-            kernel(pointer, *address, qpos, qvel, qacc, force[:n], q, qd, qdd, out)
-            return out
-        model, inverse = self.model, mujoco.mj_inverse
-        for a, b, c, row in zip(q, qd, qdd, out, strict=True):
-            qpos[:], qvel[:], qacc[:] = a, b, c
-            inverse(model, data)
-            row[:] = force[:n]
+        views = data.qpos[:n], data.qvel[:n], data.qacc[:n], data.qfrc_inverse[:n]
+        if self.compiled:
+            loop, inverse = inverse_dynamics_loop, c_function("mj_inverse")
+            model, handle = self.model._address, data._address
+        else:
+            loop, inverse = python_form(inverse_dynamics_loop), mujoco.mj_inverse
+            model, handle = self.model, data
+        loop(inverse, model, handle, *views, q, qd, qdd, out)
         return out
+
+
+def python_form(kernel: Any) -> Any:
+    """The Python function of a numba kernel (itself when numba's JIT is disabled)."""
+    return getattr(kernel, "py_func", kernel)

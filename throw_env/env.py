@@ -19,7 +19,8 @@ from synthesis._validate import finite_array
 from synthesis.bspline import SplineMovement
 from throw_env.arm import JOINT_NAMES
 from throw_env.codec import DURATION_RANGE, RELEASE_PHASE_RANGE, SplineActionCodec
-from throw_env.control import DEFAULT_WN, ExecutionResult, load_model
+from throw_env.control import DEFAULT_WN, ExecutionResult
+from throw_env.dynamics import load_model
 from throw_env.executor import BatchExecutor
 from throw_env.knots import DEFAULT_KNOTS
 from throw_env.render import RENDER_MODES, ThrowRenderer

@@ -2,9 +2,9 @@
 
 Rendering costs nothing until it is asked for: ``env.step`` simulates only up to the
 release, in every render mode. ``render()`` then films the last throw again on a scratch
-state (:meth:`ThrowRenderer.film`): the controller runs the same movement, through the
-follow-through, holding the last posture until the ball has come down into the basket,
-and the renderer draws every :data:`RENDER_EVERY` physics steps. The ball is
+state (:meth:`ThrowRenderer.film`): the controller's law runs the same movement (the same
+servo steps, in slices of :data:`RENDER_EVERY` steps between the frames), through the
+follow-through, holding the last posture until the ball has come down into the basket. The ball is
 drawn on its exact parabola after the release (the env has no contacts); once it has
 entered the basket it drops straight to the bottom instead of flying through the wall.
 """
@@ -12,15 +12,13 @@ entered the basket it drops straight to the bottom instead of flying through the
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
-from typing import Any
 
 import mujoco
 import numpy as np
 
 from synthesis.bspline import SplineMovement
-from throw_env.ballistics import rim_crossing
-from throw_env.control import ThrowController
+from throw_env.ballistics import G, rim_crossing
+from throw_env.control import N_ARM, ExecutionResult, ThrowController
 from throw_env.task import SUCCESS_RADIUS
 
 __all__ = ["BALL_REST_DEPTH", "RENDER_EVERY", "RENDER_MODES", "ThrowRenderer"]
@@ -65,33 +63,76 @@ class ThrowRenderer:
         self._goal = np.zeros(3)
         self._entry: np.ndarray | None = None
 
-    def execute_options(self, movement: SplineMovement, goal: np.ndarray) -> dict[str, Any]:
-        """Keyword arguments of :meth:`ThrowController.execute` that film the throw at the
-        basket ``goal`` (3,) (m); starts a new list of frames."""
-        self.frames, self._entry, self._goal = [], None, np.array(goal, dtype=float)
-        return {
-            "until": "end",
-            "hold": self._flight_hold(movement),
-            "observer": self._capture if self.mode == "rgb_array_list" else None,
-            "observe_every": RENDER_EVERY,
-        }
-
     def film(self, movement: SplineMovement, goal: np.ndarray) -> list[np.ndarray]:
         """Simulate ``movement`` at the basket ``goal`` (3,) (m) again on a scratch state and
         return its frames: all of them at 50 fps (``"rgb_array_list"``) or the last one."""
         if self._scratch is None:
             self._scratch = mujoco.MjData(self.model)
-        options = self.execute_options(movement, goal)
-        self.controller.execute(self._scratch, movement, **options)
-        self.finish(self._scratch)
-        return self.frames
-
-    def finish(self, data: mujoco.MjData) -> None:
-        """After the throw: put the basket in place and, in ``"rgb_array"`` mode, keep the
-        last frame."""
+        self.frames, self._entry, self._goal = [], None, np.array(goal, dtype=float)
+        data = self._scratch
+        self._simulate(data, movement)
         data.mocap_pos[self.basket_mocap] = self._goal
         if self.mode == "rgb_array":
             self.frames = [self.frame(data)]
+        return self.frames
+
+    def _simulate(self, data: mujoco.MjData, movement: SplineMovement) -> ExecutionResult:
+        """The throw by the controller's law on the scene (the same steps as ``env.step``'s,
+        hence the same release, which is returned), then the follow-through to T, holding the
+        last posture until the ball is down, a frame every :data:`RENDER_EVERY` steps in
+        ``"rgb_array_list"`` mode."""
+        ctl, every = self.controller, RENDER_EVERY
+        held, free, h = ctl.held_model, ctl.model, ctl.timestep
+        plan = ctl.plan(movement)
+        ctl.start(held, data, plan)
+        mujoco.mj_kinematics(held, data)
+        ctl.pose_ball(data, data.site_xpos[ctl.site], np.zeros(3))
+        qs, taus = np.empty((plan.n_steps, N_ARM)), np.empty((plan.n_steps, N_ARM))
+        for first in range(0, plan.n_full, every):
+            self._observe(held, data, first * h)
+            ctl.steps(held, data, plan, qs, taus, first, min(first + every, plan.n_full))
+        ctl.steps(held, data, plan, qs, taus, plan.n_full)  # the partial release step
+        result = ctl.finish(held, data, plan, qs, taus)
+        if result.unstable:
+            return result
+        flight = (movement.release_time, result.release_position, result.release_velocity)
+        self._observe(free, data, movement.release_time, flight)
+        after = ctl.follow_through(movement, plan, self._flight_hold(movement, *flight[1:]))
+        qs, taus = np.empty((after.n_steps, N_ARM)), np.empty((after.n_steps, N_ARM))
+        for first in range(0, after.n_full, every):
+            if first > 0:
+                self._observe(free, data, movement.release_time + h * (first + 1) - h, flight)
+            ctl.steps(free, data, after, qs, taus, first, min(first + every, after.n_full))
+        self._observe(free, data, after.end_time, flight)
+        return result
+
+    def _observe(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        t: float,
+        flight: tuple[float, np.ndarray, np.ndarray] | None = None,
+    ) -> None:
+        """In ``"rgb_array_list"`` mode, put the ball where it is at ``t`` (s), in the hand or
+        on its exact parabola from ``flight`` = (t_r (s), position (m), velocity (m/s)), and
+        keep a frame."""
+        if self.mode != "rgb_array_list":
+            return
+        ctl = self.controller
+        mujoco.mj_kinematics(model, data)
+        if flight is None:
+            ctl.pose_ball(data, data.site_xpos[ctl.site].copy(), np.zeros(3))
+        else:
+            t_r, pos0, vel0 = flight
+            dt = t - t_r
+            g = np.array([0.0, 0.0, -G])
+            ctl.pose_ball(data, pos0 + vel0 * dt + 0.5 * g * dt**2, vel0 + g * dt)
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        mujoco.mj_camlight(model, data)
+        data.mocap_pos[self.basket_mocap] = self._goal
+        self._settle_ball(data)
+        self.frames.append(self.frame(data))
 
     def frame(self, data: mujoco.MjData) -> np.ndarray:
         """(H, W, 3) uint8 image of ``data``'s state."""
@@ -115,25 +156,17 @@ class ThrowRenderer:
             self._renderer.close()
             self._renderer = None
 
-    def _flight_hold(self, movement: SplineMovement) -> Callable[[np.ndarray, np.ndarray], float]:
-        """Seconds to keep simulating after T so that the video shows the ball land."""
+    def _flight_hold(self, movement: SplineMovement, pos: np.ndarray, vel: np.ndarray) -> float:
+        """Seconds to keep simulating after T so that the video shows the ball land, from
+        the release position ``pos`` (m) and velocity ``vel`` (m/s)."""
         goal = self._goal
-
-        def hold(pos: np.ndarray, vel: np.ndarray) -> float:
-            entry = rim_crossing(pos, vel, goal[2])
-            inside = np.hypot(*(entry.point[:2] - goal[:2])) < SUCCESS_RADIUS
-            self._entry = entry.point.copy() if bool(entry.reached) and inside else None
-            crossing = rim_crossing(pos, vel, goal[2] - BALL_REST_DEPTH)
-            flight = float(crossing.time) if bool(crossing.reached) else 1.0
-            flight = min(flight, MAX_FLIGHT_SHOWN)
-            return max(0.0, movement.release_time + flight - movement.duration) + 0.1
-
-        return hold
-
-    def _capture(self, data: mujoco.MjData, t: float, released: bool) -> None:
-        data.mocap_pos[self.basket_mocap] = self._goal
-        self._settle_ball(data)
-        self.frames.append(self.frame(data))
+        entry = rim_crossing(pos, vel, goal[2])
+        inside = np.hypot(*(entry.point[:2] - goal[:2])) < SUCCESS_RADIUS
+        self._entry = entry.point.copy() if bool(entry.reached) and inside else None
+        crossing = rim_crossing(pos, vel, goal[2] - BALL_REST_DEPTH)
+        flight = float(crossing.time) if bool(crossing.reached) else 1.0
+        flight = min(flight, MAX_FLIGHT_SHOWN)
+        return max(0.0, movement.release_time + flight - movement.duration) + 0.1
 
     def _settle_ball(self, data: mujoco.MjData) -> None:
         """Once the drawn ball has entered the basket, let it drop straight down to the

@@ -15,7 +15,7 @@ from baselines.rl.train import train
 from baselines.rl.vecenv import INFO_KEYWORDS, VecActionBox, env_threads
 from throw_env.codec import ActionBox
 from throw_env.dynamics import compiled_available
-from throw_env.executor import BATCH_THROWS_PER_THREAD, available_cores, default_threads
+from throw_env.executor import available_cores, default_threads
 from throw_env.sb3_vec import SB3VectorEnv
 from throw_env.vector import BasketThrowVectorEnv
 
@@ -44,10 +44,9 @@ def test_the_training_env_is_the_vector_env_with_the_box(box, tmp_path):
 
 
 def test_the_vector_env_threads_follow_the_engine():
-    """One thread per throw at most with the compiled engine, one per 4 with mujoco.batch."""
-    per = 1 if compiled_available() else BATCH_THROWS_PER_THREAD
+    """One thread per throw at most with the compiled loop, one with its Python form."""
     assert env_threads(1) == 1
-    assert env_threads(64) == min(available_cores(), 64 // per)
+    assert env_threads(64) == (min(available_cores(), 64) if compiled_available() else 1)
     assert default_threads(2, compiled=False) == 1 == default_threads(5, compiled=False)
     assert default_threads(2, compiled=True) == min(available_cores(), 2)
     assert env_threads(2, 3) == 3

@@ -1,5 +1,7 @@
 """The tracking controller and the closed-form flight."""
 
+import dataclasses
+
 import mujoco
 import numpy as np
 import pytest
@@ -8,12 +10,14 @@ from synthesis.bspline import SplineMovement
 from synthesis.knots import fit_examples
 from throw_env import ballistics, control
 from throw_env.arm import Arm
+from throw_env.dynamics import load_model
 from throw_env.knots import DEFAULT_KNOTS
+from throw_env.render import RENDER_EVERY, ThrowRenderer
 
 
 @pytest.fixture(scope="module")
 def controller() -> control.ThrowController:
-    return control.ThrowController(control.load_model())
+    return control.ThrowController()
 
 
 @pytest.fixture(scope="module")
@@ -60,33 +64,26 @@ def test_closed_form_flight_matches_fine_integration() -> None:
         assert np.linalg.norm(crossing - expected.point) < 2e-3
 
 
-def test_the_controller_owns_its_models(example_movements) -> None:
-    """The model it is given is copied, never written; the ball's mass is lumped into the
-    hand of its own held-ball model only."""
-    given = control.load_model()
-    before = (given.body_mass.copy(), given.body_ipos.copy(), given.body_inertia.copy())
-    ctl = control.ThrowController(given)
-    ctl.execute(mujoco.MjData(given), example_movements[1])
-    assert ctl.model is not given
-    np.testing.assert_array_equal(given.body_mass, before[0])
-    np.testing.assert_array_equal(given.body_ipos, before[1])
-    np.testing.assert_array_equal(given.body_inertia, before[2])
-    assert given.opt.timestep == ctl.model.opt.timestep == ctl.timestep
-    held = ctl._held.body_mass[ctl.hand]
-    assert held == pytest.approx(given.body_mass[ctl.hand] + given.body_mass[ctl.ball_body])
+def test_the_controller_owns_its_models() -> None:
+    """The ball's mass is lumped into the hand of the held model only; the plant (the arm
+    alone) and the controller's model are the held model's arm."""
+    ctl = control.ThrowController()
+    scene = load_model()
+    hand = int(ctl.model.site_bodyid[ctl.site])
+    np.testing.assert_array_equal(ctl.model.body_mass, scene.body_mass)
+    held = ctl.held_model.body_mass[hand]
+    assert held == pytest.approx(scene.body_mass[hand] + scene.body_mass[ctl.ball_body])
+    assert ctl.plant.nv == 7 and ctl.controller_model is ctl.plant
+    assert ctl.timestep == scene.opt.timestep == ctl.plant.opt.timestep
 
 
 def test_execution_is_reentrant_across_threads(controller, example_movements) -> None:
     """One controller, three threads at once: each throw as it is alone, bit for bit."""
     from concurrent.futures import ThreadPoolExecutor
 
-    alone = [controller.execute(mujoco.MjData(controller.model), mv) for mv in example_movements]
-
-    def run(mv: SplineMovement) -> control.ExecutionResult:
-        return controller.execute(mujoco.MjData(controller.model), mv)
-
+    alone = [controller.run(mv) for mv in example_movements]
     with ThreadPoolExecutor(3) as pool:
-        together = list(pool.map(run, example_movements * 2))
+        together = list(pool.map(controller.run, example_movements * 2))
     for k, res in enumerate(together):
         np.testing.assert_array_equal(res.release_position, alone[k % 3].release_position)
         np.testing.assert_array_equal(res.release_velocity, alone[k % 3].release_velocity)
@@ -103,28 +100,58 @@ def test_pose_puts_the_ball_in_the_hand(controller) -> None:
 
 def test_tracking_and_release_state(controller, example_movements) -> None:
     arm = Arm()
-    data = mujoco.MjData(controller.model)
     for mv in example_movements:
-        res = controller.execute(data, mv)
+        res = controller.run(mv)
         assert not res.unstable and not res.torque_saturated
         assert res.tracking_rmse < 1e-4 and res.max_tracking_error < 5e-4  # rad
         assert res.release_time == mv.release_time
-        assert data.time == pytest.approx(mv.release_time, abs=1e-12)  # the partial step
         q_r, qd_r = mv.release_state()
         np.testing.assert_allclose(res.release_position, arm.ball_position(q_r), atol=1e-4)
         np.testing.assert_allclose(res.release_velocity, arm.ball_jacobian(q_r) @ qd_r, atol=2e-3)
 
 
-def test_follow_through_and_observer(controller, example_movements) -> None:
-    data = mujoco.MjData(controller.model)
-    times = []
+def test_the_steps_reach_the_release_exactly_in_any_slices(controller, example_movements) -> None:
+    """The partial step ends at t_r; the servo cycles run in slices (as the renderer runs
+    them) give the bits of one run."""
+    mv = example_movements[1]
+    plan = controller.plan(mv)
+    assert plan.partial > 0 and plan.n_steps == plan.n_full + 1
+    model, data = controller.plant, mujoco.MjData(controller.plant)
+    qs, taus = np.empty((plan.n_steps, 7)), np.empty((plan.n_steps, 7))
+    controller.start(model, data, plan)
+    for first in range(0, plan.n_full, 7):
+        controller.steps(model, data, plan, qs, taus, first, min(first + 7, plan.n_full))
+    controller.steps(model, data, plan, qs, taus, plan.n_full)
+    assert data.time == pytest.approx(mv.release_time, abs=1e-12)
+    sliced = controller.finish(model, data, plan, qs, taus)
+    assert _same(sliced, controller.run(mv))
+
+
+def test_the_rendered_throw_releases_as_the_env_does(controller, example_movements) -> None:
+    """The renderer steps the same law on the scene: the same release bit for bit, then the
+    follow-through to T and the hold, one frame every RENDER_EVERY steps."""
     mv = example_movements[0]
-    res_end = controller.execute(
-        data, mv, until="end", hold=0.1, observer=lambda d, t, r: times.append((t, r))
+    basket = mujoco.mj_name2id(controller.model, mujoco.mjtObj.mjOBJ_BODY, "basket")
+    mocap = int(controller.model.body_mocapid[basket])
+    renderer = ThrowRenderer(controller.model, controller, "rgb_array_list", 32, 24, mocap)
+    states = []
+    renderer.frame = lambda data: states.append(data.time) or np.zeros((1, 1, 3), np.uint8)
+    renderer._goal = np.array([3.0, 0.0, 1.0])
+    data = mujoco.MjData(controller.model)
+    result = renderer._simulate(data, mv)
+    assert _same(result, controller.run(mv))
+    plan = controller.plan(mv)
+    hold = renderer._flight_hold(mv, result.release_position, result.release_velocity)
+    after = controller.follow_through(mv, plan, hold)
+    assert data.time == pytest.approx(after.end_time, abs=1e-9)
+    assert after.end_time == pytest.approx(mv.duration + hold, abs=controller.timestep)
+    before = len(range(0, plan.n_full, RENDER_EVERY))
+    assert len(states) == before + 1 + len(range(RENDER_EVERY, after.n_full, RENDER_EVERY)) + 1
+    assert states[0] == 0.0
+
+
+def _same(a: control.ExecutionResult, b: control.ExecutionResult) -> bool:
+    return all(
+        np.array_equal(getattr(a, f.name), getattr(b, f.name), equal_nan=True)
+        for f in dataclasses.fields(a)
     )
-    res = controller.execute(mujoco.MjData(controller.model), mv)
-    np.testing.assert_array_equal(res.release_position, res_end.release_position)
-    assert data.time == pytest.approx(mv.duration + 0.1, abs=3e-3)
-    assert times[0] == (0.0, False) and any(r for _, r in times)
-    with pytest.raises(ValueError, match="until"):
-        controller.execute(data, mv, until="never")

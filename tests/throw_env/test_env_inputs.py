@@ -1,12 +1,12 @@
 """The env's inputs: what bad options, seeds and actions get, observations always inside
 observation_space, and an unstable simulation reported, not raised."""
 
-import mujoco
 import numpy as np
 import pytest
 
+from tests.throw_env.reference_law import reference_execute
 from throw_env.codec import ACTION_TOLERANCE
-from throw_env.control import ThrowController, load_model
+from throw_env.dynamics import load_model
 from throw_env.env import BASKET_TOLERANCE, BasketThrowEnv
 from throw_env.executor import BatchExecutor
 
@@ -131,11 +131,9 @@ def test_an_unstable_simulation_is_reported_not_raised(env, tmp_path, monkeypatc
     assert terminated and not truncated
     assert unstable_env.observation_space.contains(next_obs)
     np.testing.assert_array_equal(next_obs, obs)
-    result = ThrowController(model, wn=1000.0).execute(
-        mujoco.MjData(model), unstable_env.codec.decode(action)
-    )
-    assert result.unstable and np.isnan(result.tracking_rmse)
-    assert np.isnan(result.max_tracking_error)
+    result = reference_execute(model, unstable_env.codec.decode(action), 1000.0)
+    assert result["unstable"] and np.isnan(result["tracking_rmse"])
+    assert np.isnan(result["max_tracking_error"])
     # The same movement with the env's own controller is stable and tracked.
     env.reset(seed=5)
     info = env.step(action)[4]

@@ -1,4 +1,5 @@
-"""The batched executor: the controller's law for many throws at once, bit for bit."""
+"""The batched executor: the controller's law for many throws at once, bit for bit equal to
+the law written out plainly (tests/throw_env/reference_law.py)."""
 
 import dataclasses
 import re
@@ -10,10 +11,11 @@ import pytest
 
 from synthesis.bspline import SplineMovement
 from synthesis.lwr import LWRSynthesizer
+from tests.throw_env.reference_law import reference_execute
 from throw_env.arm import DEFAULT_MODEL_PATH
 from throw_env.codec import SplineActionCodec
-from throw_env.control import ThrowController, load_model
-from throw_env.dynamics import InverseDynamics, arm_model, same_arm_dynamics
+from throw_env.control import DEFAULT_WN, ExecutionResult, ThrowController
+from throw_env.dynamics import InverseDynamics, arm_model, held_model, load_model, same_arm_dynamics
 from throw_env.executor import BatchExecutor
 from throw_env.knots import DEFAULT_KNOTS
 from throw_env.task import FLOOR, PAPER
@@ -28,13 +30,13 @@ def executor() -> BatchExecutor:
 
 @pytest.fixture(scope="module")
 def movements(lwr_05, libraries) -> list[SplineMovement]:
-    """Synthesized throws on both layouts, and perturbed actions of ragged lengths (one of
-    them released exactly at a step boundary: no partial step)."""
+    """Synthesized throws on both layouts, perturbed actions of ragged lengths, one released
+    exactly at a step boundary (no partial step) and one too fast for the motors (saturated)."""
     rng = np.random.default_rng(5)
     paper = lwr_05.synthesize_batch(PAPER.area.sample(rng, 4))
     floor_lwr = LWRSynthesizer().fit(libraries.floor(1.0, "joint"))
     floor = floor_lwr.synthesize_batch(FLOOR.area.sample(rng, 3))
-    model = ThrowController().model
+    model = load_model()
     lo, hi = model.jnt_range[:7, 0], model.jnt_range[:7, 1]
     actions = np.clip(rng.normal(0.0, 0.05, (3, 7 * (len(DEFAULT_KNOTS) - 6) + 2)), -1, 1)
     actions[:, -2:] = rng.uniform(-0.9, 0.9, (3, 2))
@@ -42,7 +44,14 @@ def movements(lwr_05, libraries) -> list[SplineMovement]:
     out = [b.movement(i) for b in (paper, floor, perturbed) for i in range(len(b))]
     m = out[0]
     out.append(SplineMovement(m.knots, m.coefficients, 0.5, 0.4))  # t_r = 100 steps
+    out.append(SplineMovement(m.knots, m.coefficients, 0.3, 0.55))  # saturates the motors
     return out
+
+
+@pytest.fixture(scope="module")
+def expected(movements) -> list[ExecutionResult]:
+    model = load_model()
+    return [ExecutionResult(**reference_execute(model, m, DEFAULT_WN)) for m in movements]
 
 
 def _same(a, b) -> bool:
@@ -55,44 +64,31 @@ def _same(a, b) -> bool:
     )
 
 
-def test_executor_equals_the_controller_bit_for_bit(executor, movements) -> None:
-    controller = ThrowController()
-    data = mujoco.MjData(controller.model)
-    expected = [controller.execute(data, m) for m in movements]
-    run = executor.execute(movements)
-    assert len(run) == len(movements) and len(set(run.n_steps.tolist())) >= 5  # ragged
-    h = executor.timestep
-    assert any(m.release_time / h == n for m, n in zip(movements, run.n_steps, strict=True))
-    for i, want in enumerate(expected):
-        got = run.result(i)
-        assert _same(got, want), (i, got, want)
-    assert not run.unstable.any() and run.tracking_rmse[:7].max() < 1e-4  # synthesized
-    assert executor.model.nv == 7  # the arm alone steps, exactly like the held model
-
-
 @pytest.mark.parametrize("compiled", [True, False])
-def test_both_engines_equal_the_controller_bit_for_bit(compiled, movements) -> None:
-    """The compiled loops (numba) and ``mujoco.batch`` (numpy), on 1 and 2 threads, whole
-    ragged batches and one throw at a time."""
-    if compiled:
-        pytest.importorskip("numba")
-    controller = ThrowController()
-    data = mujoco.MjData(controller.model)
-    expected = [controller.execute(data, m) for m in movements]
+def test_the_executor_equals_the_reference_law_bit_for_bit(compiled, movements, expected) -> None:
+    """The compiled loop and its Python form, on 1 and 2 threads, whole ragged batches and
+    one throw at a time, with and without a partial step, saturated or not."""
     for n_threads in (1, 2):
         executor = BatchExecutor(n_threads=n_threads, compiled=compiled)
         assert executor.compiled == compiled
         whole = executor.execute(movements)
+        assert len(whole) == len(movements) and len(set(whole.n_steps.tolist())) >= 5  # ragged
         for i, m in enumerate(movements):
-            assert _same(whole.result(i), expected[i])
-            assert _same(executor.execute([m]).result(0), expected[i])
+            assert _same(whole.result(i), expected[i]), (i, whole.result(i), expected[i])
+            if n_threads == 1:
+                assert _same(executor.execute([m]).result(0), expected[i])
         executor.close()
+    h = executor.timestep
+    assert any(m.release_time / h == n for m, n in zip(movements, whole.n_steps, strict=True))
+    assert whole.torque_saturated[-1] and not whole.torque_saturated[:7].any()
+    assert not whole.unstable.any() and whole.tracking_rmse[:7].max() < 1e-4  # synthesized
+    assert executor.model.nv == 7  # the arm alone steps, exactly like the held model
 
 
 def test_results_depend_neither_on_threads_nor_on_the_batch(executor, movements) -> None:
     whole = executor.execute(movements)
     shuffled = np.random.default_rng(0).permutation(len(movements))
-    other = BatchExecutor(n_threads=2, chunk_size=3)
+    other = BatchExecutor(n_threads=2)
     try:
         parts = other.execute([movements[i] for i in shuffled])
         single = other.execute([movements[2]])
@@ -123,9 +119,7 @@ def test_an_unstable_throw_is_flagged_like_the_controller(
     compiled, tmp_path, monkeypatch, movements
 ) -> None:
     """Actuators without torque limits and a PD loop far above its stability limit: both
-    executions diverge, flag the throw and zero its release state alike (both engines)."""
-    if compiled:
-        pytest.importorskip("numba")
+    executions diverge, flag the throw and zero its release state alike (compiled or not)."""
     monkeypatch.chdir(tmp_path)  # MuJoCo logs its warnings to MUJOCO_LOG.TXT here
     for name in ("scene.xml", "arm.xml"):
         shutil.copy(DEFAULT_MODEL_PATH.parent / name, tmp_path / name)
@@ -134,8 +128,7 @@ def test_an_unstable_throw_is_flagged_like_the_controller(
         re.sub(r'(ctrlrange|forcerange)="-?[0-9.]+ [0-9.]+"', r'\1="-1e6 1e6"', arm_xml.read_text())
     )
     scene = tmp_path / "scene.xml"
-    controller = ThrowController(load_model(scene), wn=1000.0)
-    want = controller.execute(mujoco.MjData(controller.model), movements[0])
+    want = ExecutionResult(**reference_execute(load_model(scene), movements[0], 1000.0))
     executor = BatchExecutor(scene, wn=1000.0, compiled=compiled)
     got = executor.execute(movements[:1]).result(0)
     executor.close()
@@ -145,20 +138,20 @@ def test_an_unstable_throw_is_flagged_like_the_controller(
 
 
 def test_feed_forward_is_mj_inverse_of_the_held_model(movements) -> None:
-    """The compiled loop and the Python loop over the arm alone give the controller's
-    mj_inverse of the held model, bit for bit."""
-    controller = ThrowController()
-    arm = arm_model(controller.held_model)
+    """The compiled loop and its Python form over the arm alone give mj_inverse of the held
+    scene, bit for bit."""
+    held = held_model(load_model())
+    arm = arm_model(held)
     m = movements[1]
     t = np.linspace(0.0, m.release_time, 50)
     q, qd, qdd = m.position(t), m.velocity(t), m.acceleration(t)
-    want = controller._inverse_dynamics(q, qd, qdd)
+    data, want = mujoco.MjData(held), np.empty_like(q)
+    for k in range(len(q)):
+        data.qpos[:7], data.qvel[:7], data.qacc[:7] = q[k], qd[k], qdd[k]
+        mujoco.mj_inverse(held, data)
+        want[k] = data.qfrc_inverse[:7]
     np.testing.assert_array_equal(InverseDynamics(arm, compiled=False)(q, qd, qdd), want)
-    try:
-        compiled = InverseDynamics(arm, compiled=True)
-    except ImportError:
-        pytest.skip("numba is not installed")
-    np.testing.assert_array_equal(compiled(q, qd, qdd), want)
+    np.testing.assert_array_equal(InverseDynamics(arm, compiled=True)(q, qd, qdd), want)
     with pytest.raises(ValueError, match="non-finite"):
         InverseDynamics(arm, compiled=False)(q * np.nan, qd, qdd)
 
