@@ -270,7 +270,7 @@ def env_benchmark(n_throws: int = 300, repeats: int = 3, num_envs: int = 64) -> 
     full = lwr.synthesize_batch(grid)
     start = time.perf_counter()
     evaluate_movements(
-        grid, full.coefficients, full.durations, full.release_phases, full.knots, n_workers=cores
+        grid, full.coefficients, full.durations, full.release_phases, full.knots, n_threads=cores
     )
     results[f"physics_{len(grid)}_throws_s"] = time.perf_counter() - start
     results["load_average_after"] = os.getloadavg()[0]

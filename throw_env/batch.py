@@ -58,7 +58,7 @@ def evaluate_movements(
     knots: np.ndarray,
     *,
     layout: str = "paper",
-    n_workers: int = 2,
+    n_threads: int = 2,
     wn: float | None = None,
     max_error: float | None = None,
 ) -> BatchResult:
@@ -72,7 +72,7 @@ def evaluate_movements(
         release_phases: (Q,) s_r.
         knots: the clamped quintic knot vector on [0, 1].
         layout: ``"paper"`` or ``"floor"`` (how (Q, 2) goals map to the world).
-        n_workers: threads that run the throws.
+        n_threads: threads that run the throws.
         wn: PD natural frequency (rad/s); default :data:`throw_env.control.DEFAULT_WN`.
         max_error: error clip (m); default :data:`throw_env.task.MAX_ERROR`.
 
@@ -96,15 +96,15 @@ def evaluate_movements(
         )
     if durations.shape != (q,) or release_phases.shape != (q,):
         raise ValueError(f"durations and release_phases must have shape ({q},)")
-    if int(n_workers) < 1:
-        raise ValueError(f"n_workers must be a positive integer, got {n_workers}")
+    if int(n_threads) < 1:
+        raise ValueError(f"n_threads must be a positive integer, got {n_threads}")
     if not (np.isfinite(coefficients).all() and np.isfinite(world).all()):
         raise ValueError("coefficients and goals must be finite")
     movements = [
         SplineMovement.from_checked(knots, coefficients[i], float(durations[i]), float(phases))
         for i, phases in enumerate(release_phases)
     ]
-    executor = BatchExecutor(wn=wn, n_threads=int(n_workers))
+    executor = BatchExecutor(wn=wn, n_threads=int(n_threads))
     try:
         run = executor.execute(movements)
     finally:

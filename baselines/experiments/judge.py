@@ -133,6 +133,6 @@ def physics_errors(
         batch.release_phases,
         batch.knots,
         layout=layout,
-        n_workers=n_workers,
+        n_threads=n_workers,
     )
     return ThrowErrors(result.error_m, result.reached, result.is_success)

@@ -314,7 +314,7 @@ def physics_executor(n_workers: int = 2) -> Executor:
             batch.durations,
             batch.release_phases,
             batch.knots,
-            n_workers=n_workers,
+            n_threads=n_workers,
         )
 
     return run

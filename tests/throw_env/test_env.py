@@ -160,7 +160,7 @@ def test_step_equals_the_batch_evaluator(layout) -> None:
         batch.release_phases,
         batch.knots,
         layout=layout,
-        n_workers=1,
+        n_threads=1,
     )
     assert len(set(result.n_steps.tolist())) == 3
     for i in range(3):

@@ -26,7 +26,7 @@ def test_floor_examples_aim_sideways_and_land_in_their_baskets(floor_library):
         batch.release_phases,
         batch.knots,
         layout="floor",
-        n_workers=1,
+        n_threads=1,
     )
     assert result.is_success.all()
     assert result.error_m.max() < 0.01

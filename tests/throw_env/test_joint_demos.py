@@ -91,7 +91,7 @@ def test_every_example_lands_in_its_own_basket(joint_library_05) -> None:
     lib = joint_library_05
     fits = fit_examples(lib, DEFAULT_KNOTS)
     res = evaluate_movements(
-        lib.goals, fits.coefficients, lib.durations, lib.release_phases, DEFAULT_KNOTS, n_workers=1
+        lib.goals, fits.coefficients, lib.durations, lib.release_phases, DEFAULT_KNOTS, n_threads=1
     )
     print(
         f"\n45 examples in physics: mean {100 * res.error_m.mean():.3f} cm, "
@@ -110,7 +110,7 @@ def test_fine_grid_examples_land(libraries) -> None:
     knots = select_common_knots(lib)
     fits = fit_examples(lib, knots)
     res = evaluate_movements(
-        lib.goals, fits.coefficients, lib.durations, lib.release_phases, knots, n_workers=2
+        lib.goals, fits.coefficients, lib.durations, lib.release_phases, knots, n_threads=2
     )
     print(
         f"\n153 examples: mean {100 * res.error_m.mean():.3f} cm, "

@@ -29,7 +29,7 @@ def start_synthesizer(libraries):
 
 def execute(goals, batch):
     return evaluate_movements(
-        goals, batch.coefficients, batch.durations, batch.release_phases, batch.knots, n_workers=1
+        goals, batch.coefficients, batch.durations, batch.release_phases, batch.knots, n_threads=1
     )
 
 
@@ -52,7 +52,7 @@ def test_a_relabeled_throw_lands_on_its_new_goal_to_1e_9_m(start_synthesizer, li
     )
     back = SplineExamples.load(stored.save(tmp_path / "examples.npz"))
     again = evaluate_movements(
-        back.goals, back.coefficients, back.durations, back.release_phases, back.knots, n_workers=1
+        back.goals, back.coefficients, back.durations, back.release_phases, back.knots, n_threads=1
     )
     assert again.error_m.max() <= 1e-9
     np.testing.assert_array_equal(again.release_position, first.release_position)
