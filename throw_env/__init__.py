@@ -2,8 +2,9 @@
 ball's flight, example throws and the env.
 
 The three facts everything else reads: :mod:`throw_env.task` (areas, layouts, the judge),
-:mod:`throw_env.codec` (what an action means) and :mod:`throw_env.control` (how a movement
-is executed). One throw: ``codec.decode -> controller.execute -> task.judge``.
+:mod:`throw_env.codec` (what an action means) and :mod:`throw_env.control` (the controller's
+law: how a movement becomes torques and a release). One throw: ``codec.decode ->
+executor.execute -> controller.run (plan, servo_steps, finish) -> task.judge``.
 
 Importing the package registers ``BasketThrow-v0`` (the paper's layout: the basket in the
 vertical throwing plane) and ``BasketThrowFloor-v0`` (the basket on the floor at (x, y)) with
