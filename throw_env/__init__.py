@@ -4,7 +4,7 @@ ball's flight, example throws and the env.
 The three facts everything else reads: :mod:`throw_env.task` (areas, layouts, the judge),
 :mod:`throw_env.codec` (what an action means) and :mod:`throw_env.control` (the controller's
 law: how a movement becomes torques and a release). One throw: ``codec.decode ->
-executor.execute -> controller.run (plan, servo_steps, finish) -> task.judge``.
+executor.execute -> controller.plan -> controller.run (servo_steps, finish) -> task.judge``.
 
 Importing the package registers ``BasketThrow-v0`` (the paper's layout: the basket in the
 vertical throwing plane) and ``BasketThrowFloor-v0`` (the basket on the floor at (x, y)) with

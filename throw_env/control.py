@@ -1,34 +1,27 @@
 """The controller's law: how a commanded movement becomes joint torques and a release.
 
-This module is the only place that knows it. Every throw, the env's, the batched
-executor's and the rendered one, is planned by :meth:`ThrowController.plan` and stepped by
-:func:`servo_steps` (compiled by numba, or its Python form ``servo_steps.py_func``: the same
-code, hence the same bits).
+The only place that knows it: every throw (the env's, the executor's, the rendered one) is
+planned by :meth:`ThrowController.plan` and stepped by :func:`servo_steps`, compiled by
+numba or as its Python form ``servo_steps.py_func`` (the same code, the same bits);
+:meth:`ThrowController.run` executes a plan to the release.
 
-The physics recipe:
-
-- RK4 at the model's timestep h (2 ms, i.e. the paper's 500 Hz servo rate); contacts are
-  disabled (the arm touches nothing in a throw and the ball's flight is computed in closed
-  form after release). Up to the release the ball rides in the hand: its mass and inertia
-  are lumped into the ``hand`` body (:func:`throw_env.dynamics.held_model`); the simulated
-  plant is the arm alone (:func:`throw_env.dynamics.arm_model`), which steps exactly as
-  the full scene does.
+- RK4 at the model's timestep h (2 ms: the paper's 500 Hz servo rate), contacts disabled
+  (the ball's flight is computed in closed form after release). Up to the release the
+  ball's mass rides in the hand (:func:`throw_env.dynamics.held_model`); the plant is the
+  arm alone (:func:`throw_env.dynamics.arm_model`), which steps exactly as the scene does.
 - The plan, from the controller's model: the reference q_ref, qd_ref at the step starts
   t_k = k h, the feed-forward ``tau_ff`` by ``mj_inverse`` of the reference at mid-step,
-  and the gains ``Kp = m_ii wn^2``, ``Kd = 2 m_ii wn`` from the diagonal of the joint-space
-  inertia at the start posture (ball held). The commanded torque of step k, held over the
-  step (zero-order hold), is
+  and the gains ``Kp = m_ii wn^2``, ``Kd = 2 m_ii wn`` from the joint-space inertia's
+  diagonal at the start posture (ball held). The torque of step k, held over the step, is
 
-      tau_k = drive_k - (Kp q_k + Kd qd_k),  drive_k = tau_ff(t_k + h/2) + Kp q_ref(t_k)
-                                                      + Kd qd_ref(t_k).
+      tau_k = drive_k - (Kp q_k + Kd qd_k),
+      drive_k = tau_ff(t_k + h/2) + Kp q_ref(t_k) + Kd qd_ref(t_k),
 
-  MuJoCo clamps it to the actuators' limits; ``torque_saturated`` reports whether any
-  commanded torque exceeded them.
+  clamped by MuJoCo to the actuators' limits (``torque_saturated`` reports an excess).
 - The release t_r = s_r T generally falls between steps: the last step is a partial one
-  (a copy of the plant with its timestep set to the remainder, :func:`release_steps`). The
-  release state is the ``ball_site``'s position and its Jacobian times the joint velocities
-  at t_r (:meth:`ThrowController.release`); :meth:`ThrowController.unstable` and
-  :func:`tracking_summary` judge the run.
+  (:func:`release_steps`). The release state is the ``ball_site``'s position and its
+  Jacobian times the joint velocities at t_r (:meth:`ThrowController.release`);
+  :meth:`ThrowController.unstable` and :func:`tracking_summary` judge the run.
 
 A robot that is not a perfect tracker enters here, each effect in one place: a controller
 model other than the plant (``controller_model``: the plan's feed-forward and gains), the
@@ -43,6 +36,7 @@ from __future__ import annotations
 
 import copy
 import threading
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import SimpleNamespace
@@ -72,6 +66,7 @@ __all__ = [
     "N_ARM",
     "ExecutionResult",
     "ServoPlan",
+    "ServoRun",
     "ThrowController",
     "release_steps",
     "servo_steps",
@@ -151,6 +146,19 @@ class ServoPlan:
     def n_steps(self) -> int:
         """Steps in all (the partial step counts as one)."""
         return self.n_full + (1 if self.partial > 0 else 0)
+
+
+@dataclass(frozen=True)
+class ServoRun:
+    """A plan being stepped on one simulation state (``data`` of ``model``), and the record
+    of its steps: ``qs`` (n_steps, 7) the posture at each step's start (rad), ``taus``
+    (n_steps, 7) the commanded torques (N m)."""
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    plan: ServoPlan
+    qs: np.ndarray
+    taus: np.ndarray
 
 
 def release_steps(release_time: float, timestep: float) -> tuple[int, float]:
@@ -278,22 +286,30 @@ class ThrowController:
         m_ii = np.diag(full)[:N_ARM]
         return m_ii * self.wn**2, 2.0 * m_ii * self.wn
 
-    def plan(self, movement: SplineMovement) -> ServoPlan:
-        """The servo cycles of ``movement`` (joint space, 7 DoF) up to its release."""
-        if movement.n_dof != N_ARM:
-            raise ValueError(f"movement must have {N_ARM} joint dimensions, got {movement.n_dof}")
-        h = self.timestep
-        release_time = movement.release_time
-        n_full, partial = release_steps(release_time, h)
-        t_start = np.arange(n_full) * h
-        t_mid = np.append(t_start + 0.5 * h, n_full * h + 0.5 * partial)
-        times = np.concatenate([t_start, [n_full * h], t_mid])
-        q, qd = movement.position(times), movement.velocity(times)
-        n = n_full + 1
-        ff = self._inverse(q[n:], qd[n:], movement.acceleration(t_mid))
-        kp, kd = self.gains(q[0])
-        drive = ff + kp * q[:n] + kd * qd[:n]
-        return ServoPlan(q[:n], drive, kp, kd, n_full, partial, float(release_time))
+    def plan(self, movements: Sequence[SplineMovement]) -> list[ServoPlan]:
+        """The servo cycles of each of ``movements`` (joint space, 7 DoF) up to its release
+        (the feed-forward of all of them in one pass)."""
+        h, refs, mids = self.timestep, [], []
+        for movement in movements:
+            if movement.n_dof != N_ARM:
+                raise ValueError(f"movements must have {N_ARM} joints, got {movement.n_dof}")
+            n_full, partial = release_steps(movement.release_time, h)
+            t_start = np.arange(n_full) * h
+            t_mid = np.append(t_start + 0.5 * h, n_full * h + 0.5 * partial)
+            times = np.concatenate([t_start, [n_full * h], t_mid])
+            q, qd = movement.position(times), movement.velocity(times)
+            refs.append((q[: n_full + 1], qd[: n_full + 1], n_full, partial))
+            mids.append((q[n_full + 1 :], qd[n_full + 1 :], movement.acceleration(t_mid)))
+        if not refs:
+            return []
+        ff = self._inverse(*(np.concatenate([m[i] for m in mids]) for i in range(3)))
+        plans, start = [], 0
+        for (q, qd, n_full, partial), movement in zip(refs, movements, strict=True):
+            kp, kd = self.gains(q[0])
+            drive = ff[start : start + n_full + 1] + kp * q + kd * qd
+            start += n_full + 1
+            plans.append(ServoPlan(q, drive, kp, kd, n_full, partial, movement.release_time))
+        return plans
 
     def follow_through(self, movement: SplineMovement, plan: ServoPlan, hold: float) -> ServoPlan:
         """The servo cycles after ``movement``'s release (``plan``) to T and ``hold`` s more
@@ -317,41 +333,41 @@ class ThrowController:
         return ServoPlan(ref_q, drive, plan.kp, plan.kd, len(times), 0.0, end)
 
     # -------------------------------------------------------------------- steps
-    def start(self, model: mujoco.MjModel, data: mujoco.MjData, plan: ServoPlan) -> None:
-        """Reset ``data`` (of ``model``) to the arm at rest at the plan's first posture."""
+    def start(self, model: mujoco.MjModel, data: mujoco.MjData, plan: ServoPlan) -> ServoRun:
+        """Reset ``data`` (of ``model``) to the arm at rest at the plan's first posture and
+        :meth:`resume` from there."""
         mujoco.mj_resetData(model, data)
         data.qpos[:N_ARM] = plan.ref_q[0]
+        return self.resume(model, data, plan)
 
-    def steps(
-        self,
-        model: mujoco.MjModel,
-        data: mujoco.MjData,
-        plan: ServoPlan,
-        qs: np.ndarray,
-        taus: np.ndarray,
-        first: int = 0,
-        stop: int | None = None,
-    ) -> None:
-        """Run the plan's servo cycles ``first`` to ``stop`` (default: the last) of
-        ``model`` on ``data``, writing each step's posture (rad) and torque (N m) into the
-        rows of ``qs`` and ``taus`` (n_steps, 7); the partial step runs on this thread's
-        copy of ``model`` with the remainder as its timestep."""
+    @staticmethod
+    def resume(model: mujoco.MjModel, data: mujoco.MjData, plan: ServoPlan) -> ServoRun:
+        """A run of ``plan`` on ``model`` from ``data``'s present state (e.g. the
+        follow-through after the release)."""
+        record = np.empty((plan.n_steps, N_ARM)), np.empty((plan.n_steps, N_ARM))
+        return ServoRun(model, data, plan, *record)
+
+    def steps(self, run: ServoRun, first: int = 0, stop: int | None = None) -> None:
+        """Run the servo cycles ``first`` to ``stop`` (default: the last) of ``run``'s plan,
+        recording each step's posture and torque; the partial step runs on this thread's
+        copy of the model with the remainder as its timestep."""
+        plan, data = run.plan, run.data
         stop = plan.n_steps if stop is None else stop
         views = data.qpos[:N_ARM], data.qvel[:N_ARM], data.ctrl[:N_ARM]
         gains = plan.kp, plan.kd
         whole = min(stop, plan.n_full)
         if first < whole:
-            kernel, *handles = self._handles(model, data)
-            kernel(*handles, *views, plan.drive[first:whole], *gains,
-                   qs[first:whole], taus[first:whole])  # fmt: skip
+            kernel, *handles = self._handles(run.model, data)
+            rows = slice(first, whole)
+            kernel(*handles, *views, plan.drive[rows], *gains, run.qs[rows], run.taus[rows])
         if stop > plan.n_full >= first and plan.partial > 0:
             partial = self._workspace().partial
-            if id(model) not in partial:
-                partial[id(model)] = copy.copy(model)
-            partial[id(model)].opt.timestep = plan.partial
-            kernel, *handles = self._handles(partial[id(model)], data)
+            if id(run.model) not in partial:
+                partial[id(run.model)] = copy.copy(run.model)
+            partial[id(run.model)].opt.timestep = plan.partial
+            kernel, *handles = self._handles(partial[id(run.model)], data)
             last = slice(plan.n_full, plan.n_full + 1)
-            kernel(*handles, *views, plan.drive[last], *gains, qs[last], taus[last])
+            kernel(*handles, *views, plan.drive[last], *gains, run.qs[last], run.taus[last])
 
     def _handles(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple[Any, ...]:
         """The kernel and its ``mj_step``, model and data arguments."""
@@ -366,12 +382,9 @@ class ThrowController:
         site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "ball_site")
         mujoco.mj_kinematics(model, data)
         mujoco.mj_comPos(model, data)
-        if model.nv == jac.shape[1]:
-            mujoco.mj_jacSite(model, data, jac, None, site)
-        else:
-            own = np.zeros((3, model.nv))
-            mujoco.mj_jacSite(model, data, own, None, site)
-            jac[:, : model.nv] = own
+        own = jac if model.nv == jac.shape[1] else np.zeros((3, model.nv))
+        mujoco.mj_jacSite(model, data, own, None, site)
+        jac[:, : model.nv] = own
         return data.site_xpos[site].copy(), jac[:, :N_ARM] @ data.qvel[:N_ARM]
 
     @staticmethod
@@ -389,41 +402,31 @@ class ThrowController:
                 or not (np.isfinite(position).all() and np.isfinite(velocity).all())
             )
 
-    def finish(
-        self,
-        model: mujoco.MjModel,
-        data: mujoco.MjData,
-        plan: ServoPlan,
-        qs: np.ndarray,
-        taus: np.ndarray,
-    ) -> ExecutionResult:
-        """The result of a throw's ``plan`` stepped on ``data`` (of ``model``) to its release,
-        from the postures (rad) and torques (N m) of its steps."""
-        position, velocity = self.release(model, data)
-        unstable = self.unstable(data, position, velocity)
+    def finish(self, run: ServoRun) -> ExecutionResult:
+        """The result of a throw's ``run``, stepped to its release."""
+        position, velocity = self.release(run.model, run.data)
+        unstable = self.unstable(run.data, position, velocity)
         if unstable:
             position, velocity = np.zeros(3), np.zeros(3)
-        rmse, max_err = tracking_summary(plan.ref_q[: plan.n_steps] - qs, unstable)
+        plan = run.plan
+        rmse, max_err = tracking_summary(plan.ref_q[: plan.n_steps] - run.qs, unstable)
         return ExecutionResult(
             release_position=position,
             release_velocity=velocity,
             release_time=plan.end_time,
             tracking_rmse=rmse,
             max_tracking_error=max_err,
-            torque_saturated=bool(np.any(np.abs(taus) > self.torque_limits)),
+            torque_saturated=bool(np.any(np.abs(run.taus) > self.torque_limits)),
             unstable=unstable,
             n_steps=plan.n_steps,
         )
 
-    def run(self, movement: SplineMovement) -> ExecutionResult:
-        """Execute ``movement`` (joint space, 7 DoF) from rest at its first posture to its
-        release, on the plant (this thread's state); never raises on an unstable run."""
-        plan = self.plan(movement)
-        data = self._workspace().plant
-        qs, taus = np.empty((plan.n_steps, N_ARM)), np.empty((plan.n_steps, N_ARM))
-        self.start(self.plant, data, plan)
-        self.steps(self.plant, data, plan, qs, taus)
-        return self.finish(self.plant, data, plan, qs, taus)
+    def run(self, plan: ServoPlan) -> ExecutionResult:
+        """Execute a throw's ``plan`` from rest at its first posture to its release, on the
+        plant (this thread's state); never raises on an unstable run."""
+        run = self.start(self.plant, self._workspace().plant, plan)
+        self.steps(run)
+        return self.finish(run)
 
     # ------------------------------------------------------------------- scene
     def pose_ball(self, data: mujoco.MjData, pos: np.ndarray, vel: np.ndarray) -> None:

@@ -2,15 +2,15 @@
 
 :func:`load_model` gives the scene as a simulation model (RK4, contacts disabled) and
 :func:`held_model` its copy with the ball's mass lumped into the hand (the model up to the
-release). Up to the release the ball rides in the hand (its mass lumped into the ``hand`` body), the
-free ball body only serves rendering, the basket is a mocap body and the geoms touch
-nothing (contacts are disabled). None of them changes a single bit of the arm's motion,
-but MuJoCo still computes them every step. :func:`arm_model` compiles the scene without
-them (no ball, basket, geoms, lights or cameras) and with the held model's hand; a probe
-checks that it steps and inverts exactly like the held model (bit for bit), else the held
-model itself is used. :class:`InverseDynamics` runs ``mj_inverse`` over many points: in a
-compiled loop (numba) that calls MuJoCo's C function without holding the GIL, or the same
-loop's Python form (numba's ``py_func``) on MuJoCo's Python bindings; both give the same bits.
+release). Then the free ball body only serves rendering, the basket is a mocap body and
+the geoms touch nothing (contacts are disabled): none of them changes a single bit of the
+arm's motion, but MuJoCo still computes them every step. :func:`arm_model` compiles the
+scene without them (no ball, basket, geoms, lights or cameras) and with the held model's
+hand; a probe checks that it steps and inverts exactly like the held model (bit for bit),
+else the held model itself is used. :class:`InverseDynamics` runs ``mj_inverse`` over many
+points: in a compiled loop (numba) that calls MuJoCo's C function without holding the GIL,
+or the same loop's Python form (numba's ``py_func``) on MuJoCo's Python bindings; both
+give the same bits.
 """
 
 from __future__ import annotations

@@ -1,11 +1,13 @@
 """Many throws at once: each by the controller's law, the throws shared among threads.
 
-:class:`BatchExecutor` executes B joint-space movements, each with
-:meth:`throw_env.control.ThrowController.run` (the law of :mod:`throw_env.control`: from
-rest at the movement's first posture to its release), and stacks the results. The throws
-are shared among ``n_threads`` threads; the compiled servo loop releases the GIL, so the
-threads' simulations run side by side. Each throw is computed alone, so the results do not
-depend on the batch's composition or the number of threads, bit for bit.
+:class:`BatchExecutor` executes B joint-space movements by the law of
+:mod:`throw_env.control` (:meth:`~throw_env.control.ThrowController.plan`, then
+:meth:`~throw_env.control.ThrowController.run` of each plan: from rest at the movement's
+first posture to its release) and stacks the results. The throws are shared among
+``n_threads`` threads; the compiled servo loop releases the GIL, so the threads'
+simulations run side by side. Each throw is computed alone (each feed-forward point is one
+``mj_inverse``), so the results do not depend on the batch's composition or the number of
+threads, bit for bit.
 """
 
 from __future__ import annotations
@@ -21,12 +23,16 @@ import numpy as np
 
 from synthesis.bspline import SplineMovement
 from synthesis.lwr import SynthesisBatch
-from throw_env.control import DEFAULT_WN, N_ARM, ExecutionResult, ThrowController
+from throw_env.control import DEFAULT_WN, ExecutionResult, ThrowController
 from throw_env.dynamics import compiled_available
 
 __all__ = ["BatchExecution", "BatchExecutor", "available_cores", "default_threads"]
 
 Movements = SynthesisBatch | Sequence[SplineMovement]
+
+PLANS_AHEAD = 64
+"""Throws planned together (their feed-forward in one pass) before they are stepped; it
+bounds the plans' memory."""
 
 
 def available_cores() -> int:
@@ -114,8 +120,7 @@ class BatchExecutor:
             :func:`throw_env.dynamics.load_model`.
         wn: PD natural frequency (rad/s).
         n_threads: threads that run the throws; ``None`` for every available core.
-        compiled: step in the compiled loops, else in their Python form (``None``: when
-            numba's JIT can run). The results do not depend on it.
+        compiled: as :class:`throw_env.control.ThrowController`'s.
     """
 
     def __init__(
@@ -163,12 +168,21 @@ class BatchExecutor:
         for m in movements:
             if not isinstance(m, SplineMovement):
                 raise TypeError(f"movements must be SplineMovements, got {type(m).__name__}")
-            if m.n_dof != N_ARM:
-                raise ValueError(f"movements must have {N_ARM} joint dimensions, got {m.n_dof}")
-        run = self.controller.run
         if self._pool is None or len(movements) < 2:
-            return BatchExecution.stack([run(m) for m in movements])
-        # the longest throws first, so that the threads finish together
+            return BatchExecution.stack(self._work(movements))
+        # every thread takes every n-th of the throws sorted by length: they finish together
+        n = min(self.n_threads, len(movements))
         order = sorted(range(len(movements)), key=lambda i: -movements[i].release_time)
-        done = dict(zip(order, self._pool.map(run, [movements[i] for i in order]), strict=True))
+        shares = [order[i::n] for i in range(n)]
+        parts = self._pool.map(lambda share: self._work([movements[i] for i in share]), shares)
+        done: dict[int, ExecutionResult] = {}
+        for share, part in zip(shares, parts, strict=True):
+            done.update(zip(share, part, strict=True))
         return BatchExecution.stack([done[i] for i in range(len(movements))])
+
+    def _work(self, movements: list[SplineMovement]) -> list[ExecutionResult]:
+        """Plan and run ``movements`` in turn, :data:`PLANS_AHEAD` at a time."""
+        controller, results = self.controller, []
+        for first in range(0, len(movements), PLANS_AHEAD):
+            results += map(controller.run, controller.plan(movements[first : first + PLANS_AHEAD]))
+        return results

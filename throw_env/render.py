@@ -18,7 +18,7 @@ import numpy as np
 
 from synthesis.bspline import SplineMovement
 from throw_env.ballistics import G, rim_crossing
-from throw_env.control import N_ARM, ExecutionResult, ThrowController
+from throw_env.control import ExecutionResult, ThrowController
 from throw_env.task import SUCCESS_RADIUS
 
 __all__ = ["BALL_REST_DEPTH", "RENDER_EVERY", "RENDER_MODES", "ThrowRenderer"]
@@ -83,26 +83,25 @@ class ThrowRenderer:
         ``"rgb_array_list"`` mode."""
         ctl, every = self.controller, RENDER_EVERY
         held, free, h = ctl.held_model, ctl.model, ctl.timestep
-        plan = ctl.plan(movement)
-        ctl.start(held, data, plan)
+        (plan,) = ctl.plan([movement])
+        run = ctl.start(held, data, plan)
         mujoco.mj_kinematics(held, data)
         ctl.pose_ball(data, data.site_xpos[ctl.site], np.zeros(3))
-        qs, taus = np.empty((plan.n_steps, N_ARM)), np.empty((plan.n_steps, N_ARM))
         for first in range(0, plan.n_full, every):
             self._observe(held, data, first * h)
-            ctl.steps(held, data, plan, qs, taus, first, min(first + every, plan.n_full))
-        ctl.steps(held, data, plan, qs, taus, plan.n_full)  # the partial release step
-        result = ctl.finish(held, data, plan, qs, taus)
+            ctl.steps(run, first, min(first + every, plan.n_full))
+        ctl.steps(run, plan.n_full)  # the partial release step
+        result = ctl.finish(run)
         if result.unstable:
             return result
         flight = (movement.release_time, result.release_position, result.release_velocity)
         self._observe(free, data, movement.release_time, flight)
         after = ctl.follow_through(movement, plan, self._flight_hold(movement, *flight[1:]))
-        qs, taus = np.empty((after.n_steps, N_ARM)), np.empty((after.n_steps, N_ARM))
+        run = ctl.resume(free, data, after)
         for first in range(0, after.n_full, every):
-            if first > 0:
+            if first > 0:  # at the step's start time, as the follow-through's plan counts it
                 self._observe(free, data, movement.release_time + h * (first + 1) - h, flight)
-            ctl.steps(free, data, after, qs, taus, first, min(first + every, after.n_full))
+            ctl.steps(run, first, min(first + every, after.n_full))
         self._observe(free, data, after.end_time, flight)
         return result
 

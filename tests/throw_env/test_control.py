@@ -81,9 +81,9 @@ def test_execution_is_reentrant_across_threads(controller, example_movements) ->
     """One controller, three threads at once: each throw as it is alone, bit for bit."""
     from concurrent.futures import ThreadPoolExecutor
 
-    alone = [controller.run(mv) for mv in example_movements]
+    alone = [_run(controller, mv) for mv in example_movements]
     with ThreadPoolExecutor(3) as pool:
-        together = list(pool.map(controller.run, example_movements * 2))
+        together = list(pool.map(lambda mv: _run(controller, mv), example_movements * 2))
     for k, res in enumerate(together):
         np.testing.assert_array_equal(res.release_position, alone[k % 3].release_position)
         np.testing.assert_array_equal(res.release_velocity, alone[k % 3].release_velocity)
@@ -101,7 +101,7 @@ def test_pose_puts_the_ball_in_the_hand(controller) -> None:
 def test_tracking_and_release_state(controller, example_movements) -> None:
     arm = Arm()
     for mv in example_movements:
-        res = controller.run(mv)
+        res = _run(controller, mv)
         assert not res.unstable and not res.torque_saturated
         assert res.tracking_rmse < 1e-4 and res.max_tracking_error < 5e-4  # rad
         assert res.release_time == mv.release_time
@@ -114,17 +114,16 @@ def test_the_steps_reach_the_release_exactly_in_any_slices(controller, example_m
     """The partial step ends at t_r; the servo cycles run in slices (as the renderer runs
     them) give the bits of one run."""
     mv = example_movements[1]
-    plan = controller.plan(mv)
+    (plan,) = controller.plan([mv])
     assert plan.partial > 0 and plan.n_steps == plan.n_full + 1
-    model, data = controller.plant, mujoco.MjData(controller.plant)
-    qs, taus = np.empty((plan.n_steps, 7)), np.empty((plan.n_steps, 7))
-    controller.start(model, data, plan)
+    data = mujoco.MjData(controller.plant)
+    run = controller.start(controller.plant, data, plan)
     for first in range(0, plan.n_full, 7):
-        controller.steps(model, data, plan, qs, taus, first, min(first + 7, plan.n_full))
-    controller.steps(model, data, plan, qs, taus, plan.n_full)
+        controller.steps(run, first, min(first + 7, plan.n_full))
+    assert data.time == pytest.approx(plan.n_full * controller.timestep, abs=1e-12)
+    controller.steps(run, plan.n_full)
     assert data.time == pytest.approx(mv.release_time, abs=1e-12)
-    sliced = controller.finish(model, data, plan, qs, taus)
-    assert _same(sliced, controller.run(mv))
+    assert _same(controller.finish(run), controller.run(plan))
 
 
 def test_the_rendered_throw_releases_as_the_env_does(controller, example_movements) -> None:
@@ -139,8 +138,8 @@ def test_the_rendered_throw_releases_as_the_env_does(controller, example_movemen
     renderer._goal = np.array([3.0, 0.0, 1.0])
     data = mujoco.MjData(controller.model)
     result = renderer._simulate(data, mv)
-    assert _same(result, controller.run(mv))
-    plan = controller.plan(mv)
+    assert _same(result, _run(controller, mv))
+    (plan,) = controller.plan([mv])
     hold = renderer._flight_hold(mv, result.release_position, result.release_velocity)
     after = controller.follow_through(mv, plan, hold)
     assert data.time == pytest.approx(after.end_time, abs=1e-9)
@@ -148,6 +147,11 @@ def test_the_rendered_throw_releases_as_the_env_does(controller, example_movemen
     before = len(range(0, plan.n_full, RENDER_EVERY))
     assert len(states) == before + 1 + len(range(RENDER_EVERY, after.n_full, RENDER_EVERY)) + 1
     assert states[0] == 0.0
+
+
+def _run(controller: control.ThrowController, mv: SplineMovement) -> control.ExecutionResult:
+    (plan,) = controller.plan([mv])
+    return controller.run(plan)
 
 
 def _same(a: control.ExecutionResult, b: control.ExecutionResult) -> bool:
