@@ -35,9 +35,9 @@ error (:meth:`ThrowController.finish`).
 from __future__ import annotations
 
 import copy
+import dataclasses
 import threading
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
@@ -57,6 +57,14 @@ from throw_env.dynamics import (
     held_model,
     load_model,
     python_form,
+)
+from throw_env.robot import RobotInstance, ThrowNoise
+from throw_env.servo import (
+    ExecutionResult,
+    ServoPlan,
+    ServoRun,
+    release_steps,
+    tracking_summary,
 )
 
 __all__ = [
@@ -90,97 +98,8 @@ FATAL_WARNINGS = (
 )
 """MuJoCo warnings that mean the simulation blew up (checking only these is cheaper)."""
 
-
-@dataclass(frozen=True)
-class ExecutionResult:
-    """Outcome of executing one movement (SI units).
-
-    Attributes:
-        release_position: (3,) ball-centre world position at release (m).
-        release_velocity: (3,) ball-centre world velocity at release (m/s).
-        release_time: t_r = s_r T (s).
-        tracking_rmse: RMS over the steps up to release and the 7 joints of
-            q_ref - q (rad); NaN if unstable.
-        max_tracking_error: largest |q_ref - q| over those steps and joints (rad); NaN if
-            unstable.
-        torque_saturated: whether any commanded torque exceeded its actuator limit.
-        unstable: NaN/inf state, MuJoCo warnings or a joint speed above
-            :data:`MAX_JOINT_SPEED`; the release state is then meaningless (set to zeros).
-        n_steps: physics steps simulated (the partial release step counts as one).
-    """
-
-    release_position: np.ndarray
-    release_velocity: np.ndarray
-    release_time: float
-    tracking_rmse: float
-    max_tracking_error: float
-    torque_saturated: bool
-    unstable: bool
-    n_steps: int
-
-
-@dataclass(frozen=True)
-class ServoPlan:
-    """What the controller commands, servo cycle by servo cycle (SI units).
-
-    Attributes:
-        ref_q: (n, 7) q_ref at the step starts (rad), n >= :attr:`n_steps`.
-        drive: (n, 7) ``tau_ff + Kp q_ref + Kd qd_ref`` per step (N m); a throw's has
-            n_full + 1 rows, the last the partial step's (unused when ``partial`` is 0).
-        kp: (7,) N m/rad.
-        kd: (7,) N m s/rad.
-        n_full: whole steps.
-        partial: length of the partial last step (s), 0 if none.
-        end_time: when the plan ends (s): the release for a throw.
-    """
-
-    ref_q: np.ndarray
-    drive: np.ndarray
-    kp: np.ndarray
-    kd: np.ndarray
-    n_full: int
-    partial: float
-    end_time: float
-
-    @property
-    def n_steps(self) -> int:
-        """Steps in all (the partial step counts as one)."""
-        return self.n_full + (1 if self.partial > 0 else 0)
-
-
-@dataclass(frozen=True)
-class ServoRun:
-    """A plan being stepped on one simulation state (``data`` of ``model``), and the record
-    of its steps: ``qs`` (n_steps, 7) the posture at each step's start (rad), ``taus``
-    (n_steps, 7) the commanded torques (N m)."""
-
-    model: mujoco.MjModel
-    data: mujoco.MjData
-    plan: ServoPlan
-    qs: np.ndarray
-    taus: np.ndarray
-
-
-def release_steps(release_time: float, timestep: float) -> tuple[int, float]:
-    """The steps to the release at ``release_time`` (s): the number of whole steps of
-    ``timestep`` (s) and the remainder (s) of the partial last step (0 when none is needed)."""
-    n_full = int(np.floor(release_time / timestep))
-    partial = release_time - n_full * timestep
-    if partial <= 1e-9 * timestep:
-        partial = 0.0
-    return n_full, partial
-
-
-def tracking_summary(errors: np.ndarray, unstable: bool) -> tuple[float, float]:
-    """RMS and largest absolute tracking error (rad) of one throw's (n, 7) errors
-    q_ref - q, over the steps whose errors are finite; NaN for an unstable throw (its
-    tracking means nothing), inf if no step was finite."""
-    if unstable:
-        return float("nan"), float("nan")
-    finite = errors[np.all(np.isfinite(errors), axis=1)]
-    if not finite.size:
-        return float("inf"), float("inf")
-    return float(np.sqrt(np.mean(finite**2))), float(np.abs(finite).max())
+_NO_CYCLE = np.zeros(1, dtype=np.int64)
+"""The cycle counter the kernel gets with a perfect actuator (never read)."""
 
 
 @njit(cache=True, nogil=True)
@@ -196,20 +115,50 @@ def servo_steps(
     kd: np.ndarray,
     qs: np.ndarray,
     taus: np.ndarray,
+    noise: np.ndarray,
+    actuator: np.ndarray,
+    cycle: np.ndarray,
+    lag: float,
 ) -> None:  # pragma: no cover - compiled
     """The law's servo cycles, one per row k of ``qs``: read the posture q (rad) and velocity
     qd (rad/s) of ``data`` (through its views ``qpos``, ``qvel``), record ``qs[k] = q``,
-    command ``taus[k] = drive[k] - (kp q + kd qd)`` (N m) through ``ctrl`` and call
-    ``mj_step(model, data)``. Compiled: MuJoCo's C function and the model's and data's
-    addresses; ``servo_steps.py_func``: ``mujoco.mj_step`` and the objects."""
+    command ``taus[k] = drive[k] - (kp q_m + kd qd_m)`` (N m) from the measured
+    q_m = q + noise[0, k], qd_m = qd + noise[1, k] (``noise`` with no rows: q_m = q), pass it
+    through the actuator to ``ctrl`` and call ``mj_step(model, data)``.
+
+    The actuator (``actuator`` with no rows: a perfect one, ``ctrl = tau``) applies the
+    torque commanded d = len(actuator) - 1 cycles earlier (row 1 + cycle % d of its queue;
+    the first command before that), through a first-order lag: applied += lag (delayed -
+    applied), ``lag`` = 1 - exp(-h / time constant) (1: no lag). ``cycle[0]`` counts the
+    cycles. Compiled: MuJoCo's C function and the model's and data's addresses;
+    ``servo_steps.py_func``: ``mujoco.mj_step`` and the objects."""
     n = kp.shape[0]
+    noisy = noise.shape[1] > 0
+    delay = actuator.shape[0] - 1
     for k in range(qs.shape[0]):
         for j in range(n):
             q = qpos[j]
-            tau = drive[k, j] - (kp[j] * q + kd[j] * qvel[j])
+            qd = qvel[j]
+            if noisy:
+                tau = drive[k, j] - (kp[j] * (q + noise[0, k, j]) + kd[j] * (qd + noise[1, k, j]))
+            else:
+                tau = drive[k, j] - (kp[j] * q + kd[j] * qd)
             qs[k, j] = q
             taus[k, j] = tau
-            ctrl[j] = tau
+            if delay < 0:
+                ctrl[j] = tau
+                continue
+            if np.isnan(actuator[0, j]):  # the first cycle: the queue holds its command
+                for row in range(delay + 1):
+                    actuator[row, j] = tau
+            delayed = tau
+            if delay > 0:
+                slot = 1 + cycle[0] % delay
+                delayed = actuator[slot, j]
+                actuator[slot, j] = tau
+            actuator[0, j] += lag * (delayed - actuator[0, j])
+            ctrl[j] = actuator[0, j]
+        cycle[0] += 1
         mj_step(model, data)
 
 
@@ -228,6 +177,8 @@ class ThrowController:
         wn: PD natural frequency (rad/s).
         compiled: step in the compiled loops, else in their Python form (``None``: when
             numba's JIT can run). The results do not depend on it.
+        robot: the robot instance that executes the throws (:mod:`throw_env.robot`); None:
+            the ideal robot (the plant is the controller's model, no lag, delay or noise).
     """
 
     def __init__(
@@ -235,6 +186,7 @@ class ThrowController:
         model_path: str | Path | None = None,
         wn: float = DEFAULT_WN,
         compiled: bool | None = None,
+        robot: RobotInstance | None = None,
     ) -> None:
         if not (np.isfinite(wn) and wn > 0):
             raise ValueError(f"wn must be a positive frequency (rad/s), got {wn}")
@@ -245,10 +197,14 @@ class ThrowController:
         check_arm_layout(self.model)
         self.held_model = held_model(self.model)
         """The scene with the ball's mass lumped into the hand (up to the release)."""
-        self.plant = arm_model(self.held_model, model_path)
-        """The model stepped up to the release: the arm alone (or :attr:`held_model`)."""
-        self.controller_model = self.plant
-        """The controller's model of the plant (feed-forward, gains)."""
+        self.controller_model = arm_model(self.held_model, model_path)
+        """The controller's model of the plant (feed-forward, gains): the arm alone (or
+        :attr:`held_model`)."""
+        self.robot = robot
+        """The robot instance (None: ideal)."""
+        perturbed = robot is not None and robot.perturbs_plant
+        self.plant = robot.plant(self.controller_model) if perturbed else self.controller_model
+        """The model stepped up to the release: the controller's model, or the robot's."""
         self.compiled = compiled_choice(compiled)
         self.torque_limits = np.abs(self.model.actuator_forcerange[:N_ARM]).min(axis=1)
         self.site = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "ball_site")
@@ -286,29 +242,47 @@ class ThrowController:
         m_ii = np.diag(full)[:N_ARM]
         return m_ii * self.wn**2, 2.0 * m_ii * self.wn
 
-    def plan(self, movements: Sequence[SplineMovement]) -> list[ServoPlan]:
+    def plan(
+        self,
+        movements: Sequence[SplineMovement],
+        noises: Sequence[ThrowNoise | None] | None = None,
+    ) -> list[ServoPlan]:
         """The servo cycles of each of ``movements`` (joint space, 7 DoF) up to its release
-        (the feed-forward of all of them in one pass)."""
+        (the feed-forward of all of them in one pass); on a robot, each throw's random
+        effects ``noises`` (:meth:`throw_env.robot.RobotInstance.throw_noise`; None: none)
+        delay its release and enter its feedback and release velocity."""
         h, refs, mids = self.timestep, [], []
-        for movement in movements:
+        if noises is None:
+            noises = [None] * len(movements)
+        elif len(noises) != len(movements):
+            raise ValueError(f"{len(noises)} throw noises for {len(movements)} movements")
+        for movement, noise in zip(movements, noises, strict=True):
             if movement.n_dof != N_ARM:
                 raise ValueError(f"movements must have {N_ARM} joints, got {movement.n_dof}")
-            n_full, partial = release_steps(movement.release_time, h)
+            release = movement.release_time
+            if noise is not None:
+                release = release + noise.release_delay
+            n_full, partial = release_steps(release, h)
             t_start = np.arange(n_full) * h
             t_mid = np.append(t_start + 0.5 * h, n_full * h + 0.5 * partial)
             times = np.concatenate([t_start, [n_full * h], t_mid])
             q, qd = movement.position(times), movement.velocity(times)
-            refs.append((q[: n_full + 1], qd[: n_full + 1], n_full, partial))
+            refs.append((q[: n_full + 1], qd[: n_full + 1], n_full, partial, release))
             mids.append((q[n_full + 1 :], qd[n_full + 1 :], movement.acceleration(t_mid)))
         if not refs:
             return []
         ff = self._inverse(*(np.concatenate([m[i] for m in mids]) for i in range(3)))
         plans, start = [], 0
-        for (q, qd, n_full, partial), movement in zip(refs, movements, strict=True):
+        for (q, qd, n_full, partial, release), noise in zip(refs, noises, strict=True):
             kp, kd = self.gains(q[0])
             drive = ff[start : start + n_full + 1] + kp * q + kd * qd
             start += n_full + 1
-            plans.append(ServoPlan(q, drive, kp, kd, n_full, partial, movement.release_time))
+            plan = ServoPlan(q, drive, kp, kd, n_full, partial, release)
+            if noise is not None:
+                plan = dataclasses.replace(
+                    plan, noise=noise.feedback, velocity_error=noise.velocity_error
+                )
+            plans.append(plan)
         return plans
 
     def follow_through(self, movement: SplineMovement, plan: ServoPlan, hold: float) -> ServoPlan:
@@ -340,34 +314,44 @@ class ThrowController:
         data.qpos[:N_ARM] = plan.ref_q[0]
         return self.resume(model, data, plan)
 
-    @staticmethod
-    def resume(model: mujoco.MjModel, data: mujoco.MjData, plan: ServoPlan) -> ServoRun:
+    def resume(self, model: mujoco.MjModel, data: mujoco.MjData, plan: ServoPlan) -> ServoRun:
         """A run of ``plan`` on ``model`` from ``data``'s present state (e.g. the
-        follow-through after the release)."""
+        follow-through after the release), its actuator at rest."""
         record = np.empty((plan.n_steps, N_ARM)), np.empty((plan.n_steps, N_ARM))
-        return ServoRun(model, data, plan, *record)
+        robot = self.robot
+        if robot is None or not robot.has_actuator_dynamics:
+            return ServoRun(model, data, plan, *record)
+        actuator = np.full((1 + robot.model.delay_steps, N_ARM), np.nan)
+        return ServoRun(model, data, plan, *record, actuator, np.zeros(1, dtype=np.int64))
 
     def steps(self, run: ServoRun, first: int = 0, stop: int | None = None) -> None:
         """Run the servo cycles ``first`` to ``stop`` (default: the last) of ``run``'s plan,
         recording each step's posture and torque; the partial step runs on this thread's
         copy of the model with the remainder as its timestep."""
-        plan, data = run.plan, run.data
+        plan = run.plan
         stop = plan.n_steps if stop is None else stop
-        views = data.qpos[:N_ARM], data.qvel[:N_ARM], data.ctrl[:N_ARM]
-        gains = plan.kp, plan.kd
         whole = min(stop, plan.n_full)
         if first < whole:
-            kernel, *handles = self._handles(run.model, data)
-            rows = slice(first, whole)
-            kernel(*handles, *views, plan.drive[rows], *gains, run.qs[rows], run.taus[rows])
+            self._cycles(run, run.model, slice(first, whole), self.timestep)
         if stop > plan.n_full >= first and plan.partial > 0:
             partial = self._workspace().partial
             if id(run.model) not in partial:
                 partial[id(run.model)] = copy.copy(run.model)
             partial[id(run.model)].opt.timestep = plan.partial
-            kernel, *handles = self._handles(partial[id(run.model)], data)
-            last = slice(plan.n_full, plan.n_full + 1)
-            kernel(*handles, *views, plan.drive[last], *gains, run.qs[last], run.taus[last])
+            self._cycles(run, partial[id(run.model)], slice(plan.n_full, plan.n_full + 1),
+                         plan.partial)  # fmt: skip
+
+    def _cycles(self, run: ServoRun, model: mujoco.MjModel, rows: slice, step: float) -> None:
+        """The kernel over the plan's ``rows``, each stepped by ``model`` (timestep ``step``
+        s), with the run's feedback noise and actuator state."""
+        plan, data = run.plan, run.data
+        kernel, *handles = self._handles(model, data)
+        views = data.qpos[:N_ARM], data.qvel[:N_ARM], data.ctrl[:N_ARM]
+        noise = plan.noise[:, rows] if plan.noise.shape[1] else plan.noise
+        lag = self.robot.lag(step) if run.cycle is not None else 1.0
+        cycle = run.cycle if run.cycle is not None else _NO_CYCLE
+        kernel(*handles, *views, plan.drive[rows], plan.kp, plan.kd, run.qs[rows],
+               run.taus[rows], noise, run.actuator, cycle, lag)  # fmt: skip
 
     def _handles(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple[Any, ...]:
         """The kernel and its ``mj_step``, model and data arguments."""
@@ -403,8 +387,11 @@ class ThrowController:
             )
 
     def finish(self, run: ServoRun) -> ExecutionResult:
-        """The result of a throw's ``run``, stepped to its release."""
+        """The result of a throw's ``run``, stepped to its release (the ball leaving with
+        the hand's velocity, times 1 + the plan's release-velocity error on a robot)."""
         position, velocity = self.release(run.model, run.data)
+        if run.plan.velocity_error is not None:
+            velocity = velocity * (1.0 + run.plan.velocity_error)
         unstable = self.unstable(run.data, position, velocity)
         if unstable:
             position, velocity = np.zeros(3), np.zeros(3)

@@ -29,12 +29,14 @@ from throw_env.arm import JOINT_NAMES
 from throw_env.codec import DEFAULT_KNOTS, SplineActionCodec
 from throw_env.executor import BatchExecutor, default_threads
 from throw_env.render import ThrowRenderer
+from throw_env.robot import RobotModel
 from throw_env.task import get_layout, judge
 
 __all__ = [
     "BASKET_TOLERANCE",
     "INFO_KINDS",
     "MAX_WN",
+    "ROBOT_INFO_KINDS",
     "ThrowCore",
     "ThrowScene",
     "check_options",
@@ -65,6 +67,12 @@ INFO_KINDS: dict[str, type] = {
 """A throw's info keys, in order, and the type of each value in a single env's info
 (``np.ndarray``: a (3,) float64 array, m or m/s); see ``BasketThrowEnv``'s Episode End. Over
 B throws each is an array with B rows (float64, or bool for the flags)."""
+ROBOT_INFO_KINDS: dict[str, type] = {
+    "observed_basket": np.ndarray,
+    "measured_landing": np.ndarray,
+}
+"""The info keys a robot other than the ideal adds: the basket as the policy observed it
+and the landing point (the rim-plane crossing) as the robot measures it (world, m)."""
 _RESULT_FIELDS = (
     "release_position",
     "release_velocity",
@@ -118,7 +126,8 @@ def throw_info(values: Mapping[str, np.ndarray], index: int) -> dict[str, Any]:
     vector env's ``final_info``), with the types of :data:`INFO_KINDS` (fresh arrays)."""
     return {
         key: values[key][index].copy() if kind is np.ndarray else kind(values[key][index])
-        for key, kind in INFO_KINDS.items()
+        for key, kind in (INFO_KINDS | ROBOT_INFO_KINDS).items()
+        if key in values
     }
 
 
@@ -140,6 +149,9 @@ class ThrowCore:
         max_error: the error clip and the score of an unstable throw (m), positive.
         n_throws: B, the throws per call (sets the default number of threads).
         n_threads: threads that simulate (None: ``default_threads(n_throws)``).
+        robot: who executes the throws (:func:`throw_env.robot.get_robot`: ``"ideal"``,
+            ``"realistic"`` or a :class:`throw_env.robot.RobotModel`).
+        robot_seed: which instance of the robot (its systematic effects).
 
     Raises:
         ValueError: for an unknown layout, a bad ``wn``, ``max_error``, knot vector or range.
@@ -156,6 +168,8 @@ class ThrowCore:
         max_error: float,
         n_throws: int,
         n_threads: int | None = None,
+        robot: str | RobotModel = "ideal",
+        robot_seed: int = 0,
     ) -> None:
         self.task = get_layout(layout)
         """The :class:`throw_env.task.Layout`: goal area and where it lies in the world."""
@@ -165,9 +179,14 @@ class ThrowCore:
             raise ValueError(f"wn must be a frequency in (0, {MAX_WN:g}] (rad/s), got {wn}")
         self.max_error = float(max_error)
         self.executor = BatchExecutor(
-            wn=wn, n_threads=default_threads(n_throws) if n_threads is None else n_threads
+            wn=wn,
+            n_threads=default_threads(n_throws) if n_threads is None else n_threads,
+            robot=robot,
+            robot_seed=robot_seed,
         )
         """Executes the throws (:class:`throw_env.executor.BatchExecutor`)."""
+        self.robot = self.executor.instance
+        """The robot instance (:class:`throw_env.robot.RobotInstance`; None: ideal)."""
         model = self.executor.controller.model
         jids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES]
         self.codec = SplineActionCodec(
@@ -226,13 +245,25 @@ class ThrowCore:
         return None if basket is None else self.check_basket(basket)
 
     def observe(self, baskets: np.ndarray) -> np.ndarray:
-        """The observations (float32, (..., 2)) of baskets (..., 2) (m); a checked or drawn
-        basket's lies in :attr:`basket_space`."""
+        """The observations (float32, (..., 2)) of baskets (..., 2) (m); a checked, drawn or
+        perceived basket's lies in :attr:`basket_space`."""
         return np.asarray(baskets, dtype=np.float64).astype(np.float32)
+
+    def perceive(self, basket: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """The basket (2,) (m) as the robot perceives it: with its perception noise drawn
+        from ``rng``, kept in the area (the ideal robot: ``basket`` itself, nothing drawn)."""
+        if self.robot is None or self.robot.model.perception_noise == 0:
+            return basket
+        area = self.task.area
+        return np.clip(self.robot.observe(basket, rng), area.low, area.high)
 
     # ----------------------------------------------------------------- throws
     def throw(
-        self, movements: SynthesisBatch | Sequence[SplineMovement], baskets: np.ndarray
+        self,
+        movements: SynthesisBatch | Sequence[SplineMovement],
+        baskets: np.ndarray,
+        rngs: Sequence[np.random.Generator] | None = None,
+        observed: np.ndarray | None = None,
     ) -> dict[str, np.ndarray]:
         """Execute B movements (each from rest at its first posture) and judge each at its
         basket.
@@ -240,6 +271,8 @@ class ThrowCore:
         Args:
             movements: B joint-space movements (``codec.decode`` / ``codec.decode_batch``).
             baskets: (B, 2) the baskets thrown at (m, the layout's coordinates).
+            rngs: B generators of the robot's random effects (the ideal robot draws none).
+            observed: (B, 2) the baskets as the policy observed them (default: ``baskets``).
 
         Returns:
             The info of the B throws: per key of :data:`INFO_KINDS` an array with B rows,
@@ -255,7 +288,7 @@ class ThrowCore:
                 f"baskets must have shape ({len(movements)}, 2), one per movement, got "
                 f"{np.shape(baskets)}"
             )
-        run = self.executor.execute(movements)
+        run = self.executor.execute(movements, rngs)
         results = [run.result(i) for i in range(len(goals))]
         executed = {name: np.array([getattr(r, name) for r in results]) for name in _RESULT_FIELDS}
         outcome = judge(
@@ -273,9 +306,18 @@ class ThrowCore:
             "crossing_reached": outcome.reached,
             "basket": goals,
         }
+        kinds = INFO_KINDS
+        if self.robot is not None:
+            values["observed_basket"] = self.task.goal_xyz(
+                baskets if observed is None else observed
+            )
+            values["measured_landing"] = outcome.crossing_point.copy()
+            for i, rng in enumerate(rngs):
+                values["measured_landing"][i] = self.robot.observe(outcome.crossing_point[i], rng)
+            kinds = INFO_KINDS | ROBOT_INFO_KINDS
         return {
             key: np.array(values[key], dtype=bool if kind is bool else np.float64)
-            for key, kind in INFO_KINDS.items()
+            for key, kind in kinds.items()
         }
 
     def make_scene(self, render_mode: str | None, width: int, height: int) -> ThrowScene:

@@ -15,11 +15,12 @@ from gymnasium.utils import EzPickle
 from throw_env.codec import DURATION_RANGE, RELEASE_PHASE_RANGE
 from throw_env.control import DEFAULT_WN
 from throw_env.core import BASKET_TOLERANCE, MAX_WN, ThrowCore, check_seed, throw_info
+from throw_env.robot import RobotModel
 from throw_env.task import MAX_ERROR
 
 __all__ = ["BASKET_TOLERANCE", "MAX_WN", "BasketThrowEnv"]
 
-_EPISODE = ("_basket", "_np_random", "_np_random_seed")
+_EPISODE = ("_basket", "_observed", "_np_random", "_np_random_seed")
 """What a pickle keeps besides the constructor's arguments: the basket and the generator."""
 
 
@@ -107,6 +108,12 @@ class BasketThrowEnv(ThrowCore, gym.Env, EzPickle):
     | unstable           | the simulation diverged (NaN, MuJoCo warning, > 500 rad/s) |
     | basket             | (3,) the basket's rim centre (m)                         |
 
+    On a robot other than ``"ideal"`` (``robot=``) two more keys: ``observed_basket``, (3,)
+    the basket as the policy observed it (m: the observation is the true basket plus the
+    robot's perception noise, drawn at ``reset``; the judge uses the true one), and
+    ``measured_landing``, (3,) the crossing point as the robot measures it (m, with the
+    same noise). The robot's random effects of a throw are drawn from ``self.np_random``.
+
     A NaN, infinite, out-of-box or wrongly shaped action raises ``ValueError``; an action
     that is not real numbers raises ``TypeError``. An unstable simulation is reported, never
     raised: ``error_m = max_error``, ``is_success=False``, ``unstable=True``, the release
@@ -126,6 +133,8 @@ class BasketThrowEnv(ThrowCore, gym.Env, EzPickle):
     | max_error             | 10.0              | error clip and unstable score (m)           |
     | render_mode           | None              | ``"rgb_array"`` (last frame of the throw) or ``"rgb_array_list"`` (all frames, 50 fps) |
     | width, height         | 640, 480          | rendered image size (pixels)                |
+    | robot                 | ``"ideal"``       | who throws: ``"ideal"`` (commanded = executed), ``"realistic"`` or a ``RobotModel`` (:mod:`throw_env.robot`) |
+    | robot_seed            | 0                 | which instance of the robot (its systematic effects) |
 
     A movement on other knots is encoded exactly when the env's knots refine its own
     (knot insertion); otherwise ``codec.encode`` raises and names the two fixes: fit the
@@ -153,6 +162,8 @@ class BasketThrowEnv(ThrowCore, gym.Env, EzPickle):
         render_mode: str | None = None,
         width: int = 640,
         height: int = 480,
+        robot: str | RobotModel = "ideal",
+        robot_seed: int = 0,
     ) -> None:
         modes = tuple(self.metadata["render_modes"])
         if render_mode is not None and render_mode not in modes:
@@ -164,6 +175,8 @@ class BasketThrowEnv(ThrowCore, gym.Env, EzPickle):
             release_phase_range=release_phase_range,
             wn=wn,
             max_error=max_error,
+            robot=robot,
+            robot_seed=robot_seed,
         )
         ThrowCore.__init__(self, **world, n_throws=1)
         EzPickle.__init__(self, **world, render_mode=render_mode, width=width, height=height)
@@ -173,6 +186,7 @@ class BasketThrowEnv(ThrowCore, gym.Env, EzPickle):
         self.scene = self.make_scene(render_mode, width, height)
         """The picture: the start pose and the last throw (:class:`throw_env.core.ThrowScene`)."""
         self._basket = np.array(self.task.area.low, dtype=np.float64)
+        self._observed = self._basket
         self.scene.start(self.basket_position)
 
     @property
@@ -215,15 +229,17 @@ class BasketThrowEnv(ThrowCore, gym.Env, EzPickle):
         basket = self.basket_option(options)
         super().reset(seed=check_seed(seed))
         self._basket = self.task.area.sample(self.np_random) if basket is None else basket
+        self._observed = self.perceive(self._basket, self.np_random)
         self.scene.start(self.basket_position)
-        return self.observe(self._basket), {"basket": self.basket_position}
+        return self.observe(self._observed), {"basket": self.basket_position}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Execute the whole throw the action encodes; always terminated=True."""
         movement = self.codec.decode(action)
-        info = throw_info(self.throw([movement], self._basket[None]), 0)
+        thrown = self.throw([movement], self._basket[None], [self.np_random], self._observed[None])
+        info = throw_info(thrown, 0)
         self.scene.thrown((movement, info["basket"].copy()))
-        return self.observe(self._basket), -info["error_m"], True, False, info
+        return self.observe(self._observed), -info["error_m"], True, False, info
 
     # -------------------------------------------------------------- rendering
     def render(self) -> np.ndarray | list[np.ndarray] | None:

@@ -25,6 +25,7 @@ from synthesis.bspline import SplineMovement
 from synthesis.lwr import SynthesisBatch
 from throw_env.control import DEFAULT_WN, ExecutionResult, ThrowController
 from throw_env.dynamics import compiled_available
+from throw_env.robot import RobotModel, ThrowNoise, get_robot
 
 __all__ = ["BatchExecution", "BatchExecutor", "available_cores", "default_threads"]
 
@@ -121,6 +122,9 @@ class BatchExecutor:
         wn: PD natural frequency (rad/s).
         n_threads: threads that run the throws; ``None`` for every available core.
         compiled: as :class:`throw_env.control.ThrowController`'s.
+        robot: the robot (a :data:`throw_env.robot.PRESETS` name or a
+            :class:`throw_env.robot.RobotModel`); ``"ideal"``: commanded = executed.
+        robot_seed: which instance of ``robot`` (its systematic effects).
     """
 
     def __init__(
@@ -129,11 +133,17 @@ class BatchExecutor:
         wn: float = DEFAULT_WN,
         n_threads: int | None = 1,
         compiled: bool | None = None,
+        robot: str | RobotModel = "ideal",
+        robot_seed: int = 0,
     ) -> None:
         n_threads = available_cores() if n_threads is None else int(n_threads)
         if n_threads < 1:
             raise ValueError(f"n_threads must be positive, got {n_threads}")
-        self.controller = ThrowController(model_path, wn, compiled)
+        self.robot = get_robot(robot)
+        """The robot model (:class:`throw_env.robot.RobotModel`)."""
+        self.instance = None if self.robot.is_ideal else self.robot.instance(robot_seed)
+        """The robot instance executing the throws (None: the ideal robot)."""
+        self.controller = ThrowController(model_path, wn, compiled, self.instance)
         """The controller whose law runs every throw."""
         self.model: mujoco.MjModel = self.controller.plant
         """The simulated model (the controller's plant: the arm alone)."""
@@ -152,12 +162,19 @@ class BatchExecutor:
             self._pool.shutdown()
             self._pool = None
 
-    def execute(self, movements: Movements) -> BatchExecution:
+    def execute(
+        self,
+        movements: Movements,
+        rng: np.random.Generator | Sequence[np.random.Generator] | None = None,
+    ) -> BatchExecution:
         """Execute B joint-space movements (7 DoF), each from rest at its first posture.
 
         Args:
             movements: a :class:`synthesis.lwr.SynthesisBatch` or a sequence of
                 :class:`synthesis.bspline.SplineMovement` (any knots).
+            rng: the generator of the robot's random effects, drawn throw by throw in
+                order, or one generator per throw (required on a robot; the ideal robot
+                draws nothing).
 
         Returns:
             A :class:`BatchExecution`; never raises on an unstable simulation.
@@ -168,21 +185,52 @@ class BatchExecutor:
         for m in movements:
             if not isinstance(m, SplineMovement):
                 raise TypeError(f"movements must be SplineMovements, got {type(m).__name__}")
+        noises = self._throw_noises(movements, rng)
         if self._pool is None or len(movements) < 2:
-            return BatchExecution.stack(self._work(movements))
+            return BatchExecution.stack(self._work(movements, noises))
         # every thread takes every n-th of the throws sorted by length: they finish together
         n = min(self.n_threads, len(movements))
         order = sorted(range(len(movements)), key=lambda i: -movements[i].release_time)
         shares = [order[i::n] for i in range(n)]
-        parts = self._pool.map(lambda share: self._work([movements[i] for i in share]), shares)
+        parts = self._pool.map(
+            lambda share: self._work([movements[i] for i in share], [noises[i] for i in share]),
+            shares,
+        )
         done: dict[int, ExecutionResult] = {}
         for share, part in zip(shares, parts, strict=True):
             done.update(zip(share, part, strict=True))
         return BatchExecution.stack([done[i] for i in range(len(movements))])
 
-    def _work(self, movements: list[SplineMovement]) -> list[ExecutionResult]:
-        """Plan and run ``movements`` in turn, :data:`PLANS_AHEAD` at a time."""
+    def _throw_noises(
+        self,
+        movements: list[SplineMovement],
+        rng: np.random.Generator | Sequence[np.random.Generator] | None,
+    ) -> list[ThrowNoise | None]:
+        """Each throw's random effects on the robot, in order (None on the ideal robot)."""
+        if self.instance is None:
+            return [None] * len(movements)
+        rngs = [rng] * len(movements) if isinstance(rng, np.random.Generator) else rng
+        if (
+            rngs is None
+            or len(rngs) != len(movements)
+            or not all(isinstance(r, np.random.Generator) for r in rngs)
+        ):
+            raise TypeError(
+                f"a robot needs rng: a numpy Generator, or one per movement; got {rng!r}"
+            )
+        return [
+            self.instance.throw_noise(r, m.release_time, m.duration, self.timestep)
+            for m, r in zip(movements, rngs, strict=True)
+        ]
+
+    def _work(
+        self, movements: list[SplineMovement], noises: list[ThrowNoise | None]
+    ) -> list[ExecutionResult]:
+        """Plan and run ``movements`` (with their random effects ``noises``) in turn,
+        :data:`PLANS_AHEAD` at a time."""
         controller, results = self.controller, []
         for first in range(0, len(movements), PLANS_AHEAD):
-            results += map(controller.run, controller.plan(movements[first : first + PLANS_AHEAD]))
+            chunk = slice(first, first + PLANS_AHEAD)
+            plans = controller.plan(movements[chunk], noises[chunk])
+            results += map(controller.run, plans)
         return results

@@ -21,10 +21,14 @@ how). Typical values and their sources are in each field's docstring.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 from dataclasses import dataclass, field
 
+import mujoco
 import numpy as np
+
+from throw_env.servo import NO_NOISE, release_steps
 
 __all__ = [
     "PRESETS",
@@ -39,6 +43,9 @@ __all__ = [
 JOINT_SCALE = np.array([1.0, 1.0, 0.6, 0.6, 0.3, 0.3, 0.3])
 """Relative size of each joint's friction and rotor inertia, shoulder to wrist (the proximal
 joints carry larger motors and gears)."""
+
+MAX_BODIES = 16
+"""Bodies of the plant an instance perturbs at most (the world and the arm's links)."""
 
 SPREAD = 0.5
 """Relative spread of one instance's friction and rotor inertia around the typical value: each
@@ -85,8 +92,6 @@ class RobotModel:
             typical 0.01 rad/s after filtering).
         perception_noise: standard deviation of each coordinate of the observed basket
             position (m; typical 0.005 m for stereo vision at 2-5 m).
-        randomize: domain randomization: draw the systematic parts anew every episode
-            (from the env's generator) instead of once per instance.
     """
 
     name: str = "custom"
@@ -103,12 +108,11 @@ class RobotModel:
     joint_position_noise: float = 0.0
     joint_velocity_noise: float = 0.0
     perception_noise: float = 0.0
-    randomize: bool = False
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
-            if f.name in ("name", "randomize"):
+            if f.name == "name":
                 continue
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise TypeError(f"RobotModel.{f.name} must be a real number, got {value!r}")
@@ -139,12 +143,11 @@ class RobotModel:
             self, **{n: getattr(self, n) * random_scale for n in RANDOM_EFFECTS}
         )
 
-    def instance(self, robot_seed: int = 0, n_bodies: int = 0) -> RobotInstance:
-        """The robot ``robot_seed``: its systematic effects drawn once (repeatable), for a
-        plant whose first ``n_bodies`` bodies are perturbed (the arm's links)."""
+    def instance(self, robot_seed: int = 0) -> RobotInstance:
+        """The robot ``robot_seed``: its systematic effects drawn once (repeatable)."""
         if isinstance(robot_seed, bool) or not isinstance(robot_seed, int | np.integer):
             raise TypeError(f"robot_seed must be an integer, got {robot_seed!r}")
-        return RobotInstance.draw(self, np.random.default_rng(int(robot_seed)), n_bodies)
+        return RobotInstance.draw(self, np.random.default_rng(int(robot_seed)))
 
     def to_dict(self) -> dict[str, object]:
         """The fields as plain JSON-able values."""
@@ -156,6 +159,9 @@ SYSTEMATIC_EFFECTS = (
     "torque_lag", "delay_steps", "release_delay",
 )  # fmt: skip
 """The fields of :class:`RobotModel` that a robot instance fixes."""
+
+PLANT_EFFECTS = ("mass_error", "com_error", "viscous_friction", "coulomb_friction", "rotor_inertia")
+"""The systematic effects that make the simulated plant differ from the controller's model."""
 
 RANDOM_EFFECTS = (
     "release_jitter", "release_velocity_error", "joint_position_noise",
@@ -170,8 +176,9 @@ class RobotInstance:
 
     Attributes:
         model: the :class:`RobotModel` it was drawn from (its random effects apply per throw).
-        mass_scale: (n_bodies,) factor on each link's mass and inertia in the plant.
-        com_offset: (n_bodies, 3) added to each link's centre of mass (m).
+        mass_scale: (:data:`MAX_BODIES`,) factor on each body's mass and inertia in the
+            plant (body 0, the world, is left alone).
+        com_offset: (:data:`MAX_BODIES`, 3) added to each link's centre of mass (m).
         damping: (7,) extra viscous friction per joint (N m s/rad).
         frictionloss: (7,) Coulomb friction per joint (N m).
         armature: (7,) extra rotor inertia per joint (kg m^2).
@@ -187,11 +194,11 @@ class RobotInstance:
     release_delay: float = 0.0
 
     @classmethod
-    def draw(cls, model: RobotModel, rng: np.random.Generator, n_bodies: int) -> RobotInstance:
+    def draw(cls, model: RobotModel, rng: np.random.Generator) -> RobotInstance:
         """Draw the systematic effects of ``model`` from ``rng`` (always the same number of
         draws, so that switching one effect off leaves the others' values unchanged)."""
-        masses = rng.standard_normal(n_bodies)
-        coms = rng.standard_normal((n_bodies, 3))
+        masses = rng.standard_normal(MAX_BODIES)
+        coms = rng.standard_normal((MAX_BODIES, 3))
         joints = rng.uniform(1.0 - SPREAD, 1.0 + SPREAD, (3, len(JOINT_SCALE)))
         delay = rng.uniform(0.8, 1.2)
         return cls(
@@ -207,29 +214,62 @@ class RobotInstance:
     @property
     def perturbs_plant(self) -> bool:
         """Whether the simulated plant differs from the controller's model."""
-        m = self.model
-        return any(
-            getattr(m, n) != 0
-            for n in ("mass_error", "com_error", "viscous_friction", "coulomb_friction",
-                      "rotor_inertia")
-        )  # fmt: skip
+        return any(getattr(self.model, n) != 0 for n in PLANT_EFFECTS)
 
-    def throw_noise(self, rng: np.random.Generator | None, n_steps: int) -> ThrowNoise:
-        """The random effects of one throw of up to ``n_steps`` servo steps, drawn from
-        ``rng`` (None: no random effect)."""
+    @property
+    def has_actuator_dynamics(self) -> bool:
+        """Whether the applied torque lags or trails the commanded one."""
+        return self.model.torque_lag > 0 or self.model.delay_steps > 0
+
+    def lag(self, step: float) -> float:
+        """The first-order lag's weight over a step of ``step`` s: 1 - exp(-step / time
+        constant) (1: no lag), the exact response of the lag to a held command."""
+        if self.model.torque_lag == 0:
+            return 1.0
+        return float(-np.expm1(-step / self.model.torque_lag))
+
+    def plant(self, model: mujoco.MjModel) -> mujoco.MjModel:
+        """A copy of ``model`` (the controller's model of the arm) as this robot really is:
+        its links' masses and inertias scaled, their centres of mass moved, and the arm's
+        joints given the friction and rotor inertia the controller does not know."""
+        if model.nbody > len(self.mass_scale):
+            raise ValueError(f"the robot is drawn for {len(self.mass_scale)} bodies at most")
+        plant = copy.copy(model)
+        links = slice(1, model.nbody)  # body 0 is the world
+        plant.body_mass[links] *= self.mass_scale[links]
+        plant.body_inertia[links] *= self.mass_scale[links, None]
+        plant.body_ipos[links] += self.com_offset[links]
+        arm = slice(0, len(JOINT_SCALE))
+        plant.dof_damping[arm] += self.damping
+        plant.dof_frictionloss[arm] += self.frictionloss
+        plant.dof_armature[arm] += self.armature
+        return plant
+
+    def throw_noise(
+        self, rng: np.random.Generator, release_time: float, duration: float, timestep: float
+    ) -> ThrowNoise:
+        """The random effects of one throw commanded to release at ``release_time`` s of a
+        movement of ``duration`` s on a servo of ``timestep`` s, drawn from ``rng``: the
+        opening delay (the instance's mean plus jitter, kept within [0, duration -
+        release_time]), the release-velocity error and, over the steps to the real release,
+        the feedback noise (drawn only when the robot's joint sensors are noisy; the delay's
+        and the velocity error's draws are made whichever effects are off)."""
         m = self.model
-        if rng is None or all(
-            getattr(m, n) == 0 for n in RANDOM_EFFECTS if n != "perception_noise"
-        ):
-            return ThrowNoise(self.release_delay, np.zeros(3), None, None)
-        jitter = m.release_jitter * rng.standard_normal()
-        velocity = m.release_velocity_error * rng.standard_normal(3)
-        q_noise = m.joint_position_noise * rng.standard_normal((n_steps, len(JOINT_SCALE)))
-        qd_noise = m.joint_velocity_noise * rng.standard_normal((n_steps, len(JOINT_SCALE)))
-        return ThrowNoise(max(0.0, self.release_delay + jitter), velocity, q_noise, qd_noise)
+        jitter, *velocity = rng.standard_normal(4)
+        delay = min(max(0.0, self.release_delay + m.release_jitter * jitter),
+                    duration - release_time)  # fmt: skip
+        error = m.release_velocity_error * np.array(velocity)
+        feedback = NO_NOISE
+        if m.joint_position_noise > 0 or m.joint_velocity_noise > 0:
+            n_full, partial = release_steps(release_time + delay, timestep)
+            steps = n_full + (1 if partial > 0 else 0)
+            scale = np.array([m.joint_position_noise, m.joint_velocity_noise])[:, None, None]
+            feedback = scale * rng.standard_normal((2, steps, len(JOINT_SCALE)))
+        return ThrowNoise(delay, error if m.release_velocity_error > 0 else None, feedback)
 
     def observe(self, basket: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
-        """The basket position (m) as the robot perceives it: ``basket`` plus noise."""
+        """The basket position (m) as the robot perceives it: ``basket`` plus noise drawn
+        from ``rng`` (None, or no perception noise: exactly ``basket``)."""
         basket = np.asarray(basket, dtype=float)
         if rng is None or self.model.perception_noise == 0:
             return basket.copy()
@@ -242,15 +282,14 @@ class ThrowNoise:
 
     Attributes:
         release_delay: opening delay after the commanded release (s).
-        velocity_error: (3,) relative error of the release velocity per axis.
-        q_noise: (n, 7) joint-angle measurement noise per servo step (rad), or None.
-        qd_noise: (n, 7) joint-velocity measurement noise per servo step (rad/s), or None.
+        velocity_error: (3,) relative error of the release velocity per axis, or None.
+        feedback: (2, n_steps, 7) noise of the measured q (rad) and qd (rad/s) per servo
+            step, or :data:`throw_env.servo.NO_NOISE` (no rows).
     """
 
     release_delay: float
-    velocity_error: np.ndarray
-    q_noise: np.ndarray | None
-    qd_noise: np.ndarray | None
+    velocity_error: np.ndarray | None
+    feedback: np.ndarray
 
 
 PRESETS: dict[str, RobotModel] = {

@@ -16,6 +16,7 @@ from gymnasium.vector.utils import batch_space
 from throw_env.codec import DURATION_RANGE, RELEASE_PHASE_RANGE
 from throw_env.control import DEFAULT_WN
 from throw_env.core import ThrowCore, check_options, check_seed, throw_infos
+from throw_env.robot import RobotModel
 from throw_env.task import MAX_ERROR
 
 __all__ = ["BasketThrowVectorEnv", "throw_infos"]
@@ -80,6 +81,7 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv):
     |------------|---------|-----------------------------------------------------------|
     | num_envs   | 1       | N, the throws per step                                    |
     | n_threads  | None    | threads that simulate (None: ``default_threads(N)``)      |
+    | robot, robot_seed | ``"ideal"``, 0 | who throws, as ``BasketThrowEnv``'s; sub-env i's random effects come from its own generator |
 
     The vector env does not render (``render_mode`` must be None): use a single env for
     videos.
@@ -104,6 +106,8 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv):
         max_error: float = MAX_ERROR,
         render_mode: str | None = None,
         n_threads: int | None = None,
+        robot: str | RobotModel = "ideal",
+        robot_seed: int = 0,
     ) -> None:
         if isinstance(num_envs, bool) or int(num_envs) != num_envs or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
@@ -123,6 +127,8 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv):
             max_error=max_error,
             n_throws=self.num_envs,
             n_threads=n_threads,
+            robot=robot,
+            robot_seed=robot_seed,
         )
         self.render_mode = None
         self.single_action_space = self.codec.action_space
@@ -131,6 +137,7 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
         self._baskets = np.tile(np.array(self.task.area.low, dtype=np.float64), (self.num_envs, 1))
+        self._observed = self._baskets
 
     @property
     def baskets(self) -> np.ndarray:
@@ -151,8 +158,9 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv):
             if seeds[i] is not None:
                 self._rngs[i] = seeding.np_random(seeds[i])[0]
             self._baskets[i] = self._draw(i) if per_env[i] is None else per_env[i]
+        self._perceive(np.flatnonzero(mask))
         info = {"basket": np.where(mask[:, None], self.baskets, 0.0), "_basket": mask.copy()}
-        return self.observe(self._baskets), info
+        return self.observe(self._observed), info
 
     def step(
         self, actions: np.ndarray
@@ -163,17 +171,19 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv):
             raise ValueError(
                 f"actions must have shape {self.action_space.shape}, got {actions.shape}"
             )
-        values = self.throw(self.codec.decode_batch(actions), self._baskets)
+        rngs = [self._rng(i) for i in range(self.num_envs)]
+        values = self.throw(self.codec.decode_batch(actions), self._baskets, rngs, self._observed)
         n, every = self.num_envs, np.ones(self.num_envs, dtype=bool)
         final_info: dict[str, Any] = {}
         for key, value in values.items():
             final_info[key] = value
             final_info[f"_{key}"] = every.copy()
         final_obs = np.empty(n, dtype=object)
-        thrown = self.observe(self._baskets)
+        thrown = self.observe(self._observed)
         for i in range(n):
             final_obs[i] = thrown[i]
             self._baskets[i] = self._draw(i)
+        self._perceive(range(n))
         info = {
             "final_obs": final_obs,
             "_final_obs": every.copy(),
@@ -182,18 +192,32 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv):
             "basket": self.baskets,
             "_basket": every.copy(),
         }
-        return self.observe(self._baskets), -values["error_m"], every.copy(), ~every, info
+        return self.observe(self._observed), -values["error_m"], every.copy(), ~every, info
 
     def close_extras(self, **kwargs: Any) -> None:
         """Stop the executor's threads."""
         self.stop()
 
     # ---------------------------------------------------------------- helpers
-    def _draw(self, i: int) -> np.ndarray:
-        """Sub-env i's next basket (m), drawn from its own generator."""
+    def _rng(self, i: int) -> np.random.Generator:
+        """Sub-env i's own generator (seeded at random if it has none yet)."""
         if self._rngs[i] is None:
             self._rngs[i] = seeding.np_random()[0]
-        return self.task.area.sample(self._rngs[i])
+        return self._rngs[i]
+
+    def _draw(self, i: int) -> np.ndarray:
+        """Sub-env i's next basket (m), drawn from its own generator."""
+        return self.task.area.sample(self._rng(i))
+
+    def _perceive(self, envs: Sequence[int]) -> None:
+        """The sub-envs' baskets as the robot perceives them (the ideal robot: the baskets)."""
+        if self.robot is None or self.robot.model.perception_noise == 0:
+            self._observed = self._baskets
+            return
+        if self._observed is self._baskets:
+            self._observed = self._baskets.copy()
+        for i in envs:
+            self._observed[i] = self.perceive(self._baskets[i], self._rng(i))
 
     def _seeds(self, seed: Any) -> list[int | None]:
         """Each sub-env's seed: s + i for an integer s (which also seeds ``np_random``), the
