@@ -18,6 +18,7 @@ from synthesis.bspline import SplineMovement, validate_knots
 from throw_env.ballistics import miss_distance
 from throw_env.control import DEFAULT_WN
 from throw_env.executor import BatchExecutor
+from throw_env.robot import RobotModel
 from throw_env.task import MAX_ERROR, get_layout, judge
 
 __all__ = ["BatchResult", "evaluate_movements"]
@@ -32,6 +33,8 @@ class BatchResult:
         ideal_error_m: error of the commanded movement's own release state (m), unclipped.
         is_success: error_m < basket radius - ball radius.
         reached: the ball comes down through the rim plane.
+        crossing_point: (Q, 3) where the ball's centre comes down through the rim plane (m;
+            the apex where it never does).
         release_position, release_velocity: (Q, 3) physics release state (m, m/s).
         tracking_rmse: RMS joint tracking error up to release (rad).
         torque_saturated, unstable: flags as in the env's ``info``.
@@ -42,6 +45,7 @@ class BatchResult:
     ideal_error_m: np.ndarray
     is_success: np.ndarray
     reached: np.ndarray
+    crossing_point: np.ndarray
     release_position: np.ndarray
     release_velocity: np.ndarray
     tracking_rmse: np.ndarray
@@ -61,6 +65,9 @@ def evaluate_movements(
     n_threads: int = 2,
     wn: float | None = None,
     max_error: float | None = None,
+    robot: str | RobotModel = "ideal",
+    robot_seed: int = 0,
+    seed: int = 0,
 ) -> BatchResult:
     """Execute Q joint-space movements in physics, each aimed at its own goal.
 
@@ -75,6 +82,10 @@ def evaluate_movements(
         n_threads: threads that run the throws.
         wn: PD natural frequency (rad/s); default :data:`throw_env.control.DEFAULT_WN`.
         max_error: error clip (m); default :data:`throw_env.task.MAX_ERROR`.
+        robot: who executes the throws (:func:`throw_env.robot.get_robot`).
+        robot_seed: which instance of the robot (its systematic effects).
+        seed: seeds the robot's random effects, drawn throw by throw in order (unused by
+            the ideal robot).
 
     Returns:
         A :class:`BatchResult`.
@@ -104,9 +115,9 @@ def evaluate_movements(
         SplineMovement.from_checked(knots, coefficients[i], float(durations[i]), float(phases))
         for i, phases in enumerate(release_phases)
     ]
-    executor = BatchExecutor(wn=wn, n_threads=int(n_threads))
+    executor = BatchExecutor(wn=wn, n_threads=int(n_threads), robot=robot, robot_seed=robot_seed)
     try:
-        run = executor.execute(movements)
+        run = executor.execute(movements, np.random.default_rng(seed))
     finally:
         executor.close()
     outcome = judge(run.release_position, run.release_velocity, world, run.unstable, max_error)
@@ -115,6 +126,7 @@ def evaluate_movements(
         ideal_error_m=_ideal_errors(movements, world),
         is_success=outcome.is_success,
         reached=outcome.reached,
+        crossing_point=outcome.crossing_point,
         release_position=run.release_position,
         release_velocity=run.release_velocity,
         tracking_rmse=run.tracking_rmse,

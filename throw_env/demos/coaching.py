@@ -22,13 +22,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from synthesis.knots import fit_examples
 from synthesis.library import MovementLibrary
+from throw_env.batch import evaluate_movements
+from throw_env.robot import RobotModel
+from throw_env.task import get_layout
 
-__all__ = ["CoachingReport", "coach_library", "retimed"]
+__all__ = ["MAX_STEP", "CoachingReport", "coach", "coach_library", "retimed"]
 
-Executor = Callable[[MovementLibrary, np.ndarray, int], np.ndarray]
-"""``executor(library, scales (K,), repeats) -> (K, repeats) signed misses (m)``: executes each
-example re-timed by its scale ``repeats`` times on the robot."""
+MAX_STEP = 0.05
+"""Largest change of a duration scale in one correction: a noisy secant (the robot's random
+spread is larger than the step it measures) cannot throw the search far off."""
+
+Executor = Callable[[np.ndarray, int], tuple[np.ndarray, np.ndarray]]
+"""``executor(scales (K,), repeats) -> (misses (K, repeats), distances (K,))``: executes each
+example re-timed by its scale ``repeats`` times on the robot, and returns the signed misses
+along the throwing direction (m; > 0: too far) and each example's horizontal distance from
+its release to its basket (m)."""
 
 
 @dataclass(frozen=True)
@@ -83,21 +93,78 @@ def retimed(library: MovementLibrary, scales: np.ndarray) -> MovementLibrary:
 
 def coach_library(
     library: MovementLibrary,
+    knots: np.ndarray,
+    robot: str | RobotModel = "ideal",
+    *,
+    robot_seed: int = 0,
+    seed: int = 0,
+    layout: str = "paper",
+    repeats: int = 8,
+    tolerance: float = 0.005,
+    max_iterations: int = 8,
+    n_threads: int = 2,
+) -> tuple[MovementLibrary, CoachingReport]:
+    """Coach every example of a joint-space ``library`` on a robot: execute it (fitted on
+    ``knots``) ``repeats`` times, and re-time it until its mean miss is within ``tolerance``.
+
+    Args:
+        library: the designed examples (goals in ``layout``'s coordinates, m).
+        knots: the knot vector the examples are fitted on and executed with.
+        robot: who executes them (:func:`throw_env.robot.get_robot`).
+        robot_seed: which instance of the robot.
+        seed: seeds the robot's random effects over all the coaching throws.
+        layout: where the goals lie in the world (:func:`throw_env.task.get_layout`).
+        repeats, tolerance, max_iterations: as :func:`coach`'s.
+        n_threads: threads that run the throws.
+
+    Returns:
+        The coached library (the same object if nothing needed correcting) and a
+        :class:`CoachingReport`.
+    """
+    if library.space != "joint":
+        raise ValueError("coaching executes joint-space examples; got a Cartesian library")
+    coefficients = fit_examples(library, knots).coefficients
+    world = get_layout(layout).goal_xyz(library.goals)
+    rng = np.random.default_rng(seed)
+
+    def execute(scales: np.ndarray, reps: int) -> tuple[np.ndarray, np.ndarray]:
+        goals = np.repeat(world, reps, axis=0)
+        result = evaluate_movements(
+            goals,
+            np.repeat(coefficients, reps, axis=0),
+            np.repeat(library.durations * scales, reps),
+            np.repeat(library.release_phases, reps),
+            knots,
+            n_threads=n_threads,
+            robot=robot,
+            robot_seed=robot_seed,
+            seed=int(rng.integers(2**63)),
+        )
+        ahead = (goals - result.release_position)[:, :2]
+        distance = np.linalg.norm(ahead, axis=1)
+        miss = np.sum((result.crossing_point - goals)[:, :2] * ahead, axis=1) / distance
+        k = library.n_examples
+        return miss.reshape(k, reps), distance.reshape(k, reps).mean(axis=1)
+
+    return coach(library, execute, repeats=repeats, tolerance=tolerance,
+                 max_iterations=max_iterations)  # fmt: skip
+
+
+def coach(
+    library: MovementLibrary,
     executor: Executor,
-    throw_distance: np.ndarray,
     *,
     repeats: int = 8,
     tolerance: float = 0.005,
     max_iterations: int = 8,
 ) -> tuple[MovementLibrary, CoachingReport]:
-    """Correct every example of a joint-space ``library`` on the robot until its mean miss
-    is within ``tolerance`` (m).
+    """Correct every example of a joint-space ``library`` on the robot ``executor`` until
+    its mean miss is within ``tolerance`` (m): a Newton step from the ballistic slope
+    d(miss)/dc = -2 distance, then secant steps, on each example's duration scale c.
 
     Args:
         library: the designed examples.
         executor: runs re-timed examples on the robot (see :data:`Executor`).
-        throw_distance: (K,) horizontal distance from release to basket of each example (m):
-            the Newton step's slope, d(miss)/dc = -2 distance.
         repeats: executions averaged per measurement.
         tolerance: largest accepted mean miss (m).
         max_iterations: corrections at most per example.
@@ -111,11 +178,9 @@ def coach_library(
     if int(repeats) < 1 or int(max_iterations) < 0 or not tolerance > 0:
         raise ValueError("repeats >= 1, max_iterations >= 0 and tolerance > 0 are required")
     k = library.n_examples
-    distance = np.asarray(throw_distance, dtype=float)
-    if distance.shape != (k,) or not np.all(distance > 0):
-        raise ValueError(f"throw_distance must be ({k},) positive distances (m)")
     scale, throws, iterations = np.ones(k), np.zeros(k, dtype=int), np.zeros(k, dtype=int)
-    miss = executor(library, scale, repeats).mean(axis=1)
+    misses, distance = executor(scale, repeats)
+    miss = misses.mean(axis=1)
     throws += repeats
     initial = miss.copy()
     ballistic = -2.0 * distance
@@ -127,9 +192,10 @@ def coach_library(
         secant = _secant_slope(previous, scale, miss, ballistic)
         slope = np.where(iterations == 0, ballistic, secant)
         previous = (scale.copy(), miss.copy())
-        scale = np.where(todo, scale - miss / slope, scale)
+        step = np.clip(-miss / slope, -MAX_STEP, MAX_STEP)
+        scale = np.where(todo, scale + step, scale)
         iterations += todo
-        measured = executor(library, scale, repeats).mean(axis=1)
+        measured = executor(scale, repeats)[0].mean(axis=1)
         miss = np.where(todo, measured, miss)
         throws += repeats * todo
     report = CoachingReport(

@@ -1,0 +1,176 @@
+"""The paper's robot line on a robot model, its noise floor, and the calibration of the
+``"realistic"`` preset (``docs/robot.md``).
+
+- :func:`robot_line_errors`: the paper's robot experiment (5 joint-space examples along a
+  line, tested every 2.5 cm from 1.4 to 2.1 m) on one robot instance: the examples coached
+  on that robot (or as designed), LWR (paper) fitted on them, each test throw synthesized
+  for the basket as the robot perceives it and judged at the true basket.
+- :func:`noise_floor`: what no method can beat on a robot instance: the mean miss of a
+  perfect inverse, i.e. of a command that lands on the observed basket on average. Each
+  test command is executed ``repeats`` times; its landings' spread about their mean, plus
+  the landing shift that the perception noise causes (the observed basket's horizontal
+  error, and its height error times cot 60 degrees, the designed entry angle), is that
+  inverse's miss.
+- :func:`calibrate`: the factor on the random effects of a robot model that makes the robot
+  line's mean error (over instances) equal a target (the paper's 3.36 cm), by bisection.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from baselines.experiments.tables import ROBOT_LINE_HEIGHT, ROBOT_LINE_TEST, ROBOT_LINE_X
+from baselines.synthesizers import PAPER_LWR
+from synthesis.knots import select_common_knots
+from throw_env.batch import evaluate_movements
+from throw_env.demos import library_for_goals
+from throw_env.demos.coaching import coach_library
+from throw_env.robot import RobotModel, get_robot
+from throw_env.task import get_layout
+
+__all__ = [
+    "ENTRY_ANGLE",
+    "RobotLine",
+    "calibrate",
+    "noise_floor",
+    "robot_line_errors",
+    "robot_line_goals",
+]
+
+ENTRY_ANGLE = np.deg2rad(60.0)
+"""The designed entry angle below horizontal (rad): how a height error moves a landing."""
+
+
+@dataclass(frozen=True)
+class RobotLine:
+    """The robot line on one robot instance (SI units).
+
+    Attributes:
+        errors_m: (Q,) LWR (paper)'s miss at each test basket (m).
+        noise_floor_m: (Q,) the perfect inverse's mean miss at each test basket (m).
+        coaching_throws: throws spent coaching the examples (0 if designed).
+    """
+
+    errors_m: np.ndarray
+    noise_floor_m: np.ndarray
+    coaching_throws: int
+
+
+def robot_line_goals(step: float = 0.025) -> tuple[np.ndarray, np.ndarray]:
+    """The examples' goals (5, 2) and the test goals (Q, 2) of the robot line (m)."""
+    examples = np.column_stack([ROBOT_LINE_X, np.full(len(ROBOT_LINE_X), ROBOT_LINE_HEIGHT)])
+    first, last = ROBOT_LINE_TEST
+    xs = np.arange(first, last + step / 2, step)
+    return examples, np.column_stack([xs, np.full(len(xs), ROBOT_LINE_HEIGHT)])
+
+
+def noise_floor(
+    coefficients: np.ndarray,
+    durations: np.ndarray,
+    release_phases: np.ndarray,
+    knots: np.ndarray,
+    goals: np.ndarray,
+    robot: str | RobotModel,
+    robot_seed: int = 0,
+    *,
+    repeats: int = 16,
+    seed: int = 0,
+    n_threads: int = 2,
+) -> np.ndarray:
+    """(Q,) the perfect inverse's mean miss (m) at each of ``goals`` (Q, 2) (paper layout)
+    on robot instance ``robot_seed``: each command (Q movements: coefficients (Q, N, 7),
+    T (Q,), s_r (Q,) on ``knots``) executed ``repeats`` times (see the module)."""
+    model = get_robot(robot)
+    q = len(goals)
+    world = get_layout("paper").goal_xyz(goals)
+    result = evaluate_movements(
+        np.repeat(world, repeats, axis=0),
+        np.repeat(coefficients, repeats, axis=0),
+        np.repeat(durations, repeats),
+        np.repeat(release_phases, repeats),
+        knots,
+        n_threads=n_threads,
+        robot=model,
+        robot_seed=robot_seed,
+        seed=seed,
+    )
+    landing = result.crossing_point[:, :2].reshape(q, repeats, 2)
+    spread = landing - landing.mean(axis=1, keepdims=True)
+    rng = np.random.default_rng(seed)
+    seen = model.perception_noise * rng.standard_normal((q, repeats, 2))  # (x, z) errors
+    shift = np.zeros_like(spread)
+    shift[..., 0] = seen[..., 0] + seen[..., 1] / np.tan(ENTRY_ANGLE)
+    return np.linalg.norm(spread + shift, axis=2).mean(axis=1)
+
+
+def robot_line_errors(
+    robot: str | RobotModel,
+    robot_seed: int = 0,
+    *,
+    coached: bool = True,
+    seed: int = 0,
+    repeats: int = 16,
+    n_threads: int = 2,
+) -> RobotLine:
+    """The robot line on instance ``robot_seed`` of ``robot`` (see the module); ``seed``
+    seeds the coaching throws, the perception and the test throws."""
+    model = get_robot(robot)
+    example_goals, goals = robot_line_goals()
+    library = library_for_goals(example_goals, "joint")
+    knots = select_common_knots(library)
+    throws = 0
+    if coached:
+        library, report = coach_library(
+            library, knots, model, robot_seed=robot_seed, seed=seed, n_threads=n_threads
+        )
+        throws = report.total_throws
+    instance = model.instance(robot_seed)
+    rng = np.random.default_rng([seed, 1])
+    seen = np.array([instance.observe(g, rng) for g in goals])
+    lwr = PAPER_LWR.fitted(True, knots, library)
+    # the examples span one height: the perceived basket is kept on their line
+    batch = lwr.synthesize_batch(np.clip(seen, example_goals.min(0), example_goals.max(0)))
+    command = (batch.coefficients, batch.durations, batch.release_phases, knots)
+    result = evaluate_movements(
+        goals, *command, n_threads=n_threads, robot=model, robot_seed=robot_seed,
+        seed=seed + 2,
+    )  # fmt: skip
+    floor = noise_floor(
+        *command, goals, model, robot_seed, repeats=repeats, seed=seed + 3, n_threads=n_threads
+    )
+    return RobotLine(result.error_m, floor, throws)
+
+
+def calibrate(
+    robot: str | RobotModel = "realistic",
+    target_m: float = 0.0336,
+    instances: Sequence[int] = (0, 1, 2, 3, 4),
+    *,
+    low: float = 0.0,
+    high: float = 1.0,
+    iterations: int = 7,
+    n_threads: int = 2,
+) -> tuple[float, list[tuple[float, float]]]:
+    """The factor on ``robot``'s random effects (:meth:`RobotModel.scaled`) in [low, high]
+    whose robot line (coached examples, mean error over ``instances``) is ``target_m`` (m),
+    by bisection; returns it and the (factor, mean error m) pairs tried."""
+    model = get_robot(robot)
+    tried = []
+
+    def mean_error(factor: float) -> float:
+        scaled = model.scaled(factor)
+        errors = [robot_line_errors(scaled, i, seed=i, n_threads=n_threads).errors_m.mean()
+                  for i in instances]  # fmt: skip
+        tried.append((factor, float(np.mean(errors))))
+        return tried[-1][1]
+
+    for _ in range(int(iterations)):
+        middle = 0.5 * (low + high)
+        if mean_error(middle) > target_m:
+            high = middle
+        else:
+            low = middle
+    return 0.5 * (low + high), tried
