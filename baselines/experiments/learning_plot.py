@@ -16,6 +16,7 @@ def learning_curve_figure(
     curves: Sequence[Mapping[str, Any]] | Mapping[str, Sequence[Mapping[str, Any]]],
     path: Path,
     targets_cm: Sequence[float] = (),
+    title: str | None = None,
 ) -> Path:
     """Mean (solid) and max (dotted) held-out error (cm, log scale) vs learning throws (log
     scale), one colour per run; each run's start (no throw yet) as a marker at the left edge.
@@ -25,8 +26,11 @@ def learning_curve_figure(
             or several runs by label.
         path: the PNG to write.
         targets_cm: horizontal reference lines (cm), e.g. the targets.
+        title: the figure's title; default: one run's start examples and throws, or the
+            number of runs.
     """
     runs = {"learning from throws": curves} if not isinstance(curves, Mapping) else curves
+    title = title or _default_title(runs)
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7.0, 4.2))
     first = min((r["throws"] for rows in runs.values() for r in rows if r["throws"] > 0), default=1)
@@ -44,10 +48,24 @@ def learning_curve_figure(
     ax.set_yscale("log")
     ax.set_xlabel(f"learning throws (log; the start, 0 throws, drawn at {start_x:g})")
     ax.set_ylabel("held-out physics error (cm): mean, max")
-    ax.set_title("Learning from its own throws (hindsight relabeling)", fontsize=9)
+    ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7, loc="upper right")
     return _save(fig, path, 120)
+
+
+def _default_title(runs: Mapping[str, Sequence[Mapping[str, Any]]]) -> str:
+    """The title that says which run: its start examples and its last row's throws."""
+    if len(runs) != 1:
+        return f"Learning from its own throws: {len(runs)} runs (hindsight relabeling)"
+    rows = next(iter(runs.values()))
+    if not rows:
+        return "Learning from its own throws (no rounds yet)"
+    start, last = rows[0], rows[-1]
+    return (
+        f"Learning from its own throws: {start['examples']} examples "
+        f"+ {last['throws']} throws (hindsight relabeling)"
+    )
 
 
 def runs_figure(runs: Sequence[Path], path: Path, targets_cm: Sequence[float] = ()) -> Path:

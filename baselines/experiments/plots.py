@@ -4,6 +4,7 @@ is written atomically: a reader never finds half a PNG."""
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -28,6 +29,10 @@ _AXIS_WORDS = {"x": "distance", "y": "sideways offset", "z": "height"}
 MAP_FLOOR_CM = 0.01
 """Bottom (cm) of the comparison's logarithmic error colour scale: below the best
 synthesizer's median error (``docs/results/compare/compare.md``)."""
+_TITLE_WIDTH = 38
+"""Characters per line of a map panel's title (longer policy names wrap)."""
+_TITLE_SIZE = 11
+"""Font size (pt) of a map panel's title."""
 _TIMING_GRID = 0.05
 """Spacing (m) of the goals on which the timing surface is drawn."""
 
@@ -48,8 +53,10 @@ def _axis_label(area: Area, i: int) -> str:
 
 
 def _save(fig: Any, path: Path, dpi: int) -> Path:
-    """Lay out, write atomically (:func:`baselines.outputs.save_figure`) and close ``fig``."""
-    fig.tight_layout()
+    """Lay out (unless the figure has its own layout engine), write atomically
+    (:func:`baselines.outputs.save_figure`) and close ``fig``."""
+    if fig.get_layout_engine() is None:
+        fig.tight_layout()
     try:
         return save_figure(fig, path, dpi=dpi)
     finally:
@@ -89,7 +96,9 @@ def error_maps(
     vmax = vmax_cm or max(float(np.percentile(e * 100, 99.5)) for _, e in panels)
     ncols = min(ncols, len(panels))
     nrows = -(-len(panels) // ncols)
-    fig, axes = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 2.9 * nrows), squeeze=False)
+    fig, axes = plt.subplots(
+        nrows, ncols, figsize=(4.4 * ncols + 1.2, 3.0 * nrows), squeeze=False, layout="constrained"
+    )
     for ax in axes.ravel()[len(panels) :]:
         ax.set_visible(False)
     n_0, n_1 = len(np.unique(goals[:, 0])), len(np.unique(goals[:, 1]))
@@ -115,14 +124,14 @@ def error_maps(
         ax.set_xlim(*area.bounds(area.axes[0]))
         ax.set_ylim(*area.bounds(area.axes[1]))
         ax.set_aspect("equal")
-        ax.set_title(
-            f"{title}\nmean {errors.mean() * 100:.2f} cm, max {errors.max() * 100:.2f} cm",
-            fontsize=8,
-        )
+        name = textwrap.fill(title, _TITLE_WIDTH)
+        stats = f"mean {errors.mean() * 100:.2f} cm, max {errors.max() * 100:.2f} cm"
+        ax.set_title(f"{name}\n{stats}", fontsize=_TITLE_SIZE)
         ax.set_xlabel(_axis_label(area, 0))
         ax.set_ylabel(_axis_label(area, 1))
-        extend = "max" if vmin_cm is None else "both"
-        fig.colorbar(image, ax=ax, label="error (cm)", shrink=0.8, extend=extend)
+    extend = "max" if vmin_cm is None else "both"
+    visible = [ax for ax in axes.ravel() if ax.get_visible()]
+    fig.colorbar(image, ax=visible, label="error (cm)", shrink=0.6, extend=extend)
     return _save(fig, path, 120)
 
 
@@ -152,9 +161,9 @@ def budget_curves(
     """Every method's mean error (cm) against the throws it used (examples + env throws,
     log axis): synthesizers as points at their example count, learners as curves along
     their budget (:class:`~baselines.experiments.budget.MethodCurve`), and the levels of
-    the "throws to reach" table as dotted lines."""
+    the "throws to reach" table as dotted lines labelled at the right axis."""
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(11.5, 4.8))
+    fig, ax = plt.subplots(figsize=(9.0, 6.4))
     markers = iter("osD^vP")
     for i, c in enumerate(curves):
         color = f"C{i % 10}"
@@ -163,16 +172,19 @@ def budget_curves(
             ax.plot(c.throws, c.mean_cm, next(markers, "o"), color=color, ms=7, label=label)
         else:
             ax.plot(c.throws, c.mean_cm, ".-", color=color, ms=3, lw=1.2, label=label)
+    on_the_axis = ax.get_yaxis_transform()
     for level in levels_cm:
         ax.axhline(level, color="0.5", ls=":", lw=0.8)
+        ax.text(1.005, level, f"{level:g} cm", transform=on_the_axis, va="center", fontsize=9)
     threshold = SUCCESS_RADIUS * 100
     ax.axhline(threshold, color="0.2", ls="--", lw=0.8, label=f"success ({threshold:.1f} cm)")
+    ax.text(1.005, threshold, f"{threshold:.1f} cm", transform=on_the_axis, va="center", fontsize=9)
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("throws learned from: examples + env throws (log)")
-    ax.set_ylabel("mean error (cm)")
-    ax.set_title("Every method against its budget (dotted: 5 / 2 / 1 / 0.5 cm)", fontsize=9)
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    ax.set_ylabel("mean error (cm, log)")
+    ax.set_title("Every method's mean error against the throws it learned from", fontsize=11)
+    ax.legend(fontsize=7.5, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2)
     ax.grid(alpha=0.3, which="both")
     return _save(fig, path, 120)
 

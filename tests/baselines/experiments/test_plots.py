@@ -64,6 +64,10 @@ def test_the_budget_figure_draws_points_curves_levels_and_a_log_axis(tmp_path, s
     levels = {round(line.get_ydata()[0], 9) for line in ax.get_lines() if len(line.get_ydata()) == 2
               and line.get_ydata()[0] == line.get_ydata()[1]}  # fmt: skip
     assert {5.0, 0.5, round(SUCCESS_RADIUS * 100, 9)} <= levels
+    labelled = {text.get_text(): text.get_position()[1] for text in ax.texts}
+    assert labelled["5 cm"] == 5.0 and labelled["0.5 cm"] == 0.5
+    assert labelled[f"{SUCCESS_RADIUS * 100:.1f} cm"] == SUCCESS_RADIUS * 100
+    assert "cm" not in ax.get_title()  # the levels are named on the axis, not in the title
     drawn = {line.get_label(): list(line.get_xdata()) for line in ax.get_lines()}
     assert drawn["LWR [comparison goals]"] == [45]
     assert drawn["agent [its baskets]"] == [1000, 2000]
@@ -87,6 +91,19 @@ def test_comparison_error_maps_share_one_log_scale(tmp_path, saved):
     assert dots == [[15], []]  # each policy's own examples; none for the agent
 
 
+def test_error_maps_share_one_colour_bar_and_readable_titles(tmp_path, saved):
+    goals = PAPER_AREA.grid(0.5)
+    panels = [(f"a policy with a long name number {i}", goals[:, 0] / 100) for i in range(5)]
+    plots.error_maps(panels, goals, goals, tmp_path / "maps.png", vmin_cm=0.01)
+    figure = saved[-1]
+    bars = [ax for ax in figure.axes if ax.get_label() == "<colorbar>"]
+    assert len(bars) == 1 and bars[0].get_ylabel() == "error (cm)"
+    maps = [ax for ax in figure.axes if ax.images]
+    assert len(maps) == 5
+    assert all(ax.title.get_fontsize() >= 10 for ax in maps)
+    assert all(max(map(len, ax.get_title().splitlines())) <= 40 for ax in maps)
+
+
 def test_error_maps_want_one_example_set_per_panel(tmp_path):
     goals = PAPER_AREA.grid(0.5)
     with pytest.raises(ValueError, match="1 example sets for 2 panels"):
@@ -107,3 +124,20 @@ def test_the_papers_figures_are_written(tmp_path, cartesian_library):
                           tmp_path / "line.png"),
     ]  # fmt: skip
     assert all(p.stat().st_size > 5_000 for p in paths)
+
+
+def test_learning_curve_titles_say_which_run(tmp_path, saved):
+    from baselines.experiments.learning_plot import learning_curve_figure
+
+    def run(examples, throws):
+        return [
+            {"throws": t, "examples": examples + t, "mean_cm": 1.0 / (1 + t), "max_cm": 2.0}
+            for t in range(0, throws + 1, 50)
+        ]
+
+    learning_curve_figure(run(15, 500), tmp_path / "a.png")
+    learning_curve_figure(run(45, 1000), tmp_path / "b.png")
+    titles = [figure.axes[0].get_title() for figure in saved[-2:]]
+    assert "15 examples + 500 throws" in titles[0] and "45 examples + 1000 throws" in titles[1]
+    learning_curve_figure({"x": run(15, 100), "y": run(45, 100)}, tmp_path / "c.png", title="T")
+    assert saved[-1].axes[0].get_title() == "T"
