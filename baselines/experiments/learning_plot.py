@@ -25,7 +25,7 @@ def learning_curve_figure(
         curves: a run's ``curve`` rows (``throws``, ``examples``, ``mean_cm``, ``max_cm``),
             or several runs by label.
         path: the PNG to write.
-        targets_cm: horizontal reference lines (cm), e.g. the targets.
+        targets_cm: horizontal reference lines (cm), e.g. the targets, labelled on the axis.
         title: the figure's title; default: one run's start examples and throws, or the
             number of runs.
     """
@@ -43,6 +43,7 @@ def learning_curve_figure(
         ax.plot(xs, [r["max_cm"] for r in start + later], ":", color=color, lw=1)
     for value in targets_cm:
         ax.axhline(value, color="0.4", ls="--", lw=0.8)
+        ax.text(1.005, value, f"{value:g} cm", transform=ax.get_yaxis_transform(), va="center")
     ax.plot([], [], "k:", lw=1, label="max")
     ax.set_xscale("log")
     ax.set_yscale("log")

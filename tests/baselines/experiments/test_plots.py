@@ -139,5 +139,8 @@ def test_learning_curve_titles_say_which_run(tmp_path, saved):
     learning_curve_figure(run(45, 1000), tmp_path / "b.png")
     titles = [figure.axes[0].get_title() for figure in saved[-2:]]
     assert "15 examples + 500 throws" in titles[0] and "45 examples + 1000 throws" in titles[1]
-    learning_curve_figure({"x": run(15, 100), "y": run(45, 100)}, tmp_path / "c.png", title="T")
+    learning_curve_figure(
+        {"x": run(15, 100), "y": run(45, 100)}, tmp_path / "c.png", (0.25,), title="T"
+    )
     assert saved[-1].axes[0].get_title() == "T"
+    assert [text.get_text() for text in saved[-1].axes[0].texts] == ["0.25 cm"]
