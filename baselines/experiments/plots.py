@@ -33,6 +33,8 @@ _TITLE_WIDTH = 38
 """Characters per line of a map panel's title (longer policy names wrap)."""
 _TITLE_SIZE = 11
 """Font size (pt) of a map panel's title."""
+_LEGEND_WIDTH = 52
+"""Characters per line of a budget-figure legend entry (two columns below the axes)."""
 _TIMING_GRID = 0.05
 """Spacing (m) of the goals on which the timing surface is drawn."""
 
@@ -163,11 +165,11 @@ def budget_curves(
     their budget (:class:`~baselines.experiments.budget.MethodCurve`), and the levels of
     the "throws to reach" table as dotted lines labelled at the right axis."""
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(9.0, 6.4))
+    fig, ax = plt.subplots(figsize=(9.0, 7.6))
     markers = iter("osD^vP")
     for i, c in enumerate(curves):
         color = f"C{i % 10}"
-        label = f"{c.method} [{c.measured_on}]"
+        label = textwrap.fill(f"{c.method} [{c.measured_on}]", _LEGEND_WIDTH)
         if c.is_point:
             ax.plot(c.throws, c.mean_cm, next(markers, "o"), color=color, ms=7, label=label)
         else:
