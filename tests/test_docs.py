@@ -1,9 +1,10 @@
 """The README and docs/ against the files they cite: the headline table equals the main
-job's committed output, the curve table equals the shipped agents' curves, every relative
-link resolves, and the README stays a front door (short, no in-house history, the CI's
-test command verbatim)."""
+job's committed output, the curve and fuzz tables equal the files they come from, every
+relative link resolves, and the README stays a front door (short, no in-house history, the
+CI's test command verbatim)."""
 
 import csv
+import json
 import re
 from pathlib import Path
 
@@ -64,6 +65,21 @@ def test_the_shipped_agents_curve_table_is_their_curve_files():
             else:
                 assert t not in curve, (agent, t)
     assert len(rows) == 3
+
+
+def test_the_fuzz_table_is_the_committed_fuzz_run():
+    rows = table_after((ROOT / "docs" / "fuzz.md").read_text(), "fuzz table:")
+    committed = json.loads((ROOT / "docs" / "results" / "fuzz.json").read_text())
+    entry_points = committed["entry_points"]
+    assert [r[0].strip("`") for r in rows] == list(entry_points)
+    for name, tried, accepted, refused, failures in rows:
+        e = entry_points[name.strip("`")]
+        assert (int(tried), int(accepted), int(failures)) == (
+            e["tried"],
+            e["accepted"],
+            e["failures"],
+        ), name
+        assert refused == (", ".join(f"{k} {v}" for k, v in e["refused"].items()) or "-")
 
 
 def heading_anchors(path: Path) -> set[str]:
