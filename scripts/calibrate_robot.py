@@ -2,7 +2,7 @@
 
     python scripts/calibrate_robot.py --out docs/results/robot
 
-Bisects the factor on the ``"realistic"`` preset's random effects whose robot line (the
+Bisects the factor on the typical realistic robot's random effects whose robot line (the
 paper's 5 examples coached on each robot instance, LWR (paper), tests every 2.5 cm from 1.4
 to 2.1 m) misses by the paper's 3.36 cm on average over the instances, then evaluates the
 chosen robot on every instance: mean error, noise floor, 95 % confidence intervals
@@ -22,7 +22,7 @@ from scipy import stats
 from baselines.experiments.formats import markdown
 from baselines.experiments.robot import calibrate, robot_line_errors
 from baselines.outputs import write_json, write_text
-from throw_env.robot import PRESETS, RANDOM_EFFECTS
+from throw_env.robot import RANDOM_EFFECTS, REALISTIC_TYPICAL
 
 
 def _interval(values: np.ndarray) -> list[float]:
@@ -49,7 +49,7 @@ def main() -> None:
     )
     args = parser.parse_args()
     start = time.time()
-    base = PRESETS["realistic"]
+    base = REALISTIC_TYPICAL
     instances = tuple(range(args.instances))
     tried: list[tuple[float, float]] = []
     factor = args.factor

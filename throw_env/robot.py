@@ -33,6 +33,8 @@ from throw_env.servo import NO_NOISE, release_steps
 __all__ = [
     "PRESETS",
     "RANDOM_EFFECTS",
+    "RANDOM_SCALE",
+    "REALISTIC_TYPICAL",
     "SYSTEMATIC_EFFECTS",
     "RobotInstance",
     "RobotModel",
@@ -292,24 +294,32 @@ class ThrowNoise:
     feedback: np.ndarray
 
 
+REALISTIC_TYPICAL = RobotModel(
+    name="realistic",
+    mass_error=0.05,
+    com_error=0.005,
+    viscous_friction=0.5,
+    coulomb_friction=0.5,
+    rotor_inertia=0.02,
+    torque_lag=0.001,
+    delay_steps=0,
+    release_delay=0.005,
+    release_jitter=0.001,
+    release_velocity_error=0.003,
+    joint_position_noise=1e-4,
+    joint_velocity_noise=0.01,
+    perception_noise=0.005,
+)
+"""The realistic robot with every imperfection at its typical value (the fields' docstrings)."""
+
+RANDOM_SCALE = 4.4453125
+"""The factor on :data:`REALISTIC_TYPICAL`'s random effects that makes the paper's robot line
+miss by its 3.36 cm on average over instances 0-4 (3.30 cm [3.09, 3.50]):
+``python scripts/calibrate_robot.py --out docs/results/robot`` (``calibration.json``)."""
+
 PRESETS: dict[str, RobotModel] = {
     "ideal": RobotModel(name="ideal"),
-    "realistic": RobotModel(
-        name="realistic",
-        mass_error=0.05,
-        com_error=0.005,
-        viscous_friction=0.5,
-        coulomb_friction=0.5,
-        rotor_inertia=0.02,
-        torque_lag=0.001,
-        delay_steps=0,
-        release_delay=0.005,
-        release_jitter=0.001,
-        release_velocity_error=0.003,
-        joint_position_noise=1e-4,
-        joint_velocity_noise=0.01,
-        perception_noise=0.005,
-    ),
+    "realistic": REALISTIC_TYPICAL.scaled(RANDOM_SCALE),
 }
 """The named robots: ``"ideal"`` (the default) and ``"realistic"``."""
 

@@ -138,3 +138,18 @@ def test_the_vector_env_on_a_robot_equals_the_single_env():
     np.testing.assert_array_equal(obs[0], single[0])
     assert reward[0] == single[1]
     assert info["final_info"]["observed_basket"].shape == (2, 3)
+
+
+def test_the_realistic_preset_is_the_calibrated_typical_robot():
+    import json
+    from pathlib import Path
+
+    from throw_env.robot import RANDOM_SCALE, REALISTIC_TYPICAL
+
+    record = Path(__file__).resolve().parents[2] / "docs/results/robot/calibration.json"
+    calibration = json.loads(record.read_text())
+    assert RANDOM_SCALE == calibration["factor"]
+    assert 0.85 * 3.36 <= calibration["mean_cm_ci95"][0] <= 1.15 * 3.36
+    assert PRESETS["realistic"] == REALISTIC_TYPICAL.scaled(RANDOM_SCALE)
+    assert calibration["random_effects"] == {n: getattr(PRESETS["realistic"], n)
+                                             for n in RANDOM_EFFECTS}  # fmt: skip
