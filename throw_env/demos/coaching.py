@@ -118,11 +118,8 @@ def coach_library(
         n_threads: threads that run the throws.
 
     Returns:
-        The coached library (the same object if nothing needed correcting) and a
-        :class:`CoachingReport`.
+        As :func:`coach`.
     """
-    if library.space != "joint":
-        raise ValueError("coaching executes joint-space examples; got a Cartesian library")
     coefficients = fit_examples(library, knots).coefficients
     world = get_layout(layout).goal_xyz(library.goals)
     rng = np.random.default_rng(seed)
