@@ -17,19 +17,11 @@ import sys
 import time
 
 import numpy as np
-from scipy import stats
 
 from baselines.experiments.formats import markdown
-from baselines.experiments.robot import calibrate, robot_line_errors
+from baselines.experiments.robot import calibrate, mean_ci95, robot_line_errors
 from baselines.outputs import write_json, write_text
 from throw_env.robot import RANDOM_EFFECTS, REALISTIC_TYPICAL
-
-
-def _interval(values: np.ndarray) -> list[float]:
-    """Mean and 95 % t-interval (same unit) over instances."""
-    mean = float(np.mean(values))
-    half = float(stats.t.ppf(0.975, len(values) - 1) * stats.sem(values))
-    return [mean, mean - half, mean + half]
 
 
 def main() -> None:
@@ -81,8 +73,8 @@ def main() -> None:
         "tried": [{"factor": f, "mean_cm": 100 * e} for f, e in tried],
         "random_effects": {n: getattr(robot, n) for n in RANDOM_EFFECTS},
         "instances": rows,
-        "mean_cm_ci95": [100 * v for v in _interval(np.array(errors))],
-        "noise_floor_cm_ci95": [100 * v for v in _interval(np.array(floors))],
+        "mean_cm_ci95": [100 * v for v in mean_ci95(np.array(errors))],
+        "noise_floor_cm_ci95": [100 * v for v in mean_ci95(np.array(floors))],
         "wall_s": round(time.time() - start, 1),
     }
     write_json(f"{args.out}/calibration.json", record)

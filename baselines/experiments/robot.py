@@ -21,10 +21,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import stats
 
 from baselines.experiments.tables import ROBOT_LINE_HEIGHT, ROBOT_LINE_TEST, ROBOT_LINE_X
 from baselines.synthesizers import PAPER_LWR
 from synthesis.knots import select_common_knots
+from synthesis.library import MovementLibrary
 from throw_env.batch import evaluate_movements
 from throw_env.demos import library_for_goals
 from throw_env.demos.coaching import coach_library
@@ -35,7 +37,9 @@ __all__ = [
     "ENTRY_ANGLE",
     "RobotLine",
     "calibrate",
+    "mean_ci95",
     "noise_floor",
+    "robot_errors",
     "robot_line_errors",
     "robot_line_goals",
 ]
@@ -106,20 +110,23 @@ def noise_floor(
     return np.linalg.norm(spread + shift, axis=2).mean(axis=1)
 
 
-def robot_line_errors(
+def robot_errors(
     robot: str | RobotModel,
-    robot_seed: int = 0,
+    robot_seed: int,
+    library: MovementLibrary,
+    goals: np.ndarray,
     *,
     coached: bool = True,
     seed: int = 0,
     repeats: int = 16,
     n_threads: int = 2,
 ) -> RobotLine:
-    """The robot line on instance ``robot_seed`` of ``robot`` (see the module); ``seed``
-    seeds the coaching throws, the perception and the test throws."""
+    """LWR (paper) from ``library`` (joint space, paper layout; coached on the robot first,
+    or as designed) on instance ``robot_seed`` of ``robot`` at ``goals`` (Q, 2) (m): each
+    test throw synthesized for the basket as the robot perceives it (kept in the examples'
+    bounding box, which the synthesizer may not leave) and judged at the true basket, with
+    each command's noise floor. ``seed`` seeds the coaching, the perception and the throws."""
     model = get_robot(robot)
-    example_goals, goals = robot_line_goals()
-    library = library_for_goals(example_goals, "joint")
     knots = select_common_knots(library)
     throws = 0
     if coached:
@@ -130,9 +137,8 @@ def robot_line_errors(
     instance = model.instance(robot_seed)
     rng = np.random.default_rng([seed, 1])
     seen = np.array([instance.observe(g, rng) for g in goals])
-    lwr = PAPER_LWR.fitted(True, knots, library)
-    # the examples span one height: the perceived basket is kept on their line
-    batch = lwr.synthesize_batch(np.clip(seen, example_goals.min(0), example_goals.max(0)))
+    inside = np.clip(seen, library.goals.min(axis=0), library.goals.max(axis=0))
+    batch = PAPER_LWR.fitted(True, knots, library).synthesize_batch(inside)
     command = (batch.coefficients, batch.durations, batch.release_phases, knots)
     result = evaluate_movements(
         goals, *command, n_threads=n_threads, robot=model, robot_seed=robot_seed,
@@ -142,6 +148,32 @@ def robot_line_errors(
         *command, goals, model, robot_seed, repeats=repeats, seed=seed + 3, n_threads=n_threads
     )
     return RobotLine(result.error_m, floor, throws)
+
+
+def robot_line_errors(
+    robot: str | RobotModel,
+    robot_seed: int = 0,
+    *,
+    coached: bool = True,
+    seed: int = 0,
+    repeats: int = 16,
+    n_threads: int = 2,
+) -> RobotLine:
+    """The robot line on instance ``robot_seed`` of ``robot`` (see the module and
+    :func:`robot_errors`)."""
+    example_goals, goals = robot_line_goals()
+    return robot_errors(
+        robot, robot_seed, library_for_goals(example_goals, "joint"), goals, coached=coached,
+        seed=seed, repeats=repeats, n_threads=n_threads,
+    )  # fmt: skip
+
+
+def mean_ci95(values: Sequence[float]) -> list[float]:
+    """Mean and 95 % confidence interval (Student's t over the values, e.g. instances)."""
+    values = np.asarray(values, dtype=float)
+    mean = float(values.mean())
+    half = float(stats.t.ppf(0.975, len(values) - 1) * stats.sem(values))
+    return [mean, mean - half, mean + half]
 
 
 def calibrate(
