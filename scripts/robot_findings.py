@@ -61,7 +61,7 @@ def main() -> None:
                 "max_cm": mean_ci95([100 * r.errors_m.max() for r in runs]),
                 "success_pct": mean_ci95(
                     [100 * np.mean(r.errors_m < SUCCESS_RADIUS) for r in runs]
-                ),  # fmt: skip
+                ),
                 "noise_floor_cm": mean_ci95([100 * r.noise_floor_m.mean() for r in runs]),
                 "coaching_throws": [r.coaching_throws for r in runs],
             }
