@@ -9,8 +9,8 @@
   perfect inverse, i.e. of a command that lands on the observed basket on average. Each
   test command is executed ``repeats`` times; its landings' spread about their mean, plus
   the landing shift that the perception noise causes (the observed basket's horizontal
-  error, and its height error times cot 60 degrees, the designed entry angle), is that
-  inverse's miss.
+  error, and its height error times cot 60 degrees, the designed entry angle; the seen basket
+  kept where the examples reach, as the policy's is), is that inverse's miss.
 - :func:`calibrate`: the factor on the random effects of a robot model that makes the robot
   line's mean error (over instances) equal a target (the paper's 3.36 cm), by bisection.
 """
@@ -83,10 +83,13 @@ def noise_floor(
     repeats: int = 16,
     seed: int = 0,
     n_threads: int = 2,
+    bounds: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> np.ndarray:
     """(Q,) the perfect inverse's mean miss (m) at each of ``goals`` (Q, 2) (paper layout)
     on robot instance ``robot_seed``: each command (Q movements: coefficients (Q, N, 7),
-    T (Q,), s_r (Q,) on ``knots``) executed ``repeats`` times (see the module)."""
+    T (Q,), s_r (Q,) on ``knots``) executed ``repeats`` times (see the module). The
+    perceived baskets are kept within ``bounds`` (low (2,), high (2,) m), as the policy's
+    are (an inverse cannot aim where its examples do not reach)."""
     model = get_robot(robot)
     q = len(goals)
     world = get_layout("paper").goal_xyz(goals)
@@ -104,7 +107,8 @@ def noise_floor(
     landing = result.crossing_point[:, :2].reshape(q, repeats, 2)
     spread = landing - landing.mean(axis=1, keepdims=True)
     rng = np.random.default_rng(seed)
-    seen = model.perception_noise * rng.standard_normal((q, repeats, 2))  # (x, z) errors
+    noise = model.perception_noise * rng.standard_normal((q, repeats, 2))
+    seen = noise if bounds is None else np.clip(goals[:, None] + noise, *bounds) - goals[:, None]
     shift = np.zeros_like(spread)
     shift[..., 0] = seen[..., 0] + seen[..., 1] / np.tan(ENTRY_ANGLE)
     return np.linalg.norm(spread + shift, axis=2).mean(axis=1)
@@ -145,8 +149,9 @@ def robot_errors(
         seed=seed + 2,
     )  # fmt: skip
     floor = noise_floor(
-        *command, goals, model, robot_seed, repeats=repeats, seed=seed + 3, n_threads=n_threads
-    )
+        *command, goals, model, robot_seed, repeats=repeats, seed=seed + 3,
+        n_threads=n_threads, bounds=(library.goals.min(axis=0), library.goals.max(axis=0)),
+    )  # fmt: skip
     return RobotLine(result.error_m, floor, throws)
 
 
