@@ -22,10 +22,16 @@ from pathlib import Path
 import numpy as np
 
 from synthesis._gram import StackedDesign
-from synthesis._npz import ArchiveError, Member, read_arrays, write_arrays
 from synthesis._validate import finite_array
 from synthesis.bspline import basis_count, validate_knots
-from synthesis.library import MAX_LIBRARY_BYTES, LibraryFormatError, _read_file
+from synthesis.library import MAX_LIBRARY_BYTES, LibraryFormatError
+from synthesis.npz_io import (
+    Member,
+    UntrustedFileError,
+    read_arrays,
+    read_regular_file,
+    write_arrays,
+)
 
 __all__ = ["EXAMPLES_SCHEMA_VERSION", "SplineExamples", "spline_normal_equations"]
 
@@ -155,7 +161,7 @@ class SplineExamples:
         """
         path = Path(path)
         try:
-            fields = read_arrays(_read_file(path, max_bytes), _FIELDS, max_bytes)
+            fields = read_arrays(read_regular_file(path, max_bytes), _FIELDS, max_bytes)
             missing = [key for key in _FIELDS if key not in fields]
             if missing:
                 raise LibraryFormatError(f"field {missing[0]!r} is missing")
@@ -177,7 +183,7 @@ class SplineExamples:
                 dof_names=tuple(str(name) for name in fields["dof_names"]),
                 meta=meta,
             )
-        except (ArchiveError, LibraryFormatError) as exc:
+        except (UntrustedFileError, LibraryFormatError) as exc:
             raise LibraryFormatError(f"{path}: {exc}") from None
         except OSError as exc:
             raise LibraryFormatError(f"{path}: not a readable examples file ({exc})") from None

@@ -10,15 +10,20 @@ from __future__ import annotations
 
 import json
 import os
-import stat
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from synthesis._npz import ArchiveError, Member, read_arrays, write_arrays
 from synthesis._validate import finite_array
+from synthesis.npz_io import (
+    Member,
+    UntrustedFileError,
+    read_arrays,
+    read_regular_file,
+    write_arrays,
+)
 
 SCHEMA_VERSION = 1
 SPACES = ("cartesian", "joint")
@@ -210,7 +215,7 @@ class MovementLibrary:
 
         The file is read as untrusted bytes: its size, the archive's declared member sizes
         and every array's dtype and shape are checked from their headers before anything is
-        allocated or decompressed (see :mod:`synthesis._npz`); no pickle is ever loaded.
+        allocated or decompressed (see :mod:`synthesis.npz_io`); no pickle is ever loaded.
 
         Args:
             path: the ``.npz`` file.
@@ -226,8 +231,9 @@ class MovementLibrary:
         """
         path = Path(path)
         try:
-            return cls._from_fields(read_arrays(_read_file(path, max_bytes), _FIELDS, max_bytes))
-        except (ArchiveError, LibraryFormatError) as exc:
+            raw = read_regular_file(path, max_bytes)
+            return cls._from_fields(read_arrays(raw, _FIELDS, max_bytes))
+        except (UntrustedFileError, LibraryFormatError) as exc:
             raise LibraryFormatError(f"{path}: {exc}") from None
         except OSError as exc:
             raise LibraryFormatError(f"{path}: not a readable library file ({exc})") from None
@@ -284,21 +290,6 @@ class MovementLibrary:
             if isinstance(exc, LibraryFormatError):
                 raise
             raise LibraryFormatError(f"invalid data: {exc}") from None
-
-
-def _read_file(path: Path, max_bytes: int) -> bytes:
-    """The bytes of the regular file ``path``, refusing more than ``max_bytes``."""
-    if not stat.S_ISREG(path.stat().st_mode):
-        raise LibraryFormatError("not a regular file")
-    with path.open("rb") as handle:
-        size = os.fstat(handle.fileno()).st_size
-        if size <= max_bytes:
-            raw = handle.read(size + 1)  # one more byte tells whether the file grew
-    if size > max_bytes or len(raw) > size:
-        raise LibraryFormatError(
-            f"the file is larger than the limit of {max_bytes} bytes (see load's max_bytes)"
-        )
-    return raw
 
 
 def finite_difference(t: np.ndarray, p: np.ndarray) -> np.ndarray:

@@ -263,13 +263,13 @@ def _load_safe(p: Path, given: bool) -> ThrowAgent:
     listed = meta.get("weights")
     entry = listed.get(p.name) if isinstance(listed, dict) else None
     entry = entry if isinstance(entry, dict) else {}
+    if not meta.get("curve") and (p.parent / "evaluations.npz").exists():
+        meta["curve"] = read_curve(p.parent / "evaluations.npz")
     policy = load_policy(meta["algo"], meta["policy"], p, entry.get("sha256"))
     if isinstance(entry.get("timesteps"), int):
         meta["model_timesteps"] = entry["timesteps"]
     codec = SplineActionCodec.from_dict(meta["codec"])
     box = None if meta["box"] is None else ActionBox.from_dict(meta["box"])
-    if not meta.get("curve") and (p.parent / "evaluations.npz").exists():
-        meta["curve"] = read_curve(p.parent / "evaluations.npz")
     return _agent(policy, codec, box, meta)
 
 

@@ -23,6 +23,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
 from baselines.outputs import atomic_path
+from baselines.rl.curves import read_evaluations
 from baselines.rl.runlog import CHECKPOINT_PREFIX, RunLog, replay_buffer_path
 from baselines.rl.weights import WEIGHTS_SUFFIX, save_weights
 
@@ -149,8 +150,7 @@ class ThrowEvalCallback(EvalCallback):
         path = Path(evaluations)
         if not path.exists():
             return 0
-        with np.load(path) as d:
-            previous = {k: d[k] for k in d.files}
+        previous = read_evaluations(path)
         keep = previous["timesteps"] <= int(up_to_timesteps)
         self.evaluations_timesteps = [int(t) for t in previous["timesteps"][keep]]
         self.evaluations_results = [list(r) for r in previous["results"][keep]]

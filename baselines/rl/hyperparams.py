@@ -26,10 +26,13 @@ import numpy as np
 from stable_baselines3 import PPO, SAC, TD3
 
 from baselines.rl.defaults import ENV_ID, LIBRARY_BOX, RESIDUAL_LWR, WRAPPER_ALIASES
+from synthesis.npz_io import UntrustedFileError, read_regular_file
 
 __all__ = [
     "ACTIVATIONS",
     "ALGOS",
+    "MAX_YAML_BYTES",
+    "MAX_YAML_NODES",
     "OPTIMIZERS",
     "REPLAY_BUFFERS",
     "algo_class",
@@ -73,6 +76,12 @@ _NOT_ALGO_KWARGS = (
 """Keys of an RL Zoo entry that configure the run, not the algorithm's constructor."""
 
 
+MAX_YAML_BYTES = 2**20
+"""Largest hyperparameter file read (1 MiB; the packaged ones take under 4 kB)."""
+MAX_YAML_NODES = 100_000
+"""Most nodes of a hyperparameter file with its aliases expanded (the packaged ones have
+under 500; a 2 kB billion-laughs file expands to 10^9)."""
+
 ALGOS: dict[str, type] = {"ppo": PPO, "sac": SAC, "td3": TD3}
 """The algorithms, as RL Zoo's ``ALGOS``: ``{"ppo": PPO, "sac": SAC, "td3": TD3}``."""
 
@@ -114,18 +123,22 @@ def load_hyperparams(
         algorithm's keyword arguments, ``policy_kwargs`` as a string, ...
 
     The file is read with ``yaml.safe_load``: tags that build Python objects
-    (``!!python/object/apply:...``) are refused, nothing in the file runs.
+    (``!!python/object/apply:...``) are refused, nothing in the file runs. It must be a
+    regular file of at most :data:`MAX_YAML_BYTES`, of at most :data:`MAX_YAML_NODES` nodes
+    once its aliases are expanded.
 
     Raises:
-        ValueError: if the file is not plain YAML (such tags included) or has no
-            ``env_id`` entry.
+        ValueError: if the file is not plain YAML (such tags included), is over the limits,
+            or has no ``env_id`` entry.
     """
     import yaml
 
     p = hyperparams_path(algo) if path is None else Path(path)
     try:
-        data = yaml.safe_load(p.read_text())
-    except yaml.YAMLError as exc:
+        data = _safe_yaml(read_regular_file(p, MAX_YAML_BYTES))
+    except UntrustedFileError as exc:
+        raise ValueError(f"{p}: {exc}") from None
+    except (yaml.YAMLError, RecursionError) as exc:
         raise ValueError(
             f"{p}: not a plain YAML hyperparameter file (only standard tags are read, none "
             f"that builds Python objects): {exc}"
@@ -133,6 +146,51 @@ def load_hyperparams(
     if not isinstance(data, dict) or not isinstance(data.get(env_id), dict):
         raise ValueError(f"{p}: no {env_id!r} entry in the hyperparameter file")
     return dict(data[env_id])
+
+
+def _safe_yaml(raw: bytes) -> Any:
+    """``yaml.safe_load`` of ``raw``, refusing a document of more than
+    :data:`MAX_YAML_NODES` nodes once its aliases are expanded (a billion-laughs file)."""
+    import yaml
+
+    loader = yaml.SafeLoader(raw)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        size = _expanded_size(node, {})
+        if size > MAX_YAML_NODES:
+            raise UntrustedFileError(
+                f"its aliases expand to more than {MAX_YAML_NODES} nodes (a YAML alias "
+                f"bomb); write the values out"
+            )
+        return loader.construct_document(node)
+    finally:
+        loader.dispose()
+
+
+def _expanded_size(node: Any, sizes: dict[int, int]) -> int:
+    """Nodes of the YAML ``node`` with every alias expanded (each shared node counted at each
+    use), memoized in ``sizes``; stops counting past :data:`MAX_YAML_NODES`."""
+    import yaml
+
+    key = id(node)
+    if key in sizes:
+        return sizes[key]
+    sizes[key] = MAX_YAML_NODES + 1  # a node inside itself (a recursive alias) is too big
+    total = 1
+    if isinstance(node, yaml.SequenceNode):
+        children = node.value
+    elif isinstance(node, yaml.MappingNode):
+        children = [child for pair in node.value for child in pair]
+    else:
+        children = []
+    for child in children:
+        total += _expanded_size(child, sizes)
+        if total > MAX_YAML_NODES:
+            break
+    sizes[key] = total
+    return total
 
 
 # ------------------------------------------------------------------ policy_kwargs

@@ -40,14 +40,17 @@ from typing import Any
 from baselines.outputs import write_json
 from baselines.rl.defaults import AGENT_ENV_IDS
 from baselines.rl.hyperparams import check_algo
+from synthesis.npz_io import UntrustedFileError, read_regular_file
 from throw_env.codec import ActionBox, SplineActionCodec
 
 __all__ = [
+    "MAX_RECORD_BYTES",
     "RECORD_FORMAT",
     "RUN_RECORD",
     "agent_record",
     "checked_env_id",
     "find_record",
+    "read_json",
     "read_record",
     "write_record",
     "zip_timesteps",
@@ -57,6 +60,9 @@ RECORD_FORMAT = 1
 """Version of the agent record's layout (the ``"format"`` field)."""
 RUN_RECORD = "train_meta.json"
 """Name of a training run's record in its output folder."""
+MAX_RECORD_BYTES = 16 * 2**20
+"""Largest JSON record read (16 MiB; the shipped agents' records take under 30 kB), and the
+largest JSON ``data`` member of an SB3 zip."""
 _REQUIRED = ("format", "algo", "narrow", "codec", "box")
 
 
@@ -98,6 +104,24 @@ def write_record(record: dict[str, Any], path: str | Path) -> Path:
     return write_json(path, record)
 
 
+def read_json(path: str | Path, max_bytes: int = MAX_RECORD_BYTES) -> Any:
+    """The JSON value in the regular file ``path`` of at most ``max_bytes`` bytes.
+
+    Raises:
+        ValueError: naming the file, for a device, pipe or folder (``/dev/zero`` is never
+            read), a file over ``max_bytes``, or text that is not JSON (nested too deep
+            included).
+        OSError: if the file cannot be opened.
+    """
+    path = Path(path)
+    try:
+        return json.loads(read_regular_file(path, max_bytes))
+    except UntrustedFileError as exc:
+        raise ValueError(f"{path}: {exc} (the JSON record limit)") from None
+    except (ValueError, RecursionError) as exc:  # JSONDecodeError, UnicodeDecodeError
+        raise ValueError(f"{path}: not a JSON agent record ({exc})") from None
+
+
 def read_record(path: str | Path) -> dict[str, Any]:
     """The record at ``path``, checked: its format, the fields to act, a codec and box
     that parse and agree in size.
@@ -106,10 +130,7 @@ def read_record(path: str | Path) -> dict[str, Any]:
         ValueError: naming the file and what is wrong with it.
     """
     path = Path(path)
-    try:
-        record = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{path}: not a JSON agent record ({exc})") from None
+    record = read_json(path)
     if not isinstance(record, dict) or record.get("format") != RECORD_FORMAT:
         found = record.get("format") if isinstance(record, dict) else None
         raise ValueError(
@@ -141,8 +162,8 @@ def read_record(path: str | Path) -> dict[str, Any]:
 def current_format(path: Path) -> bool:
     """Whether the JSON file at ``path`` is a record of format :data:`RECORD_FORMAT`."""
     try:
-        record = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError):
+        record = read_json(path)
+    except ValueError:
         return False
     return isinstance(record, dict) and record.get("format") == RECORD_FORMAT
 
@@ -161,12 +182,26 @@ def find_record(model_path: str | Path) -> Path | None:
 def zip_timesteps(model_path: str | Path) -> int:
     """``num_timesteps`` (env throws) saved in an SB3 model zip, read from its JSON ``data``
     entry without unpickling anything."""
-    with zipfile.ZipFile(model_path) as z:
-        return int(json.loads(z.read("data"))["num_timesteps"])
+    return int(_zip_data(model_path)["num_timesteps"])
 
 
 def zip_algo(model_path: str | Path) -> str:
     """The algorithm of an SB3 zip, from its policy class's name (read as JSON text)."""
-    with zipfile.ZipFile(model_path) as z:
-        text = json.dumps(json.loads(z.read("data")).get("policy_class", {}))
+    text = json.dumps(_zip_data(model_path).get("policy_class", {}))
     return "sac" if "sac.policies" in text else "td3" if "td3.policies" in text else "ppo"
+
+
+def _zip_data(model_path: str | Path) -> dict[str, Any]:
+    """The JSON ``data`` member of an SB3 zip, refused over :data:`MAX_RECORD_BYTES`."""
+    with zipfile.ZipFile(model_path) as z:
+        info = z.getinfo("data")
+        if info.file_size > MAX_RECORD_BYTES:
+            raise ValueError(
+                f"{model_path}: its 'data' member declares {info.file_size} bytes, over the "
+                f"limit of {MAX_RECORD_BYTES}"
+            )
+        with z.open(info) as member:
+            data = json.loads(member.read(MAX_RECORD_BYTES + 1))
+    if not isinstance(data, dict):
+        raise ValueError(f"{model_path}: its 'data' member is not a JSON object")
+    return data

@@ -21,7 +21,6 @@ whenever the run saves something. Besides the agent record's fields it holds
 
 from __future__ import annotations
 
-import json
 import platform
 import re
 import time
@@ -35,7 +34,7 @@ import numpy as np
 
 from baselines.outputs import sha256_file
 from baselines.rl.config import EVAL_SEED, rollout_throws
-from baselines.rl.record import RUN_RECORD, agent_record, write_record
+from baselines.rl.record import RUN_RECORD, agent_record, read_json, write_record
 from baselines.rl.weights import policy_spec
 
 if TYPE_CHECKING:
@@ -153,7 +152,7 @@ def run_record(setup: TrainSetup, model: BaseAlgorithm, total: int, **facts: Any
 def _read(path: Path) -> dict[str, Any]:
     """The JSON record at ``path``, or {} if there is none or it is unreadable."""
     try:
-        record = json.loads(path.read_text())
+        record = read_json(path)
     except (OSError, ValueError):
         return {}
     return record if isinstance(record, dict) else {}

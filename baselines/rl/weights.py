@@ -32,17 +32,24 @@ import numpy as np
 
 from baselines.outputs import write_bytes
 from baselines.rl.hyperparams import algo_class, format_policy_kwargs, parse_policy_kwargs
+from synthesis.npz_io import UntrustedFileError, read_regular_file
 
 if TYPE_CHECKING:
     from stable_baselines3.common.base_class import BaseAlgorithm
     from stable_baselines3.common.policies import BasePolicy
 
 __all__ = [
+    "MAX_CRITICS",
+    "MAX_LAYERS",
+    "MAX_WEIGHTS_BYTES",
     "POLICY_CLASSES",
+    "SPARE_PARAMETERS",
     "WEIGHTS_SUFFIX",
     "load_policy",
+    "network_size",
     "policy_spec",
     "save_weights",
+    "stored_parameters",
 ]
 
 WEIGHTS_SUFFIX = ".pt"
@@ -53,6 +60,15 @@ the goal env's Dict observations)."""
 _DTYPES = ("float32", "float64")
 MAX_SPACE_SIZE = 100_000
 """Most entries a recorded observation or action space may have."""
+MAX_WEIGHTS_BYTES = 64 * 2**20
+"""Largest weights file read (64 MiB; the shipped agents' take under 3 MB)."""
+MAX_LAYERS = 64
+"""Most hidden layers of one head of a recorded ``net_arch``."""
+MAX_CRITICS = 64
+"""Largest recorded ``n_critics`` (SB3's default is 2)."""
+SPARE_PARAMETERS = 1_000_000
+"""A recorded network is built only if it needs at most 4 times the values its weights file
+stores, plus this many (what the file may legitimately lack)."""
 
 
 def _box_to_dict(space: gym.Space) -> dict[str, Any]:
@@ -154,7 +170,10 @@ def _read_state(path: Path, sha256: str | None) -> dict[str, Any]:
     """The tensors of the weights file ``path``, checked against ``sha256`` if given."""
     import torch
 
-    data = path.read_bytes()
+    try:
+        data = read_regular_file(path, MAX_WEIGHTS_BYTES)
+    except UntrustedFileError as exc:
+        raise ValueError(f"{path}: {exc} (the weights file limit, MAX_WEIGHTS_BYTES)") from None
     if sha256 is not None and hashlib.sha256(data).hexdigest() != sha256:
         raise ValueError(f"{path}: the weights are not the ones its record names (SHA-256)")
     try:
@@ -165,23 +184,76 @@ def _read_state(path: Path, sha256: str | None) -> dict[str, Any]:
         isinstance(k, str) and isinstance(v, torch.Tensor) for k, v in state.items()
     ):
         raise ValueError(f"{path}: not a weights file: expected a dict of named tensors")
+    for name, tensor in state.items():
+        if tensor.numel() > _stored_values(tensor):
+            raise ValueError(
+                f"{path}: not a weights file: tensor {name!r} is a view of fewer stored "
+                f"values than it has entries (an expanded tensor)"
+            )
     return state
 
 
-def _network_size(kwargs: dict[str, Any], n_obs: int, n_act: int) -> int:
-    """A lower bound of the parameters of the MLP that ``kwargs`` (``net_arch``) describe
-    between ``n_obs`` inputs and ``n_act`` outputs: the weight matrices of each head."""
+def _stored_values(tensor: Any) -> int:
+    """The number of values of ``tensor``'s dtype its storage really holds."""
+    return tensor.untyped_storage().nbytes() // max(tensor.element_size(), 1)
+
+
+def stored_parameters(state: dict[str, Any]) -> int:
+    """Values the tensors of ``state`` really store: each storage counted once, whatever the
+    tensors' declared shapes (an expanded tensor declares more entries than it stores)."""
+    storages = {}
+    for tensor in state.values():
+        storages[tensor.untyped_storage().data_ptr()] = _stored_values(tensor)
+    return sum(storages.values())
+
+
+def _layer_widths(widths: Any, arch: Any) -> list[int]:
+    """``widths`` as a list of at most :data:`MAX_LAYERS` positive layer widths."""
+    if (
+        not isinstance(widths, list | tuple)
+        or len(widths) > MAX_LAYERS
+        or not all(isinstance(w, int) and not isinstance(w, bool) and w >= 1 for w in widths)
+    ):
+        raise ValueError(
+            f"net_arch {arch!r} is not lists of at most {MAX_LAYERS} positive layer widths"
+        )
+    return list(widths)
+
+
+def _mlp_size(n_in: int, widths: list[int], n_out: int) -> int:
+    """Parameters (weights and biases) of an MLP from ``n_in`` through ``widths`` to
+    ``n_out``."""
+    dims = [n_in, *widths, n_out]
+    return sum(a * b + b for a, b in itertools.pairwise(dims))
+
+
+def network_size(algo: str, kwargs: dict[str, Any], n_obs: int, n_act: int) -> int:
+    """A lower bound of the parameters of the policy that ``kwargs`` describe for ``algo``
+    between ``n_obs`` observation entries and ``n_act`` actions, from every field that sizes
+    it: ``net_arch`` (its heads, layers and widths) and, off-policy, ``n_critics`` critics
+    of the ``qf`` head, each with its target copy.
+
+    Raises:
+        ValueError: for ``net_arch`` that is not lists of at most :data:`MAX_LAYERS`
+            positive widths, or ``n_critics`` not an integer in 1..:data:`MAX_CRITICS`.
+    """
     arch = kwargs.get("net_arch") or []
-    heads = arch.values() if isinstance(arch, dict) else [arch]
-    size = 0
-    for widths in heads:
-        if not isinstance(widths, list | tuple) or not all(
-            isinstance(w, int) and not isinstance(w, bool) and w >= 1 for w in widths
-        ):
-            raise ValueError(f"net_arch {arch!r} is not lists of positive layer widths")
-        dims = [n_obs, *widths, n_act]
-        size += sum(a * b for a, b in itertools.pairwise(dims))
-    return size
+    if isinstance(arch, dict):
+        heads = {str(k): _layer_widths(v, arch) for k, v in arch.items()}
+    else:
+        widths = _layer_widths(arch, arch)
+        heads = {"pi": widths, "vf": widths, "qf": widths}
+    size = _mlp_size(n_obs, heads.get("pi", []), n_act)
+    if algo == "ppo":
+        return size + _mlp_size(n_obs, heads.get("vf", []), 1)
+    n_critics = kwargs.get("n_critics", 2)
+    if (
+        not isinstance(n_critics, int)
+        or isinstance(n_critics, bool)
+        or not 1 <= n_critics <= MAX_CRITICS
+    ):
+        raise ValueError(f"n_critics must be an integer from 1 to {MAX_CRITICS}, got {n_critics!r}")
+    return size + 2 * n_critics * _mlp_size(n_obs + n_act, heads.get("qf", []), 1)
 
 
 def load_policy(
@@ -203,8 +275,11 @@ def load_policy(
             checked).
 
     Raises:
-        ValueError: for a bad description, a file that is not a weights file, weights that
-            do not fit the network, or a SHA-256 that does not match.
+        ValueError: for a bad description, a file that is not a regular file of at most
+            :data:`MAX_WEIGHTS_BYTES` holding tensors only (none expanded), a network that
+            needs more than 4 times the values the file stores (plus
+            :data:`SPARE_PARAMETERS`; :func:`network_size`), weights that do not fit the
+            network, or a SHA-256 that does not match.
     """
     import torch
 
@@ -217,9 +292,14 @@ def load_policy(
     act_space = _box_from_dict(spec.get("action_space"), "action_space")
     kwargs = parse_policy_kwargs(spec.get("kwargs", "dict()"))
     state = _read_state(path, sha256)
-    stored = sum(int(v.numel()) for v in state.values())
-    needed = _network_size(kwargs, gym.spaces.flatdim(obs_space), math.prod(act_space.shape))
-    if needed > 4 * stored + 1_000_000:  # a crafted record: do not allocate its network
+    stored = stored_parameters(state)
+    try:
+        needed = network_size(
+            algo, kwargs, gym.spaces.flatdim(obs_space), math.prod(act_space.shape)
+        )
+    except ValueError as exc:
+        raise ValueError(f"{path}: bad policy description: {exc}") from None
+    if needed > 4 * stored + SPARE_PARAMETERS:  # a crafted record: do not allocate its network
         raise ValueError(
             f"{path}: the recorded network needs at least {needed} parameters, the file "
             f"holds {stored}; not building it"

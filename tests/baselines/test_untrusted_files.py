@@ -5,7 +5,9 @@ import base64
 import importlib.util
 import json
 import pickle
+import re
 import shutil
+import time
 import zipfile
 from pathlib import Path
 
@@ -15,7 +17,7 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 from baselines.rl import agent as rl_agent
-from baselines.rl import hyperparams
+from baselines.rl import hostile_agents, hyperparams
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -207,3 +209,74 @@ def test_optimizers_are_named_from_a_whitelist_and_policy_kwargs_round_trip():
     for bad in ({"f": torch.nn.Module}, {"f": lambda: 0}, {"f": float("nan")}):
         with pytest.raises(ValueError, match="policy_kwargs"):
             hyperparams.format_policy_kwargs(bad)
+
+
+_BOMB_AGENTS = {"20000 critics": "sac_her_basket_throw.pt"}
+
+
+@pytest.mark.parametrize("name", sorted(hostile_agents.BOMBS))
+def test_every_resource_bomb_is_refused_at_once(tmp_path, name):
+    shipped = ROOT / "baselines" / "agents" / _BOMB_AGENTS.get(name, "ppo_basket_throw.pt")
+    path = hostile_agents.BOMBS[name](tmp_path / "bomb", shipped)
+    started = time.perf_counter()
+    with pytest.raises(ValueError, match=re.escape(str(path.parent))):
+        if path.suffix == ".yml":
+            hyperparams.load_hyperparams("ppo", path)
+        else:
+            rl_agent.load(path)
+    assert time.perf_counter() - started < 1.0
+
+
+def test_every_field_that_sizes_a_network_counts(tmp_path):
+    sac = ROOT / "baselines" / "agents" / "sac_her_basket_throw.pt"
+    # 60 critics are within the bound, but far more than the weights store
+    path = hostile_agents.critics_record(tmp_path / "many", sac, n_critics=60)
+    with pytest.raises(ValueError, match="not building it"):
+        rl_agent.load(path)
+    path = hostile_agents.with_record(
+        tmp_path / "deep",
+        sac,
+        lambda r: r["policy"].update(kwargs=f"dict(net_arch={[8] * 65})"),
+    )
+    with pytest.raises(ValueError, match="net_arch"):
+        rl_agent.load(path)
+    # the weights' real storage counts, not their declared entries
+    import torch
+
+    from baselines.rl.weights import network_size, stored_parameters
+
+    base = torch.zeros(10)
+    assert stored_parameters({"a": base, "b": base[:5]}) == 10
+    assert network_size("sac", {"net_arch": [4], "n_critics": 3}, 2, 1) == (
+        (2 * 4 + 4 + 4 * 1 + 1) + 2 * 3 * (3 * 4 + 4 + 4 * 1 + 1)
+    )
+    assert network_size("ppo", {"net_arch": dict(pi=[4], vf=[2])}, 2, 1) == 17 + 9
+
+
+def test_a_bad_evaluations_file_is_named(tmp_path):
+    from baselines.rl.curves import read_evaluations
+
+    path = tmp_path / "evaluations.npz"
+    np.savez(path, timesteps=np.arange(2), results=np.array([[1.0], [2.0]], dtype=object))
+    with pytest.raises(ValueError, match=re.escape(f"{path}: not an evaluations file")):
+        read_evaluations(path)
+    np.savez(path, timesteps=np.arange(3), results=np.zeros((2, 4)), ep_lengths=np.ones((2, 4)))
+    with pytest.raises(ValueError, match="rows"):
+        read_evaluations(path)
+    np.savez(path, timesteps=np.arange(2), results=np.zeros((2, 4)), ep_lengths=np.ones((2, 4)))
+    assert read_evaluations(path)["results"].shape == (2, 4)
+
+
+def test_yaml_anchors_within_the_bound_are_read(tmp_path):
+    path = tmp_path / "anchors.yml"
+    path.write_text(
+        "defaults: &d {n_envs: 4, policy: MlpPolicy}\nBasketThrow-v0:\n  <<: *d\n  gamma: 0.9\n"
+    )
+    assert hyperparams.load_hyperparams("ppo", path) == {
+        "n_envs": 4,
+        "policy": "MlpPolicy",
+        "gamma": 0.9,
+    }
+    path.write_text("a: &a [*a]\n")  # a recursive alias: PyYAML's composer refuses it
+    with pytest.raises(ValueError, match=re.escape(str(path))):
+        hyperparams.load_hyperparams("ppo", path)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import io
 import math
 import os
+import stat
 import struct
 import tempfile
 import zipfile
@@ -37,8 +38,37 @@ _END64 = b"PK\x06\x06"
 _COMPRESSIONS = (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED)
 
 
-class ArchiveError(ValueError):
+class UntrustedFileError(ValueError):
+    """A file handed to the package is not what it must be, or exceeds its size limit."""
+
+
+class ArchiveError(UntrustedFileError):
     """The bytes are not an archive of the expected arrays, or exceed the size limits."""
+
+
+def read_regular_file(path: str | os.PathLike, max_bytes: int) -> bytes:
+    """The bytes of the regular file ``path`` (a symlink is followed), read once, at most
+    ``max_bytes`` of them.
+
+    Devices, pipes and folders are refused before anything is read (``/dev/zero`` would
+    read forever), and so is a file larger than ``max_bytes`` (from its size, then again
+    from what the read returns, so a file that grows meanwhile is refused too).
+
+    Raises:
+        UntrustedFileError: (a ValueError) for anything but a regular file of at most
+            ``max_bytes`` bytes.
+        OSError: if the file cannot be opened (missing, no permission).
+    """
+    path = Path(path)
+    if not stat.S_ISREG(path.stat().st_mode):
+        raise UntrustedFileError("not a regular file")
+    with path.open("rb") as handle:
+        size = os.fstat(handle.fileno()).st_size
+        if size <= max_bytes:
+            raw = handle.read(size + 1)  # one more byte tells whether the file grew
+    if size > max_bytes or len(raw) > size:
+        raise UntrustedFileError(f"the file is larger than the limit of {max_bytes} bytes")
+    return raw
 
 
 @dataclass(frozen=True)
