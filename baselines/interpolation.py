@@ -22,6 +22,7 @@ from synthesis.bspline import validate_knots
 from synthesis.goals import GoalDomain, check_goals
 from synthesis.knots import fit_examples, library_knots
 from synthesis.lwr import SynthesisBatch
+from synthesis.timing import check_synthesized_timing
 
 
 class _ExampleFitSynthesizer:
@@ -39,7 +40,8 @@ class _ExampleFitSynthesizer:
         Raises:
             TypeError: if ``library`` is not a :class:`MovementLibrary`.
             ValueError: for a degenerate set of examples (fewer than two, two with the same
-                goal, or sampled too coarsely for the knots: see :mod:`synthesis.checks`).
+                goal, goals nearly collinear or coplanar, or sampled too coarsely for the
+                knots: see :mod:`synthesis.checks`).
         """
         self._shape = None
         knots = self.knots = library_knots(library, self._given_knots, self.knot_options)
@@ -61,7 +63,8 @@ class _ExampleFitSynthesizer:
         Raises:
             NotFittedError: (a RuntimeError) before :meth:`fit`.
             ValueError: if the goal is not a finite (m,) array or lies outside the library's
-                hull.
+                hull, or the timing interpolated there is not a movement's (T <= 0, s_r
+                outside (0, 1)).
         """
         self._require_fitted("synthesize")
         q, single = check_goals(goal, self.goal_dim)
@@ -76,6 +79,7 @@ class _ExampleFitSynthesizer:
         self.domain.require_inside(q)
         values = self._evaluate(q)
         coef = values[:, :-2].reshape(len(q), *self._shape)
+        check_synthesized_timing(values[:, -2], values[:, -1], q)
         return SynthesisBatch(self.knots, coef, values[:, -2], values[:, -1])
 
     def _require_fitted(self, method: str) -> None:

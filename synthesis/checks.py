@@ -8,6 +8,9 @@ coefficient interpolation and nearest example) goes through
 - fewer than :data:`MIN_EXAMPLES` examples (:func:`check_examples`);
 - two examples with the same goal, closer than :data:`GOAL_TOLERANCE` times the goals'
   extent (:func:`check_examples`);
+- goals nearly collinear or coplanar (:func:`synthesis.goals.goal_span`, which every
+  synthesizer's goal domain and the timing model use too: the smallest singular value of
+  the centred goals below :data:`synthesis.goals.SPAN_CONDITION` of the largest);
 - examples sampled too coarsely for the knot vector: the least-squares fit of some
   example on the knots (Section III-A, ends pinned) is singular or nearly so, because
   some basis functions have (almost) no samples of their own. Such a fit matches its
@@ -26,6 +29,7 @@ from scipy.spatial import cKDTree
 
 from synthesis._banded import dense_to_lower_band
 from synthesis.bspline import DEGREE, basis_count
+from synthesis.goals import goal_span
 from synthesis.library import MovementLibrary
 
 __all__ = [
@@ -63,8 +67,8 @@ def check_examples(library: MovementLibrary) -> None:
 
     Raises:
         TypeError: if ``library`` is not a :class:`MovementLibrary`.
-        ValueError: for fewer than :data:`MIN_EXAMPLES` examples, or two examples with the
-            same goal; the message names them.
+        ValueError: for fewer than :data:`MIN_EXAMPLES` examples, two examples with the
+            same goal, or goals nearly collinear or coplanar; the message names them.
     """
     if not isinstance(library, MovementLibrary):
         raise TypeError(f"fit expects a MovementLibrary, got {type(library).__name__}")
@@ -86,6 +90,7 @@ def check_examples(library: MovementLibrary) -> None:
             f"examples {i} and {j} of the library have the same goal {goals[i].tolist()} (m): "
             f"synthesis needs distinct goals (remove or merge the duplicates)"
         )
+    goal_span(goals)
 
 
 def weakest_pivots(band: np.ndarray) -> np.ndarray:

@@ -3,6 +3,15 @@
 Goals may span fewer dimensions than they have coordinates (the paper's robot
 experiment has its 5 examples on one line of the 2-D plane), so the domain
 works in the coordinates of the goals' affine span.
+
+The span is read from the singular values of the centred goals (m), relative to the
+largest (:func:`goal_span`): a direction whose singular value is below
+:data:`SPAN_TOLERANCE` of the largest is absent (the goals lie exactly in a line or a
+plane, to rounding: one coordinate constant, e.g.); one between that and
+:data:`SPAN_CONDITION` is refused. Such a set is a line or a plane with a sliver of
+noise across it (a row of goals with 1e-8 m of noise on z); in its span's coordinates
+the timing model and the locally linear fit would divide by the sliver's width and
+return any number (T = -3.5e8 s), so no synthesizer is fitted on it.
 """
 
 from __future__ import annotations
@@ -11,6 +20,46 @@ import numpy as np
 from scipy.spatial import ConvexHull
 
 from synthesis._validate import finite_array
+
+SPAN_TOLERANCE = 1e-9
+"""A direction of the centred goals whose singular value is below this share of the largest
+is not part of their span (rounding)."""
+SPAN_CONDITION = 1e-3
+"""The goals' span is refused when its smallest singular value, relative to the largest,
+is below this (and above :data:`SPAN_TOLERANCE`): the goals are nearly collinear or
+coplanar. Timing errors grow as the ratio falls: about 1e-9 s at 4e-3, 6e-5 s at 4e-4,
+0.7 s at 4e-5 (9 goals in a row with noise across it)."""
+
+
+def goal_span(goals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The origin (m,) (the mean goal, m) and orthonormal basis (r, m) of the affine span of
+    example goals (K, m) (m).
+
+    Raises:
+        ValueError: if the goals are all the same point (their extent is below
+            :data:`SPAN_TOLERANCE` of their distance from the origin, or zero), or nearly
+            collinear or coplanar (see :data:`SPAN_CONDITION`); the message gives the
+            singular values.
+    """
+    goals = finite_array(goals, "goals", ("K", "m"))
+    origin = goals.mean(axis=0)
+    centred = goals - origin
+    _, sing, vt = np.linalg.svd(centred, full_matrices=False)
+    scale = max(float(sing[0]) if sing.size else 0.0, 1e-300)
+    rank = int(np.sum(sing > SPAN_TOLERANCE * scale))
+    magnitude = float(np.abs(goals).max()) * np.sqrt(len(goals)) if goals.size else 0.0
+    if rank == 0 or not scale > SPAN_TOLERANCE * magnitude:
+        raise ValueError("the library's goals are all the same point")
+    if sing[rank - 1] < SPAN_CONDITION * scale:
+        relative = ", ".join(f"{v:.3g}" for v in sing[:rank] / scale)
+        raise ValueError(
+            f"the library's goals are nearly collinear or coplanar: the singular values of "
+            f"the centred goals relative to the largest are [{relative}], the smallest below "
+            f"SPAN_CONDITION = {SPAN_CONDITION}, so the timing and the locally linear fit "
+            f"would divide by the goals' width across their span; put goals that lie on a "
+            f"line or a plane exactly on it (a constant coordinate), or spread them across it"
+        )
+    return origin, vt[:rank]
 
 
 def check_goals(goals: np.ndarray, goal_dim: int) -> tuple[np.ndarray, bool]:
@@ -30,20 +79,18 @@ class GoalDomain:
 
     Args:
         goals: (K, m) example goals (m).
-        rel_tol: relative tolerance (of the goals' extent) for the span's rank and for
-            hull membership.
+        rel_tol: relative tolerance (of the goals' extent) for hull membership.
+
+    Raises:
+        ValueError: for goals that are all one point, or nearly collinear or coplanar
+            (:func:`goal_span`).
     """
 
     def __init__(self, goals: np.ndarray, rel_tol: float = 1e-9) -> None:
         goals = finite_array(goals, "goals", ("K", "m"))
-        self.origin = goals.mean(axis=0)
+        self.origin, self.basis = goal_span(goals)  # basis: (r, m) orthonormal rows
+        rank = self.basis.shape[0]
         centred = goals - self.origin
-        _, sing, vt = np.linalg.svd(centred, full_matrices=False)
-        scale = max(float(sing[0]) if sing.size else 0.0, 1e-300)
-        rank = int(np.sum(sing > 1e-9 * scale))
-        if rank == 0:
-            raise ValueError("the library's goals are all the same point")
-        self.basis = vt[:rank]  # (r, m) orthonormal rows spanning the goals
         self.extent = float(np.ptp(centred @ self.basis.T, axis=0).max())
         self.tol = rel_tol * self.extent
         local = self.to_local(goals)

@@ -40,7 +40,7 @@ from synthesis.goals import check_goals
 from synthesis.kernel import RADIUS_RULES, check_radius_rule, kernel_radii, tricube
 from synthesis.knots import library_knots
 from synthesis.library import MovementLibrary
-from synthesis.timing import TimingModel
+from synthesis.timing import TimingModel, check_synthesized_timing
 
 __all__ = [
     "LOCAL_MODELS",
@@ -253,7 +253,8 @@ class LWRSynthesizer(ExampleStore):
         Raises:
             NotFittedError: (a RuntimeError) before :meth:`fit`.
             ValueError: if the goal has the wrong shape, is not finite, or lies outside the
-                convex hull of the library's goals.
+                convex hull of the library's goals, or the timing synthesized there is not a
+                movement's (:func:`synthesis.timing.check_synthesized_timing`).
         """
         self._require_fitted("synthesize")
         q = finite_array(goal, "goal", (self.goal_dim,))[None, :]
@@ -261,6 +262,7 @@ class LWRSynthesizer(ExampleStore):
         band, rhs = self._normal_equations(q, local)
         coef = solve_banded_spd(band[0], rhs[0])
         duration, phase = self.timing.predict_local(local)
+        check_synthesized_timing(duration, phase, q)
         return SplineMovement.from_checked(
             self.knots, self._extract(coef), float(duration[0]), float(phase[0])
         )
@@ -290,6 +292,7 @@ class LWRSynthesizer(ExampleStore):
         else:
             coef = self._solve_compiled(kernels, q, local)
         durations, phases = self.timing.predict_local(local)
+        check_synthesized_timing(durations, phases, q)
         return SynthesisBatch(self.knots, self._extract(coef), durations, phases)
 
     # ----------------------------------------------------------- internals

@@ -167,6 +167,25 @@ class TimingModel:
         require_fitted(self._spline is not None, self, how, method)
 
 
+def check_synthesized_timing(durations: np.ndarray, phases: np.ndarray, goals: np.ndarray) -> None:
+    """Refuse synthesized durations T (Q,) (s) or release phases s_r (Q,) at goals (Q, m) (m)
+    that no movement can have (T <= 0, s_r outside (0, 1)), naming the first such goal.
+
+    Raises:
+        ValueError: naming the goal and the synthesized values (never reported as if the
+            caller had given them).
+    """
+    bad = ~(durations > 0) | ~((phases > 0) & (phases < 1))
+    if np.any(bad):
+        i = int(np.argmax(bad))
+        raise ValueError(
+            f"the timing synthesized for goal {np.asarray(goals)[i].tolist()} (m) is "
+            f"T = {float(durations[i]):.6g} s, s_r = {float(phases[i]):.6g}: a movement needs "
+            f"T > 0 and s_r in (0, 1); the examples' timing does not determine it there (add "
+            f"examples near this goal)"
+        )
+
+
 def _require_multilinear_fit(local: np.ndarray, domain: GoalDomain) -> None:
     """Refuse goals (span coordinates (K, r)) on which some function linear along each axis
     (1, u, v, u v, ... : what the second-difference penalty leaves free) vanishes."""
