@@ -19,7 +19,13 @@ SB3 zip on disk for nothing. On a cluster the study folder must be on storage th
 every node sees (NFS or the like), as Ray Tune's own ``storage_path`` must be for
 multi-node runs; trials that Tune moves to another node then find their folders.
 
-Tune's experiment state is Ray's own pickle: resume only studies your own runs wrote.
+Resume and Tune's state: Tune's experiment state is Ray's own pickle, so it is restored
+only when it is the one this study wrote: ``study.json`` records the SHA-256 of its files
+every few seconds while Tune runs and when a part ends (:mod:`~baselines.study.tune_state`).
+Any other state (changed, crafted, or written after the last record when a part was
+killed) is never read: it is moved aside (``tune/study.unverified-<n>``) and a new
+``Tuner`` runs the same trials, each continuing from its run folder (finished ones stay
+finished), so nothing but Tune's own bookkeeping is lost.
 """
 
 from __future__ import annotations
@@ -37,11 +43,15 @@ from typing import Any
 from baselines.outputs import output_lock, write_json
 from baselines.study.registry import get_method
 from baselines.study.tidy import run_folder, study_rows, write_tidy
+from baselines.study.tune_state import is_verified, set_aside, state_hashes
+from synthesis.npz_io import read_regular_file
 
 __all__ = ["EXPERIMENT", "StudyError", "StudySpec", "run_study", "run_trial", "start_ray"]
 
 EXPERIMENT = "study"
 """Name of the Tune experiment under ``out/tune``."""
+MAX_RECORD_BYTES = 16 * 2**20
+"""Largest ``study.json`` read (16 MiB)."""
 
 
 class StudyError(ValueError):
@@ -112,8 +122,9 @@ def run_trial(config: Mapping[str, Any]) -> None:
 
 
 def start_ray(address: str | None, num_cpus: int | None = None) -> bool:
-    """Connect to the Ray cluster at ``address``, or start Ray on this machine's cores
-    (``num_cpus``, default all) when ``address`` is None; a no-op if Ray is already up.
+    """Connect to the Ray cluster at ``address``, or start a Ray of its own on this machine's
+    cores (``num_cpus``, default all) when ``address`` is None, even if a Ray cluster already
+    runs on the machine (pass its address to use it); a no-op if Ray is already up.
     Return whether this call started or connected (and so should shut down)."""
     import ray
 
@@ -121,8 +132,9 @@ def start_ray(address: str | None, num_cpus: int | None = None) -> bool:
         return False
     if address:
         ray.init(address=address, log_to_driver=True)
-    else:
+    else:  # "local": a Ray of its own, even when a cluster already runs on this machine
         ray.init(
+            address="local",
             num_cpus=num_cpus or os.cpu_count(),
             include_dashboard=False,
             object_store_memory=200 * 2**20,
@@ -139,7 +151,12 @@ def _check_spec(out: Path, spec: StudySpec, resume: bool) -> dict[str, Any]:
     path = out / "study.json"
     if not path.exists():
         return {"spec": spec.to_dict(), "parts": []}
-    record = json.loads(path.read_text())
+    try:
+        record = json.loads(read_regular_file(path, MAX_RECORD_BYTES))
+    except (OSError, ValueError, RecursionError) as exc:
+        raise StudyError(f"{path}: not a study record ({exc})") from None
+    if not isinstance(record, dict) or not isinstance(record.get("parts"), list):
+        raise StudyError(f"{path}: not a study record (no list of parts)")
     if record.get("spec") != spec.to_dict():
         raise StudyError(
             f"{out} holds another study ({record.get('spec')}); use another --out or the "
@@ -150,13 +167,30 @@ def _check_spec(out: Path, spec: StudySpec, resume: bool) -> dict[str, Any]:
     return record
 
 
-def _tuner(spec: StudySpec, out: Path, resume: bool, cpus_per_trial: float, verbose: int) -> Any:
-    """The study's ``Tuner``: restored from ``out/tune`` when resuming one, else new."""
+def _restorable(experiment: Path, record: dict[str, Any]) -> bool:
+    """Whether Tune's state in ``experiment`` is the one ``record`` names; any other state
+    is moved aside unread (the trials then continue from their run folders)."""
+    if not experiment.exists():
+        return False
+    if is_verified(experiment, record.get("tune_state")):
+        return True
+    moved = set_aside(experiment)
+    print(
+        f"{experiment}: Tune's state is not the one this study recorded (the SHA-256 in "
+        f"study.json: changed, or written after the last record of a killed part); it is "
+        f"not read (moved to {moved.name}); every trial continues from its run folder"
+    )
+    return False
+
+
+def _tuner(spec: StudySpec, out: Path, restore: bool, cpus_per_trial: float, verbose: int) -> Any:
+    """The study's ``Tuner``: restored from ``out/tune`` if ``restore`` (its state verified),
+    else new."""
     from ray import tune
 
     trainable = tune.with_resources(run_trial, {"cpu": cpus_per_trial})
     experiment = out / "tune" / EXPERIMENT
-    if resume and tune.Tuner.can_restore(str(experiment)):
+    if restore and tune.Tuner.can_restore(str(experiment)):
         return tune.Tuner.restore(
             str(experiment), trainable, resume_unfinished=True, resume_errored=True
         )
@@ -192,7 +226,8 @@ def run_study(
         address: a Ray cluster's head (``"ray://host:10001"`` or ``"host:6379"``); None:
             Ray on this machine's cores.
         resume: continue the study in ``out`` (finished trials stay finished; unfinished
-            and failed ones continue from their run folders).
+            and failed ones continue from their run folders); Tune's state is restored only
+            if its hashes match the study record's (see the module's docstring).
         cpus_per_trial: Ray CPUs each trial reserves (a PPO trial uses one core; learning
             from throws ``workers`` physics threads): at most ``cores / cpus_per_trial``
             trials run at once.
@@ -201,19 +236,23 @@ def run_study(
         verbose: Tune's verbosity (0 silent, 1 status table, 2 every result).
 
     Raises:
-        StudyError: see :func:`_check_spec`; a Ray ``TuneError`` if Tune itself fails.
+        StudyError: see :func:`_check_spec` (an unreadable ``study.json`` too); a Ray
+            ``TuneError`` if Tune itself fails. If Ray does not start, ``study.json`` is left
+            as it was (a rerun is not blocked).
         RuntimeError: if a trial failed (after Tune's retry); its error is named.
     """
     out = Path(out).resolve()
     started, t0 = time.time(), time.perf_counter()
     with output_lock(out):
         record = _check_spec(out, spec, resume)
-        record["parts"].append({"command": command, "started_unix": started, "wall_s": 0.0})
-        write_json(out / "study.json", record)
-        own_ray = start_ray(address, num_cpus)
+        own_ray = start_ray(address, num_cpus)  # a failed start writes nothing
         try:
-            with _wall_clock(out / "study.json", record, t0):
-                results = _tuner(spec, out, resume, cpus_per_trial, verbose).fit()
+            record["parts"].append({"command": command, "started_unix": started, "wall_s": 0.0})
+            write_json(out / "study.json", record)
+            experiment = out / "tune" / EXPERIMENT
+            restore = resume and _restorable(experiment, record)
+            with _wall_clock(out / "study.json", record, t0, experiment):
+                results = _tuner(spec, out, restore, cpus_per_trial, verbose).fit()
         finally:
             if own_ray:
                 import ray
@@ -229,15 +268,17 @@ def run_study(
 
 @contextlib.contextmanager
 def _wall_clock(
-    path: Path, record: dict[str, Any], t0: float, every_s: float = 10.0
+    path: Path, record: dict[str, Any], t0: float, experiment: Path, every_s: float = 10.0
 ) -> Iterator[None]:
-    """For the block, write this part's wall time (s since ``t0``) into the study record
-    at ``path`` every ``every_s`` seconds and at the end, so that a killed part's time
-    counts up to its last write."""
+    """For the block, write this part's wall time (s since ``t0``) and the hashes of Tune's
+    state in ``experiment`` (``tune_state``) into the study record at ``path`` every
+    ``every_s`` seconds and at the end, so that a killed part's time counts up to its last
+    write."""
     stop = threading.Event()
 
     def tick() -> None:
         record["parts"][-1]["wall_s"] = time.perf_counter() - t0
+        record["tune_state"] = state_hashes(experiment)
         write_json(path, record)
 
     def loop() -> None:

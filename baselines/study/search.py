@@ -12,13 +12,16 @@ found; :func:`baselines.rl.hyperparams.load_hyperparams` reads it
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from baselines.outputs import output_lock, write_text
+from baselines.outputs import output_lock, write_json, write_text
 from baselines.study.registry import get_method
+from baselines.study.tune_state import is_verified, state_hashes
+from synthesis.npz_io import read_regular_file
 
 __all__ = ["SEARCH_SPACES", "search_trial", "tune_hyperparams", "tuned_entry", "tuned_yaml"]
 
@@ -31,6 +34,9 @@ SEARCH_SPACES: dict[str, dict[str, tuple[str, float, float]]] = {
 _POLICY_KWARGS = ("log_std_init",)
 SEARCH_EXPERIMENT = "search"
 """Name of the search's Tune experiment under ``out/tune``."""
+SEARCH_RECORD = "search.json"
+"""The search's record in ``out``: the SHA-256 of its Tune state (``tune_state``), written
+when the search stops; a resume restores only that state."""
 
 
 def tuned_entry(entry: Mapping[str, Any], params: Mapping[str, float]) -> dict[str, Any]:
@@ -111,6 +117,28 @@ def _new_tuner(
     )
 
 
+def _require_verified(experiment: Path, record_path: Path) -> None:
+    """Refuse to restore the search's Tune state in ``experiment`` unless its hashes are
+    the ones its record at ``record_path`` holds (Tune's state is Ray's pickle).
+
+    Raises:
+        StudyError: naming the folder and the way out.
+    """
+    from baselines.study.run import MAX_RECORD_BYTES, StudyError
+
+    try:
+        recorded = json.loads(read_regular_file(record_path, MAX_RECORD_BYTES))["tune_state"]
+    except (OSError, ValueError, RecursionError, KeyError, TypeError):
+        recorded = None
+    if not is_verified(experiment, recorded):
+        raise StudyError(
+            f"{experiment}: Tune's state is not the one this search recorded (the SHA-256 in "
+            f"{record_path.name}: missing, changed, or written after the record of a killed "
+            f"search); resuming would unpickle it. Remove {experiment} to start the search "
+            f"over (the trials' run folders stay in {experiment.parent.parent / 'runs'})"
+        )
+
+
 def tune_hyperparams(
     method: str,
     out: str | Path,
@@ -134,10 +162,13 @@ def tune_hyperparams(
     ``resume``: continue the interrupted search in ``out`` (Tune's experiment state,
     Optuna's sampler included): finished trials stay finished, the unfinished ones continue
     from their run folders' last checkpoint, and the search draws only the trials still
-    missing. Without a search there, a new one starts.
+    missing. Without a search there, a new one starts. Tune's state is restored only if
+    its hashes match the ones :data:`SEARCH_RECORD` holds (written when the search stops).
 
     Raises:
         ValueError: for a method without a search space or ``n_trials < 1``.
+        StudyError: (a ValueError) on ``resume``, for Tune state that is not the one the
+            search recorded.
         RuntimeError: if no trial reported a result.
     """
     from ray import tune
@@ -153,11 +184,14 @@ def tune_hyperparams(
         raise ValueError(f"{method!r} is not an RL method: it has no hyperparameter file")
     out = Path(out).resolve()
     with output_lock(out):
+        experiment = out / "tune" / SEARCH_EXPERIMENT
+        restore = resume and tune.Tuner.can_restore(str(experiment))
+        if restore:
+            _require_verified(experiment, out / SEARCH_RECORD)
         own_ray = start_ray(address, num_cpus)
         try:
             trainable = tune.with_resources(search_trial, {"cpu": cpus_per_trial})
-            experiment = out / "tune" / SEARCH_EXPERIMENT
-            if resume and tune.Tuner.can_restore(str(experiment)):
+            if restore:
                 tuner = tune.Tuner.restore(
                     str(experiment), trainable, resume_unfinished=True, resume_errored=True
                 )
@@ -172,7 +206,10 @@ def tune_hyperparams(
                     "runs": str(out / "runs"),
                 }
                 tuner = _new_tuner(trainable, param_space, n_trials, seed, out)
-            results = tuner.fit()
+            try:
+                results = tuner.fit()
+            finally:
+                write_json(out / SEARCH_RECORD, {"tune_state": state_hashes(experiment)})
         finally:
             if own_ray:
                 import ray
