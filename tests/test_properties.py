@@ -6,6 +6,12 @@
   never anything else.
 - Goals inside the examples' hull are accepted by every synthesizer and the timing model,
   goals outside refused.
+- A goal set is a plane, refused as nearly collinear, or a line by its singular values
+  alone, wherever it lies and however it is turned.
+- The file limits: YAML aliases are read exactly up to the expanded-size limit and refused
+  beyond it; the network size bound never exceeds a real SB3 network's parameters (so no
+  legitimate weights file is refused); mutated ``evaluations.npz`` bytes give a ValueError
+  naming the file or consistent arrays.
 
 ``scripts/fuzz.py`` runs the same kinds of inputs at a larger size.
 """
@@ -22,8 +28,12 @@ from hypothesis.extra import numpy as hnp
 from scipy.spatial import ConvexHull
 
 from baselines.interpolation import CoefficientInterpolator, NearestExample
+from baselines.rl.curves import read_evaluations
+from baselines.rl.hyperparams import MAX_YAML_NODES, load_hyperparams
+from baselines.rl.weights import network_size, stored_parameters
 from synthesis import LibraryFormatError, LWRSynthesizer, MovementLibrary, TimingModel
 from synthesis import hostile_files as hostile
+from synthesis.goals import SPAN_CONDITION, goal_span
 from throw_env.codec import ACTION_TOLERANCE
 from throw_env.env import BASKET_TOLERANCE, BasketThrowEnv
 
@@ -269,3 +279,110 @@ def test_goals_inside_the_hull_are_accepted_and_outside_refused(fitted, kind, na
     outside = data.draw(_outside(library), label="outside")
     with pytest.raises(ValueError, match="outside the convex hull"):
         run(np.concatenate([inside, outside]))
+
+
+# ------------------------------------------------------------ degenerate goals
+def _goals_with_singular_values(ratio: float, n: int, seed: int, offset: float) -> np.ndarray:
+    """``n`` 2-D goals (m) whose centred singular values are exactly (1, ``ratio``), rotated
+    and moved by ``offset`` (m)."""
+    rng = np.random.default_rng(seed)
+    basis, _ = np.linalg.qr(np.column_stack([np.ones(n), rng.standard_normal((n, 2))]))
+    angle = rng.uniform(0, np.pi)
+    rotation = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    return basis[:, 1:] @ np.diag([1.0, ratio]) @ rotation + offset
+
+
+@_settings(200)
+@given(
+    exponent=st.one_of(st.floats(-2.6, 0.0), st.floats(-8.0, -3.4), st.floats(-14.0, -11.0)),
+    n=st.integers(4, 30),
+    seed=st.integers(0, 2**16),
+    offset=st.floats(-10.0, 10.0),
+)
+def test_a_goal_span_is_accepted_or_refused_by_its_singular_values_alone(
+    exponent, n, seed, offset
+) -> None:
+    goals = _goals_with_singular_values(10.0**exponent, n, seed, offset)
+    if exponent > np.log10(SPAN_CONDITION):
+        assert goal_span(goals)[1].shape == (2, 2)
+    elif exponent > -9:
+        with pytest.raises(ValueError, match="nearly collinear"):
+            goal_span(goals)
+    else:  # a line, to rounding
+        assert goal_span(goals)[1].shape == (1, 2)
+
+
+# --------------------------------------------------------------- file limits
+def _bomb_yaml(fan_out: int, levels: int) -> tuple[str, int]:
+    """A hyperparameter file whose ``callback`` nests ``levels`` levels of ``fan_out``
+    aliases, and its number of nodes with every alias expanded."""
+    lines, sizes = ["l0: &l0 [" + ", ".join(["x"] * fan_out) + "]"], [1 + fan_out]
+    for level in range(1, levels):
+        lines.append(f"l{level}: &l{level} [" + ", ".join([f"*l{level - 1}"] * fan_out) + "]")
+        sizes.append(1 + fan_out * sizes[-1])
+    lines.append(f"BasketThrow-v0: {{callback: *l{levels - 1}}}")
+    # the root, its keys and values, the entry's key and its mapping of one pair
+    return "\n".join(lines) + "\n", 1 + levels + sum(sizes) + 1 + 2 + sizes[-1]
+
+
+@_settings(60)
+@given(fan_out=st.integers(1, 12), levels=st.integers(1, 8))
+def test_yaml_aliases_are_read_exactly_up_to_the_expanded_size_limit(
+    tmp_path_factory, fan_out, levels
+) -> None:
+    text, size = _bomb_yaml(fan_out, levels)
+    path = tmp_path_factory.mktemp("yaml") / "hp.yml"
+    path.write_text(text)
+    if size > MAX_YAML_NODES:
+        with pytest.raises(ValueError, match="alias bomb"):
+            load_hyperparams("ppo", path)
+        return
+    value = load_hyperparams("ppo", path)["callback"]
+    for _ in range(levels):
+        assert isinstance(value, list) and len(value) == fan_out
+        value = value[0]
+    assert value == "x"
+
+
+@_settings(12)
+@given(
+    algo=st.sampled_from(["ppo", "sac", "td3"]),
+    widths=st.lists(st.integers(1, 48), max_size=3),
+    critics=st.integers(1, 4),
+    n_obs=st.integers(1, 12),
+    n_act=st.integers(1, 6),
+)
+def test_the_network_size_bound_never_exceeds_the_real_network(
+    algo, widths, critics, n_obs, n_act
+) -> None:
+    import gymnasium as gym
+
+    from baselines.rl.hyperparams import algo_class
+
+    kwargs = {"net_arch": widths} if algo == "ppo" else {"net_arch": widths, "n_critics": critics}
+    obs = gym.spaces.Box(-1.0, 1.0, (n_obs,), np.float32)
+    act = gym.spaces.Box(-1.0, 1.0, (n_act,), np.float32)
+    policy = algo_class(algo).policy_aliases["MlpPolicy"](obs, act, lambda _: 0.0, **kwargs)
+    assert network_size(algo, kwargs, n_obs, n_act) <= stored_parameters(policy.state_dict())
+
+
+@_settings(100)
+@given(data=st.data())
+def test_mutated_evaluations_files_give_only_value_errors(tmp_path_factory, data) -> None:
+    folder = tmp_path_factory.mktemp("evaluations")
+    path = folder / "evaluations.npz"
+    rows, baskets = data.draw(st.integers(1, 4)), data.draw(st.integers(1, 4))
+    np.savez(
+        path,
+        timesteps=np.arange(rows),
+        results=-np.ones((rows, baskets)),
+        ep_lengths=np.ones((rows, baskets), dtype=int),
+        successes=np.ones((rows, baskets), dtype=bool),
+    )
+    path.write_bytes(data.draw(_mutated(path.read_bytes())))
+    try:
+        arrays = read_evaluations(path)
+    except ValueError as exc:
+        assert str(exc).startswith(str(path))
+        return
+    assert arrays["results"].ndim == 2 and len(arrays["timesteps"]) == len(arrays["results"])

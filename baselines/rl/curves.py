@@ -44,6 +44,10 @@ def read_evaluations(evaluations: str | Path) -> dict[str, np.ndarray]:
         )
     except UntrustedFileError as exc:
         raise ValueError(f"{path}: not an evaluations file: {exc}") from None
+    except (OSError, MemoryError):
+        raise
+    except Exception as exc:  # anything else the bytes provoke (zipfile, zlib): malformed
+        raise ValueError(f"{path}: not an evaluations file ({type(exc).__name__}: {exc})") from None
     missing = [k for k in ("timesteps", "results", "ep_lengths") if k not in arrays]
     if missing:
         raise ValueError(f"{path}: not an evaluations file: it lacks {missing}")
