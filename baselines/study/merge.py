@@ -10,12 +10,12 @@ methods it gave.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from baselines.outputs import write_json
+from baselines.study.records import read_json
 from baselines.study.tidy import read_tidy, write_tidy
 
 __all__ = ["Source", "merge_studies"]
@@ -45,7 +45,7 @@ def merge_studies(
             (Path(item[0]), set(item[1])) if isinstance(item, tuple) else (Path(item), None)
         )
         try:
-            record = json.loads((source / "study.json").read_text())
+            record = read_json(source / "study.json")
             source_rows = read_tidy(source / "study.csv")
         except (OSError, ValueError) as exc:
             raise ValueError(f"{source} is not a study folder: {exc}") from None

@@ -21,7 +21,6 @@ continues its own run folder and whose ``curve`` reads the rows back from it.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,7 +28,9 @@ from typing import Any
 
 import numpy as np
 
+from baselines.rl.curves import read_evaluations
 from baselines.rl.defaults import GOAL_ENV_ID
+from baselines.study.records import read_json
 
 __all__ = [
     "METHODS",
@@ -77,7 +78,7 @@ class Method:
 def _rl_complete(folder: Path, budget: int) -> bool:
     """Whether the training run in ``folder`` finished with ``budget`` requested throws."""
     try:
-        record = json.loads((folder / "train_meta.json").read_text())
+        record = read_json(folder / "train_meta.json")
     except (OSError, ValueError):
         return False
     segments = record.get("segments") or [{}]
@@ -89,9 +90,9 @@ def _rl_curve(folder: Path) -> list[dict[str, float]]:
     path = folder / "evaluations.npz"
     if not path.exists():
         return []
-    with np.load(path, allow_pickle=False) as data:
-        throws, errors_m = data["timesteps"], -data["results"]
-        successes = data["successes"] if "successes" in data.files else np.zeros_like(errors_m)
+    data = read_evaluations(path)
+    throws, errors_m = data["timesteps"], -data["results"]
+    successes = data["successes"] if "successes" in data else np.zeros_like(errors_m)
     return [
         {
             "throws": int(t),
@@ -165,7 +166,7 @@ def rl_method(
 def _learning_curve(folder: Path) -> list[dict[str, float]]:
     """The rows of the learning run's ``state.json`` (its committed rounds)."""
     try:
-        state = json.loads((folder / "state.json").read_text())
+        state = read_json(folder / "state.json")
     except (OSError, ValueError):
         return []
     return [_learning_row(row) for row in state["curve"]]

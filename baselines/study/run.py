@@ -31,7 +31,6 @@ finished), so nothing but Tune's own bookkeeping is lost.
 from __future__ import annotations
 
 import contextlib
-import json
 import os
 import threading
 import time
@@ -41,17 +40,15 @@ from pathlib import Path
 from typing import Any
 
 from baselines.outputs import output_lock, write_json
+from baselines.study.records import read_json
 from baselines.study.registry import get_method
 from baselines.study.tidy import run_folder, study_rows, write_tidy
 from baselines.study.tune_state import is_verified, set_aside, state_hashes
-from synthesis.npz_io import read_regular_file
 
 __all__ = ["EXPERIMENT", "StudyError", "StudySpec", "run_study", "run_trial", "start_ray"]
 
 EXPERIMENT = "study"
 """Name of the Tune experiment under ``out/tune``."""
-MAX_RECORD_BYTES = 16 * 2**20
-"""Largest ``study.json`` read (16 MiB)."""
 
 
 class StudyError(ValueError):
@@ -152,8 +149,8 @@ def _check_spec(out: Path, spec: StudySpec, resume: bool) -> dict[str, Any]:
     if not path.exists():
         return {"spec": spec.to_dict(), "parts": []}
     try:
-        record = json.loads(read_regular_file(path, MAX_RECORD_BYTES))
-    except (OSError, ValueError, RecursionError) as exc:
+        record = read_json(path)
+    except (OSError, ValueError) as exc:
         raise StudyError(f"{path}: not a study record ({exc})") from None
     if not isinstance(record, dict) or not isinstance(record.get("parts"), list):
         raise StudyError(f"{path}: not a study record (no list of parts)")
@@ -297,7 +294,7 @@ def _wall_clock(
 
 def study_wall_s(out: str | Path) -> float:
     """Seconds that every part of the study in ``out`` ran, summed."""
-    record = json.loads((Path(out) / "study.json").read_text())
+    record = read_json(Path(out) / "study.json")
     return float(sum(p["wall_s"] or 0.0 for p in record["parts"]))
 
 

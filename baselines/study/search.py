@@ -12,16 +12,15 @@ found; :func:`baselines.rl.hyperparams.load_hyperparams` reads it
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from baselines.outputs import output_lock, write_json, write_text
+from baselines.study.records import read_json
 from baselines.study.registry import get_method
 from baselines.study.tune_state import is_verified, state_hashes
-from synthesis.npz_io import read_regular_file
 
 __all__ = ["SEARCH_SPACES", "search_trial", "tune_hyperparams", "tuned_entry", "tuned_yaml"]
 
@@ -124,11 +123,11 @@ def _require_verified(experiment: Path, record_path: Path) -> None:
     Raises:
         StudyError: naming the folder and the way out.
     """
-    from baselines.study.run import MAX_RECORD_BYTES, StudyError
+    from baselines.study.run import StudyError
 
     try:
-        recorded = json.loads(read_regular_file(record_path, MAX_RECORD_BYTES))["tune_state"]
-    except (OSError, ValueError, RecursionError, KeyError, TypeError):
+        recorded = read_json(record_path)["tune_state"]
+    except (OSError, ValueError, KeyError, TypeError):
         recorded = None
     if not is_verified(experiment, recorded):
         raise StudyError(

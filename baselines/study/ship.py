@@ -16,9 +16,9 @@ throw count, and shipping refuses when neither is. The agent's record says all t
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
+from baselines.study.records import read_json
 from baselines.study.registry import get_method
 from baselines.study.report import finished_trials, median_seed
 from baselines.study.tidy import read_tidy, run_folder
@@ -58,7 +58,7 @@ def ship_selected(
     folder = run_folder(out / "runs", method, seed)
     evaluated_at = int(done[seed][-1]["throws"])
     model = _weights_at(folder, evaluated_at)
-    parts = json.loads((out / "study.json").read_text())["parts"]
+    parts = read_json(out / "study.json")["parts"]
     selected_by = {
         "rule": SELECTION_RULE,
         "study": str(out),
@@ -79,7 +79,7 @@ def _weights_at(folder: Path, throws: int) -> str:
         FileNotFoundError: if the run or such weights are missing.
     """
     try:
-        weights = json.loads((folder / "train_meta.json").read_text())["weights"]
+        weights = read_json(folder / "train_meta.json")["weights"]
     except (OSError, ValueError, KeyError):
         raise FileNotFoundError(f"{folder} holds no finished run: rerun the study") from None
     for name in ("final_model", "best_model"):
