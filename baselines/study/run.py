@@ -43,7 +43,7 @@ from baselines.outputs import output_lock, write_json
 from baselines.study.records import read_json
 from baselines.study.registry import get_method
 from baselines.study.tidy import run_folder, study_rows, write_tidy
-from baselines.study.tune_state import is_verified, set_aside, state_hashes
+from baselines.study.tune_state import is_verified, restore_tuner, set_aside, state_hashes
 
 __all__ = ["EXPERIMENT", "StudyError", "StudySpec", "run_study", "run_trial", "start_ray"]
 
@@ -188,9 +188,7 @@ def _tuner(spec: StudySpec, out: Path, restore: bool, cpus_per_trial: float, ver
     trainable = tune.with_resources(run_trial, {"cpu": cpus_per_trial})
     experiment = out / "tune" / EXPERIMENT
     if restore and tune.Tuner.can_restore(str(experiment)):
-        return tune.Tuner.restore(
-            str(experiment), trainable, resume_unfinished=True, resume_errored=True
-        )
+        return restore_tuner(experiment, trainable)
     return tune.Tuner(
         trainable,
         param_space={"trial": tune.grid_search(spec.trials()), "runs": str(out / "runs")},
@@ -236,6 +234,7 @@ def run_study(
         StudyError: see :func:`_check_spec` (an unreadable ``study.json`` too); a Ray
             ``TuneError`` if Tune itself fails. If Ray does not start, ``study.json`` is left
             as it was (a rerun is not blocked).
+        TuneStateError: (a ValueError) if Tune cannot restore its verified state.
         RuntimeError: if a trial failed (after Tune's retry); its error is named.
     """
     out = Path(out).resolve()

@@ -20,7 +20,7 @@ from typing import Any
 from baselines.outputs import output_lock, write_json, write_text
 from baselines.study.records import read_json
 from baselines.study.registry import get_method
-from baselines.study.tune_state import is_verified, state_hashes
+from baselines.study.tune_state import is_verified, restore_tuner, state_hashes
 
 __all__ = ["SEARCH_SPACES", "search_trial", "tune_hyperparams", "tuned_entry", "tuned_yaml"]
 
@@ -191,9 +191,7 @@ def tune_hyperparams(
         try:
             trainable = tune.with_resources(search_trial, {"cpu": cpus_per_trial})
             if restore:
-                tuner = tune.Tuner.restore(
-                    str(experiment), trainable, resume_unfinished=True, resume_errored=True
-                )
+                tuner = restore_tuner(experiment, trainable)
             else:
                 param_space = {
                     "params": space,

@@ -16,7 +16,11 @@ from pathlib import Path
 
 from baselines.outputs import sha256_file
 
-__all__ = ["is_verified", "set_aside", "state_hashes"]
+__all__ = ["TuneStateError", "is_verified", "restore_tuner", "set_aside", "state_hashes"]
+
+
+class TuneStateError(ValueError):
+    """Tune could not restore the (verified) state of an experiment folder."""
 
 
 def state_hashes(experiment: str | Path) -> dict[str, str] | None:
@@ -53,3 +57,24 @@ def set_aside(experiment: str | Path) -> Path:
     while (target := folder.with_name(f"{folder.name}.unverified-{n}")).exists():
         n += 1
     return folder.rename(target)
+
+
+def restore_tuner(experiment: str | Path, trainable: object) -> object:
+    """Ray Tune's ``Tuner`` restored from the experiment folder ``experiment`` (its state
+    verified by the caller), continuing unfinished and errored trials.
+
+    Raises:
+        TuneStateError: (a ValueError) naming the folder, if Tune cannot restore it (a Ray
+            version that reads it otherwise, a damaged file).
+    """
+    from ray import tune
+
+    try:
+        return tune.Tuner.restore(
+            str(experiment), trainable, resume_unfinished=True, resume_errored=True
+        )
+    except Exception as exc:  # Ray raises many kinds on a state it cannot read
+        raise TuneStateError(
+            f"{experiment}: Tune could not restore its state ({type(exc).__name__}: {exc}); "
+            f"remove the folder to start Tune anew"
+        ) from None

@@ -9,7 +9,13 @@ import pytest
 from baselines.study import run as study_run
 from baselines.study import search as study_search
 from baselines.study.run import StudyError, StudySpec, run_study
-from baselines.study.tune_state import is_verified, set_aside, state_hashes
+from baselines.study.tune_state import (
+    TuneStateError,
+    is_verified,
+    restore_tuner,
+    set_aside,
+    state_hashes,
+)
 
 SPEC = StudySpec(methods=("ppo",), seeds=(0,), budgets={"ppo": 10})
 
@@ -90,3 +96,12 @@ def test_ray_starts_a_local_instance_of_its_own(monkeypatch):
     assert calls[-1]["address"] == "local" and calls[-1]["num_cpus"] == 3
     assert study_run.start_ray("host:6379")
     assert calls[-1]["address"] == "host:6379"
+
+
+def test_state_tune_cannot_restore_is_a_clear_error(tmp_path):
+    pytest.importorskip("ray.tune")
+    experiment = tmp_path / "study"
+    experiment.mkdir()
+    (experiment / "tuner.pkl").write_bytes(b"not a pickle")
+    with pytest.raises(TuneStateError, match="could not restore"):
+        restore_tuner(experiment, study_run.run_trial)
