@@ -11,7 +11,7 @@ plane, to rounding: one coordinate constant, e.g.); one between that and
 :data:`SPAN_CONDITION` is refused. Such a set is a line or a plane with a sliver of
 noise across it (a row of goals with 1e-8 m of noise on z); in its span's coordinates
 the timing model and the locally linear fit would divide by the sliver's width and
-return any number (T = -3.5e8 s), so no synthesizer is fitted on it.
+return any number, so no synthesizer is fitted on it.
 """
 
 from __future__ import annotations
@@ -27,8 +27,7 @@ is not part of their span (rounding)."""
 SPAN_CONDITION = 1e-3
 """The goals' span is refused when its smallest singular value, relative to the largest,
 is below this (and above :data:`SPAN_TOLERANCE`): the goals are nearly collinear or
-coplanar. Timing errors grow as the ratio falls: about 1e-9 s at 4e-3, 6e-5 s at 4e-4,
-0.7 s at 4e-5 (9 goals in a row with noise across it)."""
+coplanar (why this value: ``docs/reliability.md``, "Nearly collinear or coplanar goals")."""
 
 
 def goal_span(goals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

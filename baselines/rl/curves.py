@@ -16,8 +16,7 @@ __all__ = ["CURVE_FIELDS", "MAX_EVALUATIONS_BYTES", "read_curve", "read_evaluati
 CURVE_FIELDS = ("timesteps", "mean_error_cm", "median_error_cm", "max_error_cm", "success_rate")
 """Columns of a curve: env throws, mean/median/max error (cm), success rate (fraction)."""
 MAX_EVALUATIONS_BYTES = 64 * 2**20
-"""Largest ``evaluations.npz`` read, and the largest total of its arrays (64 MiB; a run of
-10^7 throws evaluated every 10^4 on 64 baskets writes under 2 MB)."""
+"""Largest ``evaluations.npz`` read, and the largest total of its arrays (64 MiB)."""
 _MEMBERS = {
     "timesteps": Member("iu", 1),
     "results": Member("fiu", 2),

@@ -77,10 +77,10 @@ _NOT_ALGO_KWARGS = (
 
 
 MAX_YAML_BYTES = 2**20
-"""Largest hyperparameter file read (1 MiB; the packaged ones take under 4 kB)."""
+"""Largest hyperparameter file read (1 MiB)."""
 MAX_YAML_NODES = 100_000
-"""Most nodes of a hyperparameter file with its aliases expanded (the packaged ones have
-under 500; a 2 kB billion-laughs file expands to 10^9)."""
+"""Most nodes of a hyperparameter file with its aliases expanded (a 2 kB billion-laughs file
+expands to 10^9)."""
 
 ALGOS: dict[str, type] = {"ppo": PPO, "sac": SAC, "td3": TD3}
 """The algorithms, as RL Zoo's ``ALGOS``: ``{"ppo": PPO, "sac": SAC, "td3": TD3}``."""

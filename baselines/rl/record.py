@@ -40,17 +40,15 @@ from typing import Any
 from baselines.outputs import write_json
 from baselines.rl.defaults import AGENT_ENV_IDS
 from baselines.rl.hyperparams import check_algo
-from synthesis.npz_io import UntrustedFileError, read_regular_file
+from baselines.rl.json_files import MAX_JSON_BYTES, read_json
 from throw_env.codec import ActionBox, SplineActionCodec
 
 __all__ = [
-    "MAX_RECORD_BYTES",
     "RECORD_FORMAT",
     "RUN_RECORD",
     "agent_record",
     "checked_env_id",
     "find_record",
-    "read_json",
     "read_record",
     "write_record",
     "zip_timesteps",
@@ -60,9 +58,6 @@ RECORD_FORMAT = 1
 """Version of the agent record's layout (the ``"format"`` field)."""
 RUN_RECORD = "train_meta.json"
 """Name of a training run's record in its output folder."""
-MAX_RECORD_BYTES = 16 * 2**20
-"""Largest JSON record read (16 MiB; the shipped agents' records take under 30 kB), and the
-largest JSON ``data`` member of an SB3 zip."""
 _REQUIRED = ("format", "algo", "narrow", "codec", "box")
 
 
@@ -102,24 +97,6 @@ def checked_env_id(env_id: Any) -> str:
 def write_record(record: dict[str, Any], path: str | Path) -> Path:
     """Write ``record`` as JSON at ``path`` atomically (temporary file + rename)."""
     return write_json(path, record)
-
-
-def read_json(path: str | Path, max_bytes: int = MAX_RECORD_BYTES) -> Any:
-    """The JSON value in the regular file ``path`` of at most ``max_bytes`` bytes.
-
-    Raises:
-        ValueError: naming the file, for a device, pipe or folder (``/dev/zero`` is never
-            read), a file over ``max_bytes``, or text that is not JSON (nested too deep
-            included).
-        OSError: if the file cannot be opened.
-    """
-    path = Path(path)
-    try:
-        return json.loads(read_regular_file(path, max_bytes))
-    except UntrustedFileError as exc:
-        raise ValueError(f"{path}: {exc} (the JSON record limit)") from None
-    except (ValueError, RecursionError) as exc:  # JSONDecodeError, UnicodeDecodeError
-        raise ValueError(f"{path}: not a JSON agent record ({exc})") from None
 
 
 def read_record(path: str | Path) -> dict[str, Any]:
@@ -192,16 +169,16 @@ def zip_algo(model_path: str | Path) -> str:
 
 
 def _zip_data(model_path: str | Path) -> dict[str, Any]:
-    """The JSON ``data`` member of an SB3 zip, refused over :data:`MAX_RECORD_BYTES`."""
+    """The JSON ``data`` member of an SB3 zip, refused over :data:`MAX_JSON_BYTES`."""
     with zipfile.ZipFile(model_path) as z:
         info = z.getinfo("data")
-        if info.file_size > MAX_RECORD_BYTES:
+        if info.file_size > MAX_JSON_BYTES:
             raise ValueError(
                 f"{model_path}: its 'data' member declares {info.file_size} bytes, over the "
-                f"limit of {MAX_RECORD_BYTES}"
+                f"limit of {MAX_JSON_BYTES}"
             )
         with z.open(info) as member:
-            data = json.loads(member.read(MAX_RECORD_BYTES + 1))
+            data = json.loads(member.read(MAX_JSON_BYTES + 1))
     if not isinstance(data, dict):
         raise ValueError(f"{model_path}: its 'data' member is not a JSON object")
     return data

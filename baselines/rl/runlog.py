@@ -34,7 +34,8 @@ import numpy as np
 
 from baselines.outputs import sha256_file
 from baselines.rl.config import EVAL_SEED, rollout_throws
-from baselines.rl.record import RUN_RECORD, agent_record, read_json, write_record
+from baselines.rl.json_files import read_json
+from baselines.rl.record import RUN_RECORD, agent_record, write_record
 from baselines.rl.weights import policy_spec
 
 if TYPE_CHECKING:

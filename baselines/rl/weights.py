@@ -61,7 +61,7 @@ _DTYPES = ("float32", "float64")
 MAX_SPACE_SIZE = 100_000
 """Most entries a recorded observation or action space may have."""
 MAX_WEIGHTS_BYTES = 64 * 2**20
-"""Largest weights file read (64 MiB; the shipped agents' take under 3 MB)."""
+"""Largest weights file read (64 MiB; ``docs/reliability.md`` lists the limits)."""
 MAX_LAYERS = 64
 """Most hidden layers of one head of a recorded ``net_arch``."""
 MAX_CRITICS = 64

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from baselines.outputs import write_json
-from baselines.study.records import read_json
+from baselines.rl.json_files import read_json
 from baselines.study.tidy import read_tidy, write_tidy
 
 __all__ = ["Source", "merge_studies"]

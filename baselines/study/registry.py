@@ -30,7 +30,7 @@ import numpy as np
 
 from baselines.rl.curves import read_evaluations
 from baselines.rl.defaults import GOAL_ENV_ID
-from baselines.study.records import read_json
+from baselines.rl.json_files import read_json
 
 __all__ = [
     "METHODS",

@@ -40,7 +40,7 @@ from pathlib import Path
 from typing import Any
 
 from baselines.outputs import output_lock, write_json
-from baselines.study.records import read_json
+from baselines.rl.json_files import read_json
 from baselines.study.registry import get_method
 from baselines.study.tidy import run_folder, study_rows, write_tidy
 from baselines.study.tune_state import is_verified, restore_tuner, set_aside, state_hashes

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from baselines.outputs import output_lock, write_json, write_text
-from baselines.study.records import read_json
+from baselines.rl.json_files import read_json
 from baselines.study.registry import get_method
 from baselines.study.tune_state import is_verified, restore_tuner, state_hashes
 

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from baselines.study.records import read_json
+from baselines.rl.json_files import read_json
 from baselines.study.registry import get_method
 from baselines.study.report import finished_trials, median_seed
 from baselines.study.tidy import read_tidy, run_folder
