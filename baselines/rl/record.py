@@ -40,6 +40,7 @@ from typing import Any
 from baselines.outputs import write_json
 from baselines.rl.defaults import AGENT_ENV_IDS
 from baselines.rl.hyperparams import check_algo
+from baselines.rl.json_files import MAX_JSON_BYTES, read_json
 from throw_env.codec import ActionBox, SplineActionCodec
 
 __all__ = [
@@ -106,10 +107,7 @@ def read_record(path: str | Path) -> dict[str, Any]:
         ValueError: naming the file and what is wrong with it.
     """
     path = Path(path)
-    try:
-        record = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{path}: not a JSON agent record ({exc})") from None
+    record = read_json(path)
     if not isinstance(record, dict) or record.get("format") != RECORD_FORMAT:
         found = record.get("format") if isinstance(record, dict) else None
         raise ValueError(
@@ -141,8 +139,8 @@ def read_record(path: str | Path) -> dict[str, Any]:
 def current_format(path: Path) -> bool:
     """Whether the JSON file at ``path`` is a record of format :data:`RECORD_FORMAT`."""
     try:
-        record = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError):
+        record = read_json(path)
+    except ValueError:
         return False
     return isinstance(record, dict) and record.get("format") == RECORD_FORMAT
 
@@ -161,12 +159,26 @@ def find_record(model_path: str | Path) -> Path | None:
 def zip_timesteps(model_path: str | Path) -> int:
     """``num_timesteps`` (env throws) saved in an SB3 model zip, read from its JSON ``data``
     entry without unpickling anything."""
-    with zipfile.ZipFile(model_path) as z:
-        return int(json.loads(z.read("data"))["num_timesteps"])
+    return int(_zip_data(model_path)["num_timesteps"])
 
 
 def zip_algo(model_path: str | Path) -> str:
     """The algorithm of an SB3 zip, from its policy class's name (read as JSON text)."""
-    with zipfile.ZipFile(model_path) as z:
-        text = json.dumps(json.loads(z.read("data")).get("policy_class", {}))
+    text = json.dumps(_zip_data(model_path).get("policy_class", {}))
     return "sac" if "sac.policies" in text else "td3" if "td3.policies" in text else "ppo"
+
+
+def _zip_data(model_path: str | Path) -> dict[str, Any]:
+    """The JSON ``data`` member of an SB3 zip, refused over :data:`MAX_JSON_BYTES`."""
+    with zipfile.ZipFile(model_path) as z:
+        info = z.getinfo("data")
+        if info.file_size > MAX_JSON_BYTES:
+            raise ValueError(
+                f"{model_path}: its 'data' member declares {info.file_size} bytes, over the "
+                f"limit of {MAX_JSON_BYTES}"
+            )
+        with z.open(info) as member:
+            data = json.loads(member.read(MAX_JSON_BYTES + 1))
+    if not isinstance(data, dict):
+        raise ValueError(f"{model_path}: its 'data' member is not a JSON object")
+    return data
