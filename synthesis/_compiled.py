@@ -23,7 +23,8 @@ from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
-from numba import njit
+
+from synthesis.user_cache import njit
 
 LANES = 32
 SOLVED, EMPTY_SUPPORT, NOT_POSITIVE_DEFINITE = 0, 1, 2

@@ -44,9 +44,9 @@ from typing import Any
 
 import mujoco
 import numpy as np
-from numba import njit
 
 from synthesis.bspline import SplineMovement
+from synthesis.user_cache import njit
 from throw_env.arm import JOINT_NAMES
 from throw_env.dynamics import (
     InverseDynamics,

@@ -27,8 +27,8 @@ from typing import Any
 import mujoco
 import numba
 import numpy as np
-from numba import njit
 
+from synthesis.user_cache import njit
 from throw_env.arm import DEFAULT_MODEL_PATH, JOINT_NAMES
 
 __all__ = [

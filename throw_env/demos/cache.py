@@ -30,7 +30,6 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
-import os
 import sys
 import warnings
 from collections.abc import Callable, Iterable, Mapping
@@ -41,6 +40,7 @@ import numpy as np
 
 import synthesis.library
 from synthesis.library import SCHEMA_VERSION, MovementLibrary
+from synthesis.user_cache import CACHE_ENV, CACHE_OFF, cache_dir
 from throw_env.demos.design import DESIGN_VERSION, ENTRY_ANGLE, design_parameters
 from throw_env.demos.joint import JOINT_IK_STEP_TOL, JOINT_IK_TOL, MAX_IK_RESIDUAL
 
@@ -54,24 +54,7 @@ __all__ = [
     "code_fingerprint",
 ]
 
-CACHE_ENV = "BASKET_THROW_CACHE"
-"""Environment variable naming the cache folder (or :data:`CACHE_OFF`)."""
-
-CACHE_OFF = "off"
-"""The value of :data:`CACHE_ENV` (any case) that turns the cache off."""
-
 _THROW_ENV = Path(__file__).resolve().parent.parent
-
-
-def cache_dir() -> Path | None:
-    """The cache folder: ``$BASKET_THROW_CACHE``, else ``~/.cache/basket-throw``; None if
-    the cache is off (``BASKET_THROW_CACHE=off``)."""
-    value = os.environ.get(CACHE_ENV, "").strip()
-    if value.lower() == CACHE_OFF:
-        return None
-    if value:
-        return Path(value).expanduser()
-    return Path.home() / ".cache" / "basket-throw"
 
 
 def _source_files() -> list[Path]:
