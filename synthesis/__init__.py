@@ -13,6 +13,9 @@ from synthesis.library import LibraryFormatError, MovementLibrary
 from synthesis.lwr import LWRSynthesizer, SynthesisBatch
 from synthesis.timing import TimingModel
 
+__version__ = "0.1.0"
+"""The distribution's version: its one source (``pyproject.toml`` reads it from here)."""
+
 __all__ = [
     "LWRSynthesizer",
     "LibraryFormatError",

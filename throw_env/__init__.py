@@ -15,6 +15,7 @@ observations for hindsight relabeling (:class:`throw_env.goal_env.BasketThrowGoa
 """
 
 import ctypes.util
+import importlib
 import os
 import sys
 
@@ -50,3 +51,10 @@ if "BasketThrowGoal-v0" not in registry:  # goal-conditioned, for HER (any layou
     register(id="BasketThrowGoal-v0", entry_point="throw_env.goal_env:BasketThrowGoalEnv")
 
 __all__: list[str] = []
+
+
+def __getattr__(name: str) -> str:
+    """``__version__``: ``synthesis.__version__`` (the one source), imported when asked."""
+    if name == "__version__":
+        return importlib.import_module("synthesis").__version__
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
