@@ -1,43 +1,9 @@
-#!/usr/bin/env python
-"""Speed benchmarks, printed as figures with the machine they ran on.
-
-    python scripts/benchmark.py --synthesis --out results/benchmark
-    python scripts/benchmark.py --train --train-rounds 2 --out results/benchmark
-
---synthesis: LWR ``fit`` (common knots included) on 45 and 153 Cartesian examples, one
-``synthesize`` call, ``synthesize_batch`` over the 13041 test goals (with the compiled
-kernels when numba is installed, and with the numpy engine for comparison), and a
-brute-force sparse solve of Eq. 6 (what the paper did in Matlab) for the ratio. The
-compiled kernels are compiled (or loaded from numba's cache) before timing.
-
---env: the physical limit, a bare loop of ``mj_step`` in C (``mujoco.batch``, one thread)
-over the same throws (LWR-synthesized for random baskets), each from its own start posture
-for its own number of steps, on the env's model (ball held) and on the arm alone (the model
-the executor steps, equal to it bit for bit); the single env (reset + step) on one core; the
-batched executor on one thread; each as milliseconds per throw and as a ratio to the
-limit; the feed-forward per point (``mj_inverse`` in the compiled and the Python loop, and
-batched forward passes M qdd + bias - passive with their difference to ``mj_inverse``); the
-native vector env's throws per second on all cores; the 13041-throw grid through
-``evaluate_movements`` on all cores.
-
---train: PPO ``learn()`` throws per second on the 16-knot action (156 entries, the packaged
-``ppo.yml``: n_envs 2, n_steps 1024, batch 256, 10 epochs, LibraryBox; one torch thread;
-TensorBoard logs, no evaluation) on the native vector env, on ``SubprocVecEnv`` and on the
-vector env with 16 and 64 sub-envs (n_steps 128 and 32: the same 2048 throws per rollout),
-the vector env on the training default's threads and on every core or one thread, each
-with the fraction of ``learn()`` spent collecting rollouts; and the set-up time of
-``scripts/train_rl.py --interior-knots 16`` (its start to ``learn()``, from its record).
-
-The load average is printed before and after: on a machine shared with other work the
-figures are slower than the machine's own.
-
-Writes --out/benchmark.json atomically; a second run on the same --out refuses while the
-first one runs (its timings would disturb each other).
-"""
+"""The measurements of ``basket-throw benchmark`` (:mod:`baselines.cli.benchmark` says
+what each one times): the synthesizer, the env against the physical limit, and PPO
+training."""
 
 from __future__ import annotations
 
-import argparse
 import os
 import platform
 import time
@@ -49,7 +15,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 import scipy
 
-from baselines.outputs import run_locked, write_json
 from synthesis._reference import brute_force_lwr
 from synthesis.engine import compiled_kernels
 from synthesis.lwr import LWRSynthesizer
@@ -92,7 +57,7 @@ def best_of(fn: Callable[[], object], repeats: int) -> float:
 
 
 def synthesis_benchmark(repeats: int = 5) -> dict:
-    """Timings of the synthesizer (s), see the module docstring."""
+    """Timings of the synthesizer (s), see :mod:`baselines.cli.benchmark`."""
     results: dict[str, float] = {}
     goals = PAPER_AREA.test_grid()
     rng = np.random.default_rng(0)
@@ -197,7 +162,8 @@ def _feedforward_costs(executor: object, movements: list, repeats: int) -> dict:
 
 
 def env_benchmark(n_throws: int = 300, repeats: int = 3, num_envs: int = 64) -> dict:
-    """The limit, the env, the executor, the vector env and the grid; see the module."""
+    """The limit, the env, the executor, the vector env and the grid; see
+    :mod:`baselines.cli.benchmark`."""
     import gymnasium as gym
 
     import throw_env  # noqa: F401  (registers the env)
@@ -314,13 +280,13 @@ def _learn_speed(cfg: TrainSetup, throws: int, out: Path) -> dict[str, float]:
 
 
 def _setup_time(out: Path) -> float:
-    """``setup_s`` (s) of ``scripts/train_rl.py --interior-knots 16``: from its start to
+    """``setup_s`` (s) of ``basket-throw train --interior-knots 16``: from its start to
     ``learn()``, as its run record holds it (one rollout is trained after it)."""
     import json
     import subprocess
     import sys
 
-    cmd = [sys.executable, str(Path(__file__).with_name("train_rl.py")), "--interior-knots"]
+    cmd = [sys.executable, "-m", "baselines", "train", "--interior-knots"]
     cmd += ["16", "--timesteps", "1", "--eval-freq", "1000000", "--checkpoint-freq", "1000000"]
     subprocess.run([*cmd, "--no-progress", "--out", str(out)], check=True, capture_output=True)
     return float(json.loads((out / "train_meta.json").read_text())["segments"][0]["setup_s"])
@@ -332,7 +298,7 @@ def train_benchmark(throws: int = 8192, repeats: int = 1) -> dict:
     every core or one thread) and on ``SubprocVecEnv``, with the YAML's n_envs = 2 (n_steps
     1024), and on the vector env with 16 and 64 sub-envs (n_steps 128 and 32: the same 2048
     throws per rollout, batches and epochs); the configurations run in turn, ``repeats``
-    rounds, fastest kept. Also the set-up time of ``scripts/train_rl.py``."""
+    rounds, fastest kept. Also the set-up time of ``basket-throw train``."""
     import tempfile
 
     from baselines.rl.config import TrainConfig, coarse_knots, resolve_config
@@ -375,48 +341,3 @@ def train_benchmark(throws: int = 8192, repeats: int = 1) -> dict:
         results[f"{name}_over_subproc_2"] = speed[name] / speed["subproc_2"]
     results["load_average_after"] = os.getloadavg()[0]
     return results
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Parse arguments and benchmark under the lock of --out; return the exit code."""
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--synthesis", action="store_true", help="benchmark the synthesizer")
-    parser.add_argument("--env", action="store_true", help="benchmark the environment")
-    parser.add_argument("--train", action="store_true", help="benchmark PPO training")
-    parser.add_argument(
-        "--train-throws", type=int, default=8192, help="throws per --train measurement"
-    )
-    parser.add_argument(
-        "--train-rounds", type=int, default=1, help="--train rounds (fastest of each kept)"
-    )
-    parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--out", type=Path, default=Path("results/benchmark"))
-    args = parser.parse_args(argv)
-    if not (args.synthesis or args.env or args.train):
-        parser.error("choose at least one benchmark: --synthesis, --env and/or --train")
-    return run_locked(args.out, lambda: benchmark(args))
-
-
-def benchmark(args: argparse.Namespace) -> int:
-    """Run the benchmarks the parsed ``args`` choose, print and write them; return 0."""
-    report = {"machine": machine()}
-    if args.synthesis:
-        report["synthesis"] = synthesis_benchmark(args.repeats)
-    if args.env:
-        report["env"] = env_benchmark(repeats=args.repeats)
-    if args.train:
-        report["train"] = train_benchmark(args.train_throws, args.train_rounds)
-    print(f"machine: {report['machine']}")
-    for section, figures in report.items():
-        if section == "machine":
-            continue
-        print(f"[{section}]")
-        for name, value in figures.items():
-            print(f"  {name:48s} {value:12.4g}")
-    path = write_json(args.out / "benchmark.json", report)
-    print(f"wrote {path}")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

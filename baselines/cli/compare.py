@@ -1,0 +1,174 @@
+"""Compare the shipped RL agents with the synthesizers fitted on 45 example throws.
+
+    basket-throw compare                      # defaults: a few minutes
+    basket-throw compare --grid               # the paper's 13041 baskets
+    basket-throw compare --agent results/agents/ppo_k16_s1/best_model.pt
+
+(``python scripts/compare_policies.py`` takes the same flags.) Every policy (LWR paper /
+locally linear / Eq. 5 interpolation / nearest example, LWR learning from its own throws
+from 15 and from 45 examples, the agents) acts on BasketThrow-v0's own action space (an
+agent on the one it was trained on) for the same baskets; the actions are executed in
+MuJoCo by the env's own controller and judged by its error. The learning-from-throws runs
+are made (or continued, or found done) under --out/learning/ exactly as ``basket-throw
+learn`` makes them (about a minute the first time; --no-learning leaves them out). Writes
+under --out: compare.csv (one row per policy), compare.md (table, the one-line answer and
+the "throws to reach 5 / 2 / 1 / 0.5 cm" table), reach.csv (that table), compare.json,
+error_maps.png (Fig. 3 for every policy, logarithmic colour scale) and budget.png (every
+method's mean error against the throws it learned from, examples + env throws, log axis).
+A fresh agent is trained by ``basket-throw train``.
+
+Agents are read in the safe format (``<name>.pt`` weights and their JSON record); an SB3
+zip needs --trust-agent, because loading one runs code from the file (SB3 zips hold
+cloudpickled objects). A second run on the same --out refuses while the first one runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from baselines.cli.errors import BAD_FILE, CommandError
+
+STUDIES = Path(__file__).resolve().parents[2] / "docs" / "results" / "studies"
+"""The repository's merged studies (absent from an installed package: no appendix then)."""
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The flags of ``basket-throw compare``."""
+    p.add_argument("--out", type=Path, default=Path("results/compare"), help="output folder")
+    p.add_argument("--n-goals", type=int, default=2000, help="random baskets over the paper's area")
+    p.add_argument(
+        "--grid", action="store_true", help="the paper's 2.5 cm test grid (13041 baskets) instead"
+    )
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="seed of the random baskets (default: baselines.experiments.compare.COMPARE_SEED)",
+    )
+    p.add_argument(
+        "--agent",
+        type=Path,
+        default=None,
+        help="an agent's weights <name>.pt with its record (default: the one shipped in the "
+        "package)",
+    )
+    p.add_argument(
+        "--extra-agent",
+        type=Path,
+        action="append",
+        default=[],
+        help="further agents to compare (repeatable), e.g. a raw-box agent; by default "
+        "the package's other shipped agents",
+    )
+    p.add_argument(
+        "--trust-agent",
+        action="store_true",
+        help="also load SB3 zips; this runs code from the files (SB3 zips hold cloudpickled "
+        "objects): only for files you trust",
+    )
+    p.add_argument("--no-agent", action="store_true", help="leave the RL agents out")
+    p.add_argument(
+        "--no-learning", action="store_true", help="leave the learning-from-throws runs out"
+    )
+    p.add_argument("--threads", type=int, default=2, help="physics threads")
+    p.add_argument(
+        "--study",
+        type=Path,
+        default=STUDIES,
+        help="a multi-seed study's folder (basket-throw study) whose report (IQM over seeds, "
+        "95%% CIs) is added to compare.md (default: the repository's docs/results/studies, "
+        "every study of the README merged)",
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the comparison under the lock of --out; return the exit code."""
+    from baselines.extras import require
+    from baselines.outputs import output_lock
+
+    require("plots", needed_for="the comparison's figures")
+    if not args.no_agent:
+        require("rl", needed_for="the RL agents (--no-agent leaves them out)")
+    with output_lock(args.out):
+        return compare_policies(args)
+
+
+def _load_agents(args: argparse.Namespace) -> tuple[list, dict]:
+    """The agents of ``args`` and their curves; a file that cannot be read is a bad file
+    (exit 3), an SB3 zip without --trust-agent bad input (exit 2)."""
+    from baselines.experiments import compare
+    from baselines.rl.agent import UntrustedAgentError
+
+    try:
+        return compare.load_agents(args.agent, args.extra_agent, trusted=args.trust_agent)
+    except UntrustedAgentError:
+        raise
+    except (ValueError, OSError) as exc:
+        raise CommandError(f"cannot load the agents: {exc}", BAD_FILE) from exc
+
+
+def compare_policies(args: argparse.Namespace) -> int:
+    """Run the comparison of the parsed ``args`` and write its files; return the exit code."""
+    from tqdm import tqdm
+
+    from baselines.experiments import budget, compare, plots, reports
+    from baselines.experiments.compare_learned import LEARNED_RUNS, learned_results
+
+    t0 = time.perf_counter()
+    seed = compare.COMPARE_SEED if args.seed is None else args.seed
+    goals = compare.comparison_goals(args.n_goals, args.grid, seed)
+    goals_desc = (
+        f"the paper's {len(goals)}-basket 2.5 cm test grid"
+        if args.grid
+        else f"{len(goals)} random baskets over the paper's area (seed {seed})"
+    )
+    agents, curves = ([], {}) if args.no_agent else _load_agents(args)
+
+    runs = () if args.no_learning else LEARNED_RUNS
+    steps = 4 + len(runs) + len(agents)
+    bar = tqdm(total=steps, desc="policies", unit="policy")
+    started: list[str] = []
+
+    def progress(msg: str) -> None:
+        if msg.startswith(("fitting", "evaluating")):
+            if started:  # the previous policy is done
+                bar.update(1)
+            started.append(msg)
+        bar.set_postfix_str(msg[:60])
+
+    results = compare.run_comparison(goals, agents, n_threads=args.threads, progress=progress)
+    learned, learned_curves = learned_results(
+        runs, args.out / "learning", goals, args.threads, progress
+    )
+    n_synthesizers = sum(1 for r in results if r.n_examples)
+    results[n_synthesizers:n_synthesizers] = learned  # before the agents
+    bar.update(steps - bar.n)
+    bar.close()
+
+    main_agent = agents[0][0] if agents else None
+    answer = compare.answer_line(results, curves.get(main_agent), main_agent)
+    args.out.mkdir(parents=True, exist_ok=True)
+    plots.comparison_error_maps(results, goals, args.out / "error_maps.png", args.grid)
+    method_curves = (
+        [budget.synthesizer_point(r) for r in results if r.n_examples and not r.n_env_throws]
+        + [budget.learning_run_curve(name, rows) for name, rows in learned_curves.items()]
+        + [
+            budget.agent_curve(name, curves[name], budget.agent_examples(agent))
+            for name, agent in agents
+            if curves.get(name)
+        ]
+    )
+    plots.budget_curves(method_curves, args.out / "budget.png")
+    wall = time.perf_counter() - t0
+    study = args.study / "report" / "report.md"
+    appendix = (
+        f"\n## Multi-seed study (scripts/study.py)\n\n{study.read_text()}" if study.exists() else ""
+    )
+    reports.write_comparison(results, answer, goals_desc, args.out, wall, method_curves, appendix)
+    print((args.out / "compare.md").read_text())
+    print(answer)
+    print(f"wrote {args.out}/compare.csv, compare.md, compare.json, reach.csv, error_maps.png, "
+          "budget.png")  # fmt: skip
+    return 0

@@ -1,0 +1,12 @@
+"""``basket-throw fuzz`` (baselines/cli/fuzz.py), with the same flags: ``--help``."""
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # this checkout's packages
+from baselines.cli import script_main
+
+main = script_main("fuzz")
+
+if __name__ == "__main__":
+    raise SystemExit(main())
