@@ -32,6 +32,8 @@ COMMANDS = {
     "benchmark": "speed benchmarks of the synthesizer, the env and training",
     "fuzz": "fuzz the public entry points with random and hostile inputs",
     "probe-residual": "how far a residual on T can take the paper's LWR",
+    "calibrate-robot": "calibrate the realistic robot to the paper's robot line; its noise floor",
+    "robot-findings": "the paper's robot findings on the realistic robot (designed vs coached)",
 }
 """Subcommand -> its one-line summary; its module is ``baselines.cli.<name>`` (``-`` as
 ``_``)."""
