@@ -18,7 +18,7 @@ import ctypes.util
 import os
 import sys
 
-from gymnasium.envs.registration import register, registry
+from gymnasium.envs.registration import WrapperSpec, register, registry
 
 
 def _choose_gl_backend() -> None:
@@ -47,6 +47,12 @@ for _env_id, _layout in (("BasketThrow-v0", "paper"), ("BasketThrowFloor-v0", "f
         )
 
 if "BasketThrowGoal-v0" not in registry:  # goal-conditioned, for HER (any layout= kwarg)
-    register(id="BasketThrowGoal-v0", entry_point="throw_env.goal_env:BasketThrowGoalEnv")
+    register(
+        id="BasketThrowGoal-v0",
+        entry_point="throw_env.goal_env:BasketThrowGoalEnv",
+        additional_wrappers=(
+            WrapperSpec("GoalRewardAccess", "throw_env.wrappers:GoalRewardAccess", {}),
+        ),
+    )
 
 __all__: list[str] = []

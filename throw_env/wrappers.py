@@ -2,11 +2,37 @@
 
 from __future__ import annotations
 
+from typing import Any
+
+import gymnasium as gym
 import numpy as np
 from gymnasium import logger
+from gymnasium.utils import RecordConstructorArgs
 from gymnasium.wrappers import RecordVideo
 
-__all__ = ["RecordThrowVideo"]
+__all__ = ["GoalRewardAccess", "RecordThrowVideo"]
+
+
+class GoalRewardAccess(gym.Wrapper, RecordConstructorArgs):
+    """Exposes the goal env's ``compute_reward`` on the outermost wrapper.
+
+    Gymnasium's wrappers do not forward attributes, so on ``gym.make("BasketThrowGoal-v0")``
+    (``OrderEnforcing(PassiveEnvChecker(env))``) ``env.compute_reward`` would not exist,
+    and Stable-Baselines3's ``check_env`` (which calls it on the env it is given) fails.
+    ``BasketThrowGoal-v0`` is registered with this wrapper outermost; it changes nothing
+    else (observations, rewards and infos pass through unchanged).
+    """
+
+    def __init__(self, env: gym.Env) -> None:
+        RecordConstructorArgs.__init__(self)
+        gym.Wrapper.__init__(self, env)
+
+    def compute_reward(
+        self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any = None
+    ) -> np.ndarray:
+        """The wrapped goal env's ``compute_reward`` (rewards of achieved goals (..., 3) for
+        desired goals (..., 3), m); see ``throw_env.goal_env.BasketThrowGoalEnv``."""
+        return self.env.get_wrapper_attr("compute_reward")(achieved_goal, desired_goal, info)
 
 
 class RecordThrowVideo(RecordVideo):

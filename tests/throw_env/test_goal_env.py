@@ -128,6 +128,24 @@ def test_both_checkers_pass_without_warnings():
             sb3_check(env, warn=True)
 
 
+def test_sb3_check_env_passes_through_gym_make():
+    """``compute_reward`` is reachable on ``gym.make``'s outermost wrapper, and the wrapper
+    survives ``gym.make(env.spec)``; the rewards are the unwrapped env's."""
+    from stable_baselines3.common.env_checker import check_env as sb3_check
+
+    env = gym.make("BasketThrowGoal-v0", reward_type="sparse")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sb3_check(env, warn=True)
+    again = gym.make(env.spec)
+    assert type(again) is type(env) and again.unwrapped.reward_type == "sparse"
+    goals = np.array([[2.0, 0.0, 1.0], [3.0, 0.0, 1.0]])
+    assert np.array_equal(
+        env.compute_reward(goals, goals[::-1]), env.unwrapped.compute_reward(goals, goals[::-1])
+    )
+    assert np.array_equal(env.compute_reward(goals, goals), [0.0, 0.0])
+
+
 def test_goal_observation_matches_reset_and_the_bound_holds():
     env = gym.make("BasketThrowGoal-v0")
     basket = np.array([3.1, 0.7])
