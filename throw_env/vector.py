@@ -9,7 +9,8 @@ from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
-from gymnasium.utils import seeding
+from gymnasium.error import ResetNeeded
+from gymnasium.utils import EzPickle, seeding
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
@@ -19,13 +20,24 @@ from throw_env.core import ThrowCore, check_options, check_seed, throw_infos
 from throw_env.robot import RobotModel
 from throw_env.task import MAX_ERROR
 
-__all__ = ["BasketThrowVectorEnv", "throw_infos"]
+__all__ = ["BasketThrowVectorEnv", "autoreset_mode_of", "throw_infos"]
 
 RESET_OPTIONS = ("basket", "reset_mask")
 """The keys of ``reset``'s options dict."""
+_EPISODE = (
+    "_baskets",
+    "_observed",
+    "_rngs",
+    "_pending",
+    "_np_random",
+    "_np_random_seed",
+    "spec",
+)
+"""What a pickle keeps besides the constructor's arguments: the baskets (true and
+perceived), the generators and the sub-envs waiting for their (next-step) reset."""
 
 
-class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv):
+class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv, EzPickle):
     """N copies of ``BasketThrow-v0`` (or ``BasketThrowFloor-v0``) whose throws run together.
 
     ## Description
@@ -36,17 +48,31 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv):
     judge, so sub-env i returns exactly what a single env seeded the same way returns, bit
     for bit. ``gym.make_vec("BasketThrow-v0", num_envs=N)`` (after ``import throw_env``)
     returns this class: it is the registered ``vector_entry_point``. Gymnasium refuses
-    ``vector_kwargs`` for a vector entry point: pass none (the autoreset mode is already
-    same-step); ``vectorization_mode="sync"`` or ``"async"`` gives Gymnasium's own vector
-    envs of single envs instead.
+    ``vector_kwargs`` for a vector entry point: pass the autoreset mode as a keyword,
+    ``gym.make_vec(env_id, num_envs=N, autoreset_mode=AutoresetMode.NEXT_STEP)``;
+    ``vectorization_mode="sync"`` or ``"async"`` gives Gymnasium's own vector envs of
+    single envs instead.
 
-    ## Autoreset: every step is N whole throws
+    ## Autoreset: every step is N whole throws (the default)
     Episodes last one step, so after every step each sub-env is reset in the same step
     (``metadata["autoreset_mode"] == AutoresetMode.SAME_STEP``): the returned observations
     are the next baskets, and no step is spent on resets whatever the client assumes. As
     Gymnasium's vector envs do in that mode, ``info["final_obs"]`` holds the baskets thrown
     at and ``info["final_info"]`` the throws' info; the top-level ``info["basket"]`` is the
     new basket's rim centre. ``terminated`` is all True, ``truncated`` all False.
+
+    The other modes are opt-in (``autoreset_mode=``), for clients that require them
+    (Gymnasium's vector observation wrappers: ``NormalizeObservation``,
+    ``FlattenObservation``, ``TransformObservation``, ...); each step then returns what
+    ``SyncVectorEnv`` of single envs returns in that mode, bit for bit:
+
+    * ``NEXT_STEP``: a step throws and returns the baskets thrown at, the throws' info at
+      the top level (the single env's keys); the next step resets the sub-envs that threw
+      (their actions are ignored; reward 0, ``terminated`` False, info ``basket``): half
+      of the steps throw.
+    * ``DISABLED``: a step throws, as in ``NEXT_STEP``; the client resets, e.g.
+      ``reset(options={"reset_mask": terminated})``, before stepping a sub-env again
+      (``gymnasium.error.ResetNeeded`` otherwise).
 
     ## Spaces
     ``single_action_space`` and ``single_observation_space`` are the single env's
@@ -82,6 +108,9 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv):
     | num_envs   | 1       | N, the throws per step                                    |
     | n_threads  | None    | threads that simulate (None: ``default_threads(N)``)      |
     | robot, robot_seed | ``"ideal"``, 0 | who throws, as ``BasketThrowEnv``'s; sub-env i's random effects come from its own generator |
+    | autoreset_mode | SAME_STEP | an ``AutoresetMode`` (or its value): see Autoreset    |
+
+    The env pickles (its arguments, baskets and generators: a copy steps as the original).
 
     The vector env does not render (``render_mode`` must be None): use a single env for
     videos.
@@ -108,9 +137,11 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv):
         n_threads: int | None = None,
         robot: str | RobotModel = "ideal",
         robot_seed: int = 0,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.SAME_STEP,
     ) -> None:
         if isinstance(num_envs, bool) or int(num_envs) != num_envs or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        mode = autoreset_mode_of(autoreset_mode)
         if render_mode is not None:
             raise ValueError(
                 "the vector env does not render; make a single env "
@@ -130,6 +161,21 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv):
             robot=robot,
             robot_seed=robot_seed,
         )
+        EzPickle.__init__(
+            self,
+            num_envs=num_envs,
+            layout=layout,
+            knots=knots,
+            duration_range=duration_range,
+            release_phase_range=release_phase_range,
+            wn=wn,
+            max_error=max_error,
+            n_threads=n_threads,
+            robot=robot,
+            robot_seed=robot_seed,
+            autoreset_mode=mode,
+        )
+        self.metadata = {**type(self).metadata, "autoreset_mode": mode}
         self.render_mode = None
         self.single_action_space = self.codec.action_space
         self.single_observation_space = self.basket_space
@@ -138,6 +184,13 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv):
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
         self._baskets = np.tile(np.array(self.task.area.low, dtype=np.float64), (self.num_envs, 1))
         self._observed = self._baskets
+        self._pending = np.zeros(self.num_envs, dtype=bool)
+        """The sub-envs whose last step threw (next-step and disabled autoreset)."""
+
+    @property
+    def autoreset_mode(self) -> AutoresetMode:
+        """How the sub-envs are reset after their throw (``metadata["autoreset_mode"]``)."""
+        return self.metadata["autoreset_mode"]
 
     @property
     def baskets(self) -> np.ndarray:
@@ -159,18 +212,22 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv):
                 self._rngs[i] = seeding.np_random(seeds[i])[0]
             self._baskets[i] = self._draw(i) if per_env[i] is None else per_env[i]
         self._perceive(np.flatnonzero(mask))
+        self._pending[mask] = False
         info = {"basket": np.where(mask[:, None], self.baskets, 0.0), "_basket": mask.copy()}
         return self.observe(self._observed), info
 
     def step(
         self, actions: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-        """Execute the N throws, judge them, and reset every sub-env (same step)."""
+        """Execute the N throws, judge them, and reset every sub-env (same step); in the
+        other autoreset modes see the class."""
         actions = np.asarray(actions)
         if actions.shape != self.action_space.shape:
             raise ValueError(
                 f"actions must have shape {self.action_space.shape}, got {actions.shape}"
             )
+        if self.autoreset_mode is not AutoresetMode.SAME_STEP:
+            return self._step_then_reset(actions)
         rngs = [self._rng(i) for i in range(self.num_envs)]
         values = self.throw(self.codec.decode_batch(actions), self._baskets, rngs, self._observed)
         n, every = self.num_envs, np.ones(self.num_envs, dtype=bool)
@@ -198,7 +255,52 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv):
         """Stop the executor's threads."""
         self.stop()
 
+    # --------------------------------------------------------------- pickling
+    def __getstate__(self) -> dict[str, Any]:
+        """EzPickle's state (the constructor's arguments) and the episodes': the baskets,
+        the generators and the pending resets, so that a copy steps as the original."""
+        return {**EzPickle.__getstate__(self), **{key: getattr(self, key) for key in _EPISODE}}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Rebuild the env from its arguments (EzPickle), then restore the episodes."""
+        EzPickle.__setstate__(self, state)
+        for key in _EPISODE:
+            setattr(self, key, state[key])
+
     # ---------------------------------------------------------------- helpers
+    def _step_then_reset(
+        self, actions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """A step in ``NEXT_STEP`` or ``DISABLED`` mode: the sub-envs that threw last step
+        are reset (``NEXT_STEP``; ``DISABLED`` refuses), the others throw."""
+        pending, n = self._pending.copy(), self.num_envs
+        if pending.any() and self.autoreset_mode is AutoresetMode.DISABLED:
+            raise ResetNeeded(
+                f"sub-envs {np.flatnonzero(pending).tolist()} have thrown: with "
+                f"autoreset_mode DISABLED reset them first, "
+                f"reset(options={{'reset_mask': terminated}})"
+            )
+        thrown = ~pending
+        rewards, info = np.zeros(n), {}
+        if thrown.any():
+            rngs = [self._rng(i) for i in np.flatnonzero(thrown)]
+            movements = self.codec.decode_batch(actions[thrown])
+            values = self.throw(movements, self._baskets[thrown], rngs, self._observed[thrown])
+            rewards[thrown] = -values["error_m"]
+            for key, value in values.items():
+                info[key] = np.zeros((n, *value.shape[1:]), dtype=value.dtype)
+                info[key][thrown] = value
+                info[f"_{key}"] = thrown.copy()
+        if pending.any():
+            for i in np.flatnonzero(pending):
+                self._baskets[i] = self._draw(i)
+            self._perceive(np.flatnonzero(pending))
+            info.setdefault("basket", np.zeros((n, 3)))[pending] = self.baskets[pending]
+            info["_basket"] = info.get("_basket", pending) | pending
+        self._pending = thrown.copy()
+        obs = self.observe(self._observed)
+        return obs, rewards, thrown.copy(), np.zeros(n, dtype=bool), info
+
     def _rng(self, i: int) -> np.random.Generator:
         """Sub-env i's own generator (seeded at random if it has none yet)."""
         if self._rngs[i] is None:
@@ -250,3 +352,17 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv):
             return [None] * n, mask
         baskets = self.check_basket(options["basket"], (2,), (n, 2))
         return list(np.broadcast_to(baskets, (n, 2))), mask
+
+
+def autoreset_mode_of(value: Any) -> AutoresetMode:
+    """``value`` (an ``AutoresetMode`` or its value, e.g. ``"NextStep"``) as an
+    ``AutoresetMode``.
+
+    Raises:
+        ValueError: naming the accepted modes.
+    """
+    try:
+        return AutoresetMode(value)
+    except ValueError:
+        accepted = ", ".join(f"{m.name} ({m.value!r})" for m in AutoresetMode)
+        raise ValueError(f"autoreset_mode must be one of {accepted}, got {value!r}") from None

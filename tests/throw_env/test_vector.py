@@ -172,3 +172,107 @@ def test_sb3_adapter_equals_dummy_vec_env() -> None:
             np.testing.assert_array_equal(mine[key], value)
     assert [task.name for task in ours.get_attr("task")] == ["paper"] * N
     ours.close()
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.DISABLED])
+def test_other_autoreset_modes_equal_sync_vector_env_bit_for_bit(mode) -> None:
+    """Opt-in modes: every step (throws, next-step resets, masked resets) returns what
+    Gymnasium's SyncVectorEnv of single envs returns in the same mode."""
+    vec = gym.make_vec("BasketThrow-v0", num_envs=N, autoreset_mode=mode)
+    assert vec.metadata["autoreset_mode"] is mode and vec.autoreset_mode is mode
+    assert BasketThrowVectorEnv.metadata["autoreset_mode"] is AutoresetMode.SAME_STEP
+    sync = SyncVectorEnv([BasketThrowEnv for _ in range(N)], autoreset_mode=mode)
+    _assert_same(vec.reset(seed=7), sync.reset(seed=7), "reset")
+    rng = np.random.default_rng(0)
+    some = np.array([True, False, True])
+    for k in range(4):
+        if mode is AutoresetMode.DISABLED and k > 0:  # the client resets, in two parts
+            for part, mask in enumerate((some, ~some)):
+                _assert_same(
+                    vec.reset(options={"reset_mask": mask}),
+                    sync.reset(options={"reset_mask": mask.copy()}),
+                    f"reset {k}",
+                )
+                if part == 0:  # sub-env 1 has thrown and not been reset
+                    with pytest.raises(gym.error.ResetNeeded, match=r"sub-envs \[1\]"):
+                        vec.step(_actions(vec, rng))
+        if mode is AutoresetMode.NEXT_STEP and k == 1:  # a partial reset: mixed steps
+            _assert_same(
+                vec.reset(options={"reset_mask": some}),
+                sync.reset(options={"reset_mask": some.copy()}),
+            )
+        actions = _actions(vec, rng)
+        got, want = vec.step(actions), sync.step(actions)
+        for name, a, b in zip(("obs", "reward", "term", "trunc", "info"), got, want, strict=True):
+            _assert_same(a, b, f"step {k} {name}")
+        if mode is AutoresetMode.NEXT_STEP and k > 0:  # 0 and 2 throw, 1 resets, in turn
+            np.testing.assert_array_equal(got[2], some if k % 2 else ~some)
+    assert "final_obs" not in got[-1]
+    vec.close()
+    sync.close()
+
+
+def test_autoreset_mode_is_checked() -> None:
+    assert BasketThrowVectorEnv(1, autoreset_mode="NextStep").autoreset_mode is (
+        AutoresetMode.NEXT_STEP
+    )
+    with pytest.raises(ValueError, match="autoreset_mode must be one of"):
+        BasketThrowVectorEnv(1, autoreset_mode="next")
+
+
+@pytest.mark.parametrize(
+    ("wrapper", "modes"),
+    [
+        ("NormalizeObservation", [AutoresetMode.NEXT_STEP]),
+        ("FlattenObservation", [AutoresetMode.NEXT_STEP, AutoresetMode.DISABLED]),
+        ("TransformObservation", [AutoresetMode.NEXT_STEP, AutoresetMode.DISABLED]),
+    ],
+)
+def test_gymnasium_vector_observation_wrappers(wrapper, modes) -> None:
+    """Each wrapper works on every mode Gymnasium allows for it (and still refuses the
+    default same-step mode, so the opt-in is needed)."""
+    from gymnasium.wrappers import vector as vw
+
+    def wrap(vec):
+        if wrapper == "TransformObservation":
+            return vw.TransformObservation(vec, lambda obs: 2 * obs, vec.observation_space)
+        return getattr(vw, wrapper)(vec)
+
+    with pytest.raises(ValueError, match="autoreset_mode"):
+        wrap(gym.make_vec("BasketThrow-v0", num_envs=N))
+    for mode in modes:
+        raw = gym.make_vec("BasketThrow-v0", num_envs=N, autoreset_mode=mode)
+        env = wrap(gym.make_vec("BasketThrow-v0", num_envs=N, autoreset_mode=mode))
+        obs, raw_obs = env.reset(seed=1)[0], raw.reset(seed=1)[0]
+        actions = _actions(raw, np.random.default_rng(5))
+        (obs, reward, *_), (raw_obs, raw_reward, *_) = env.step(actions), raw.step(actions)
+        np.testing.assert_array_equal(reward, raw_reward)
+        if wrapper == "TransformObservation":
+            np.testing.assert_array_equal(obs, 2 * raw_obs)
+        elif wrapper == "FlattenObservation":
+            np.testing.assert_array_equal(obs, raw_obs)
+        else:  # normalized: finite, and not the raw baskets
+            assert np.all(np.isfinite(obs)) and not np.allclose(obs, raw_obs)
+        env.close()
+        raw.close()
+
+
+@pytest.mark.parametrize("mode", list(AutoresetMode))
+def test_pickles_to_an_env_that_steps_identically(mode) -> None:
+    import pickle
+
+    vec = gym.make_vec("BasketThrow-v0", num_envs=2, autoreset_mode=mode, n_threads=1)
+    vec.reset(seed=[3, None])
+    rng = np.random.default_rng(6)
+    vec.step(_actions(vec, rng))  # mid-run: drawn generators, next-step resets pending
+    if mode is AutoresetMode.DISABLED:
+        vec.reset()
+    clone = pickle.loads(pickle.dumps(vec))
+    assert clone.autoreset_mode is mode and clone.spec.id == "BasketThrow-v0"
+    for k in range(2):
+        actions = _actions(vec, rng)
+        _assert_same(vec.step(actions), clone.step(actions), f"step {k}")
+        if mode is AutoresetMode.DISABLED:
+            _assert_same(vec.reset(), clone.reset(), f"reset {k}")
+    vec.close()
+    clone.close()
