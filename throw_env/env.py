@@ -5,12 +5,16 @@
 from __future__ import annotations
 
 import dataclasses
+import sys
+import warnings
+from types import FrameType
 from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
 from gymnasium.envs.registration import EnvSpec
 from gymnasium.utils import EzPickle
+from gymnasium.vector import AutoresetMode
 
 from throw_env.codec import DURATION_RANGE, RELEASE_PHASE_RANGE
 from throw_env.control import DEFAULT_WN
@@ -22,6 +26,17 @@ __all__ = ["BASKET_TOLERANCE", "MAX_WN", "BasketThrowEnv"]
 
 _EPISODE = ("_basket", "_observed", "_np_random", "_np_random_seed")
 """What a pickle keeps besides the constructor's arguments: the basket and the generator."""
+NEXT_STEP_WARNING = (
+    "BasketThrowEnv runs in a Gymnasium vector env with autoreset_mode NEXT_STEP: every "
+    "other step of each sub-env is a reset step (no throw, reward 0, actions ignored), so "
+    "half of every rollout is wasted and per-episode logs that read info['final_info'] "
+    "(CleanRL's episodic_return) see nothing. Use the native vector env, "
+    "gym.make_vec('BasketThrow-v0', num_envs=N) (N throws every step), or pass "
+    "vector_kwargs={'autoreset_mode': gymnasium.vector.AutoresetMode.SAME_STEP} "
+    "(SyncVectorEnv(..., autoreset_mode=AutoresetMode.SAME_STEP)); see docs/clients.md."
+)
+"""The warning of an env reset by a next-step vector env (once per env, at its first
+reset after a throw)."""
 
 
 class BasketThrowEnv(ThrowCore, gym.Env, EzPickle):
@@ -188,6 +203,9 @@ class BasketThrowEnv(ThrowCore, gym.Env, EzPickle):
         self._basket = np.array(self.task.area.low, dtype=np.float64)
         self._observed = self._basket
         self.scene.start(self.basket_position)
+        self._check_autoreset: bool | None = False
+        """False before the first throw; True after it, until the next reset checks who
+        resets this env (:func:`warn_if_next_step`); None once checked."""
 
     @property
     def spec(self) -> EnvSpec | None:
@@ -226,6 +244,9 @@ class BasketThrowEnv(ThrowCore, gym.Env, EzPickle):
             ValueError: for a negative seed, unknown option keys, or a basket that is not
                 finite, not of shape (2,), or more than 1e-6 m outside the area.
         """
+        if self._check_autoreset:
+            self._check_autoreset = None
+            warn_if_next_step(sys._getframe(1))
         basket = self.basket_option(options)
         super().reset(seed=check_seed(seed))
         self._basket = self.task.area.sample(self.np_random) if basket is None else basket
@@ -236,6 +257,8 @@ class BasketThrowEnv(ThrowCore, gym.Env, EzPickle):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Execute the whole throw the action encodes; always terminated=True."""
         movement = self.codec.decode(action)
+        if self._check_autoreset is False:
+            self._check_autoreset = True
         thrown = self.throw([movement], self._basket[None], [self.np_random], self._observed[None])
         info = throw_info(thrown, 0)
         self.scene.thrown((movement, info["basket"].copy()))
@@ -271,3 +294,27 @@ class BasketThrowEnv(ThrowCore, gym.Env, EzPickle):
         for key in _EPISODE:
             setattr(self, key, state[key])
         self.scene.start(self.basket_position)
+
+
+def warn_if_next_step(frame: FrameType | None) -> None:
+    """Warn (:data:`NEXT_STEP_WARNING`, a ``UserWarning``) if ``frame`` or a frame that
+    called it runs a Gymnasium vector env's ``step`` in ``NEXT_STEP`` autoreset mode:
+    ``VectorEnv.step`` (``SyncVectorEnv`` and any subclass or wrapper of it; the mode is
+    its ``metadata["autoreset_mode"]``) or ``AsyncVectorEnv``'s worker. Gymnasium tells an
+    env nothing of its vector env, so the callers are read, once per env; SB3's VecEnvs
+    and other callers are not vector envs, and nothing is said."""
+    while frame is not None:
+        code = frame.f_code
+        if code.co_name == "step" and code.co_varnames[:1] == ("self",):
+            owner = frame.f_locals.get("self")
+            if isinstance(owner, gym.vector.VectorEnv):
+                mode = owner.metadata.get("autoreset_mode")
+                break
+        elif code.co_name == "_async_worker" and "autoreset_mode" in code.co_varnames:
+            mode = frame.f_locals.get("autoreset_mode")
+            break
+        frame = frame.f_back
+    else:
+        return
+    if mode is AutoresetMode.NEXT_STEP:
+        warnings.warn(NEXT_STEP_WARNING, UserWarning, stacklevel=2)
