@@ -161,3 +161,66 @@ def test_subproc_vec_env_from_python_c_needs_the_module_qualified_id() -> None:
     np.testing.assert_array_equal(np.float32(got["rewards"]), np.float32(rewards))
     assert got["dones"] == dones.tolist() == [True, True]
     dummy.close()
+
+
+AGENTS = ROOT / "baselines" / "agents"
+
+
+@pytest.mark.parametrize("name", ["ppo_basket_throw", "ppo_basket_throw_338"])
+def test_exported_sb3_zip_acts_as_the_agent(name, tmp_path) -> None:
+    """``PPO.load(zip).predict`` gives the agent's env actions (float32 rounding: 2 ulps of
+    1), within [-1, 1], and SB3 alone on the exported zip throws as the agent does."""
+    from stable_baselines3 import PPO
+
+    from baselines.rl.agent import load
+    from baselines.rl.sb3_export import export_sb3_zip
+
+    out = export_sb3_zip(AGENTS / f"{name}.pt", tmp_path / "agent.zip")
+    agent, model = load(AGENTS / f"{name}.pt"), PPO.load(out, device="cpu")
+    env = agent.make_env()
+    assert model.action_space == env.action_space
+    assert model.observation_space == env.observation_space
+    area = env.unwrapped.task.area
+    baskets = np.random.default_rng(0).uniform(area.low, area.high, (500, 2)).astype(np.float32)
+    want, got = agent.predict(baskets)[0], model.predict(baskets, deterministic=True)[0]
+    np.testing.assert_allclose(got, want, rtol=0, atol=2 * np.finfo(np.float32).eps)
+    assert np.abs(got).max() <= 1.0
+    # the unfolded weights act in the box's coordinates: far from the agent's actions
+    raw = agent.model.predict(baskets, deterministic=True)[0]
+    assert np.abs(raw - want).max() > 0.1
+    # stochastic actions: the box's map of the original's Gaussian
+    log_std = model.policy.log_std.detach().numpy().astype(np.float64)
+    scale = 0.5 * (agent.box.high - agent.box.low)
+    original = agent.model.log_std.detach().numpy().astype(np.float64)
+    np.testing.assert_allclose(log_std, original + np.log(scale), atol=1e-6)
+    env.reset(seed=0, options={"basket": baskets[0]})
+    error = env.step(got[0])[-1]["error_m"]
+    env.reset(seed=0, options={"basket": baskets[0]})
+    assert abs(error - env.step(want[0])[-1]["error_m"]) < 1e-4
+    env.close()
+
+
+def test_export_refuses_what_cannot_be_folded(tmp_path) -> None:
+    from baselines.rl.sb3_export import export_sb3_zip
+
+    with pytest.raises(ValueError, match=r"residual agent cannot be exported.*nonlinear"):
+        export_sb3_zip(AGENTS / "ppo_residual_basket_throw.pt", tmp_path / "r.zip")
+    with pytest.raises(ValueError, match=r"only PPO agents.*tanh"):
+        export_sb3_zip(AGENTS / "sac_her_basket_throw.pt", tmp_path / "s.zip")
+    assert not list(tmp_path.iterdir())
+
+
+def test_export_refuses_a_policy_that_saturates(tmp_path) -> None:
+    """A mean beyond [-1, 1] acts at the box's edge in the agent, not in a folded policy."""
+    import torch
+
+    from baselines.rl.agent import load, save_agent
+    from baselines.rl.sb3_export import export_sb3_zip
+
+    agent = load(AGENTS / "ppo_basket_throw_338.pt")
+    with torch.no_grad():
+        agent.model.action_net.bias[0] += 3.0
+    path = save_agent(agent, tmp_path / "saturated.pt")
+    with pytest.raises(ValueError, match=r"outside \[-1, 1\]"):
+        export_sb3_zip(path, tmp_path / "saturated.zip")
+    assert not (tmp_path / "saturated.zip").exists()
