@@ -224,3 +224,86 @@ def test_export_refuses_a_policy_that_saturates(tmp_path) -> None:
     with pytest.raises(ValueError, match=r"outside \[-1, 1\]"):
         export_sb3_zip(path, tmp_path / "saturated.zip")
     assert not (tmp_path / "saturated.zip").exists()
+
+
+def _gl() -> bool:
+    try:
+        import mujoco
+
+        mujoco.Renderer(mujoco.MjModel.from_xml_string("<mujoco/>"), 8, 8).close()
+        return True
+    except Exception:
+        return False
+
+
+needs_gl = pytest.mark.skipif(not _gl(), reason="no OpenGL context here")
+
+
+def _orange(frame: np.ndarray) -> int:
+    """Pixels of the flight's trail colour (throw_env.render.TRAIL_RGBA, shaded and blended;
+    not the basket's red)."""
+    r, g, b = (frame[..., k].astype(int) for k in range(3))
+    return int(np.sum((r - b > 80) & (g > 90)))
+
+
+@needs_gl
+def test_show_last_throw_films_each_throw_for_sb3_video_recorders() -> None:
+    """Under SB3's DummyVecEnv (reset inside step), ``render()`` shows the throw with its
+    flight drawn; the steps' results are those of the unwrapped env."""
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from baselines.rl.agent import load
+    from throw_env.wrappers import ShowLastThrow
+
+    kwargs = {"render_mode": "rgb_array"}
+    shown = make_vec_env(
+        "BasketThrow-v0", 1, seed=4, wrapper_class=ShowLastThrow, env_kwargs=kwargs
+    )
+    plain = make_vec_env("BasketThrow-v0", 1, seed=4, env_kwargs=kwargs)
+    obs = shown.reset()
+    np.testing.assert_array_equal(obs, plain.reset())
+    rest = shown.render()
+    assert _orange(rest) < 60 and np.array_equal(rest, plain.render())
+    action = load(AGENTS / "ppo_basket_throw_338.pt").predict(obs)[0]
+    got, want = shown.step(action), plain.step(action)
+    for a, b in zip(got[:3], want[:3], strict=True):
+        np.testing.assert_array_equal(a, b)
+    thrown = shown.render()
+    assert thrown.shape == (480, 640, 3) and _orange(thrown) > 120
+    assert _orange(plain.render()) < 60  # the env alone: the arm at rest, the next basket
+    shown.close()
+    plain.close()
+
+
+def _zoo(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    return subprocess.run(
+        [sys.executable, *args], capture_output=True, text=True, env=env, cwd=cwd, timeout=300
+    )
+
+
+@needs_gl
+def test_rl_zoo_enjoy_and_record_video_on_an_exported_agent(tmp_path) -> None:
+    """The commands of docs/clients.md: ``enjoy --gym-packages throw_env --no-render`` and
+    ``record_video`` run through runpy after ``import throw_env`` (it has no
+    ``--gym-packages``: the plain command fails with a KeyError)."""
+    pytest.importorskip("rl_zoo3")
+    from baselines.rl.sb3_export import export_zoo_folder
+
+    run = export_zoo_folder(AGENTS / "ppo_basket_throw.pt", tmp_path / "zoo")
+    assert run == tmp_path / "zoo" / "ppo" / "BasketThrow-v0_1"
+    common = ["--algo", "ppo", "--env", "BasketThrow-v0", "-f", "zoo", "-n", "2"]
+    enjoy = _zoo(
+        ["-m", "rl_zoo3.enjoy", *common, "--gym-packages", "throw_env", "--no-render"], tmp_path
+    )
+    assert enjoy.returncode == 0 and "Mean reward" in enjoy.stdout, enjoy.stderr[-2000:]
+    plain = _zoo(["-m", "rl_zoo3.record_video", *common, "-o", "plain"], tmp_path)
+    assert plain.returncode != 0 and "KeyError: 'BasketThrow-v0'" in plain.stderr
+    runpy = "import runpy, throw_env; runpy.run_module('rl_zoo3.record_video', run_name='__main__')"
+    video = _zoo(["-c", runpy, *common, "-o", "videos"], tmp_path)
+    assert video.returncode == 0, video.stderr[-2000:]
+    (mp4,) = (tmp_path / "videos").glob("*.mp4")
+    from moviepy import VideoFileClip
+
+    frames = list(VideoFileClip(str(mp4)).iter_frames())
+    assert len(frames) == 3 and _orange(frames[0]) < 60 and _orange(frames[-1]) > 120

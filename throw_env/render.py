@@ -6,7 +6,11 @@ state (:meth:`ThrowRenderer.film`): the controller's law runs the same movement 
 servo steps, in slices of :data:`RENDER_EVERY` steps between the frames), through the
 follow-through, holding the last posture until the ball has come down into the basket. The ball is
 drawn on its exact parabola after the release (the env has no contacts); once it has
-entered the basket it drops straight to the bottom instead of flying through the wall.
+entered the basket it drops straight to the bottom instead of flying through the wall. In
+``"rgb_array"`` mode the one frame (the end of the throw) also draws the ball's flight, a
+trail of :data:`TRAIL_POINTS` small spheres from the release to where it comes down, so
+that a single frame per throw (SB3's ``VecVideoRecorder``, RL Zoo's ``record_video``) shows
+the throw.
 """
 
 from __future__ import annotations
@@ -21,7 +25,7 @@ from throw_env.ballistics import G, rim_crossing
 from throw_env.control import ExecutionResult, ThrowController
 from throw_env.task import SUCCESS_RADIUS
 
-__all__ = ["BALL_REST_DEPTH", "RENDER_EVERY", "RENDER_MODES", "ThrowRenderer"]
+__all__ = ["BALL_REST_DEPTH", "RENDER_EVERY", "RENDER_MODES", "TRAIL_POINTS", "ThrowRenderer"]
 
 RENDER_MODES = ("rgb_array", "rgb_array_list")
 RENDER_EVERY = 10
@@ -30,6 +34,12 @@ BALL_REST_DEPTH = 0.11
 """Depth (m) of the ball's centre below the rim when it rests in the basket."""
 MAX_FLIGHT_SHOWN = 3.0
 """Longest flight (s) a video follows after the release."""
+TRAIL_POINTS = 30
+"""Spheres of the flight's trail in an ``"rgb_array"`` frame."""
+TRAIL_RADIUS = 0.018
+"""Radius (m) of the trail's spheres."""
+TRAIL_RGBA = np.array([1.0, 0.55, 0.0, 0.8], dtype=np.float32)
+"""Colour of the trail (orange, slightly transparent)."""
 
 
 class ThrowRenderer:
@@ -62,6 +72,7 @@ class ThrowRenderer:
         self._scratch: mujoco.MjData | None = None
         self._goal = np.zeros(3)
         self._entry: np.ndarray | None = None
+        self._trail: np.ndarray | None = None
 
     def film(self, movement: SplineMovement, goal: np.ndarray) -> list[np.ndarray]:
         """Simulate ``movement`` at the basket ``goal`` (3,) (m) again on a scratch state and
@@ -69,11 +80,12 @@ class ThrowRenderer:
         if self._scratch is None:
             self._scratch = mujoco.MjData(self.model)
         self.frames, self._entry, self._goal = [], None, np.array(goal, dtype=float)
+        self._trail = None
         data = self._scratch
         self._simulate(data, movement)
         data.mocap_pos[self.basket_mocap] = self._goal
         if self.mode == "rgb_array":
-            self.frames = [self.frame(data)]
+            self.frames = [self.frame(data, self._trail)]
         return self.frames
 
     def _simulate(self, data: mujoco.MjData, movement: SplineMovement) -> ExecutionResult:
@@ -97,6 +109,7 @@ class ThrowRenderer:
         flight = (movement.release_time, result.release_position, result.release_velocity)
         self._observe(free, data, movement.release_time, flight)
         after = ctl.follow_through(movement, plan, self._flight_hold(movement, *flight[1:]))
+        self._trail = self._flight_trail(*flight[1:])
         run = ctl.resume(free, data, after)
         for first in range(0, after.n_full, every):
             if first > 0:  # at the step's start time, as the follow-through's plan counts it
@@ -133,8 +146,9 @@ class ThrowRenderer:
         self._settle_ball(data)
         self.frames.append(self.frame(data))
 
-    def frame(self, data: mujoco.MjData) -> np.ndarray:
-        """(H, W, 3) uint8 image of ``data``'s state."""
+    def frame(self, data: mujoco.MjData, trail: np.ndarray | None = None) -> np.ndarray:
+        """(H, W, 3) uint8 image of ``data``'s state, with the ball's flight ``trail``
+        ((K, 3) positions, m) drawn if given."""
         if self._renderer is None:
             try:
                 self._renderer = mujoco.Renderer(self.model, self.height, self.width)
@@ -147,6 +161,17 @@ class ThrowRenderer:
         if self.mode == "rgb_array":
             self._settle_ball(data)
         self._renderer.update_scene(data, camera="side")
+        scene = self._renderer.scene
+        for point in () if trail is None else trail[: scene.maxgeom - scene.ngeom]:
+            mujoco.mjv_initGeom(
+                scene.geoms[scene.ngeom],
+                mujoco.mjtGeom.mjGEOM_SPHERE,
+                np.array([TRAIL_RADIUS, 0.0, 0.0]),
+                point,
+                np.eye(3).ravel(),
+                TRAIL_RGBA,
+            )
+            scene.ngeom += 1
         return self._renderer.render().copy()
 
     def close(self) -> None:
@@ -166,6 +191,17 @@ class ThrowRenderer:
         flight = float(crossing.time) if bool(crossing.reached) else 1.0
         flight = min(flight, MAX_FLIGHT_SHOWN)
         return max(0.0, movement.release_time + flight - movement.duration) + 0.1
+
+    def _flight_trail(self, pos: np.ndarray, vel: np.ndarray) -> np.ndarray:
+        """(:data:`TRAIL_POINTS`, 3) positions (m) of the ball's parabola from the release
+        position ``pos`` (m) and velocity ``vel`` (m/s) to where it comes down: the basket's
+        rim if it enters the basket (:meth:`_flight_hold` found the entry), else the rest
+        depth below the rim; at most :data:`MAX_FLIGHT_SHOWN` s."""
+        depth = 0.0 if self._entry is not None else BALL_REST_DEPTH
+        crossing = rim_crossing(pos, vel, self._goal[2] - depth)
+        end = float(crossing.time) if bool(crossing.reached) else 1.0
+        t = np.linspace(0.0, min(end, MAX_FLIGHT_SHOWN), TRAIL_POINTS)[:, None]
+        return pos + vel * t + 0.5 * np.array([0.0, 0.0, -G]) * t**2
 
     def _settle_ball(self, data: mujoco.MjData) -> None:
         """Once the drawn ball has entered the basket, let it drop straight down to the

@@ -10,7 +10,7 @@ from gymnasium import logger
 from gymnasium.utils import RecordConstructorArgs
 from gymnasium.wrappers import RecordVideo
 
-__all__ = ["GoalRewardAccess", "RecordThrowVideo"]
+__all__ = ["GoalRewardAccess", "RecordThrowVideo", "ShowLastThrow"]
 
 
 class GoalRewardAccess(gym.Wrapper, RecordConstructorArgs):
@@ -55,3 +55,36 @@ class RecordThrowVideo(RecordVideo):
             logger.warn(f"Recording stopped: render() returned {type(frames).__name__}, not frames")
             return
         self.recorded_frames.extend(frames)
+
+
+class ShowLastThrow(gym.Wrapper, RecordConstructorArgs):
+    """``render()`` shows the last throw even after the reset that follows it.
+
+    SB3's VecEnvs (and so RL Zoo's ``record_video``, SB3's ``VecVideoRecorder``) reset a
+    one-step episode inside the same ``step`` call and render afterwards: the env then
+    shows the arm at rest, never a throw. With ``render_mode="rgb_array"`` this wrapper
+    films each throw right after its ``step`` (the end of the throw with the ball's flight
+    drawn, see :mod:`throw_env.render`) and returns that frame from ``render()`` until the
+    next throw (the env's own frame before the first). In other render modes it passes
+    everything through (so one RL Zoo config serves ``enjoy --no-render`` too).
+    Observations, rewards and infos are unchanged; each step costs one filming.
+
+    Args:
+        env: a ``BasketThrow-v0`` env (possibly wrapped).
+    """
+
+    def __init__(self, env: gym.Env) -> None:
+        RecordConstructorArgs.__init__(self)
+        gym.Wrapper.__init__(self, env)
+        self._frame: np.ndarray | None = None
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        """Step, then (``"rgb_array"`` mode) film the throw for :meth:`render`."""
+        result = self.env.step(action)
+        if self.render_mode == "rgb_array":
+            self._frame = self.env.render()
+        return result
+
+    def render(self) -> Any:
+        """The last throw's frame ((H, W, 3) uint8), or the env's own render."""
+        return self.env.render() if self._frame is None else self._frame.copy()

@@ -24,17 +24,20 @@ import io
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from baselines.outputs import write_bytes
 from baselines.rl.agent import ThrowAgent, load
 from baselines.rl.hyperparams import parse_policy_kwargs
 from throw_env.task import Area
 
-__all__ = ["CHECK_GRID", "export_sb3_zip", "fold_box"]
+__all__ = ["CHECK_GRID", "ZOO_WRAPPER", "export_sb3_zip", "export_zoo_folder", "fold_box"]
 
 CHECK_GRID = 41
 """Baskets per axis of the layout's area on which the export checks the policy's mean
 stays in [-1, 1] (41 x 41)."""
+ZOO_WRAPPER = "throw_env.wrappers.ShowLastThrow"
+"""The env wrapper an RL Zoo folder names, so that ``record_video`` films the throws."""
 
 
 def fold_box(agent: ThrowAgent) -> dict[str, object]:
@@ -141,3 +144,39 @@ def export_sb3_zip(agent_path: str | Path, out_zip: str | Path) -> Path:
     out = Path(out_zip)
     write_bytes(out, buffer.getvalue())
     return out
+
+
+def export_zoo_folder(agent_path: str | Path, folder: str | Path, exp_id: int = 1) -> Path:
+    """Write the PPO agent of ``agent_path`` as an RL Zoo experiment under ``folder``:
+    ``ppo/BasketThrow-v0_<exp_id>/BasketThrow-v0.zip`` (:func:`export_sb3_zip`) and, in
+    its ``BasketThrow-v0/`` folder, ``config.yml`` (``env_wrapper``: :data:`ZOO_WRAPPER`,
+    so ``record_video`` shows the throws) and ``args.yml`` (``env_kwargs``: the agent's
+    codec: knots, duration and release-phase ranges). Then ``python -m rl_zoo3.enjoy
+    --algo ppo --env BasketThrow-v0 --gym-packages throw_env -f folder --no-render`` and
+    ``record_video`` (see docs/clients.md) run it.
+
+    Returns:
+        The experiment's folder.
+
+    Raises:
+        ValueError: as :func:`export_sb3_zip`; for an agent whose record's env is not
+            ``BasketThrow-v0``; for ``exp_id`` not a positive integer.
+    """
+    if isinstance(exp_id, bool) or not isinstance(exp_id, int) or exp_id < 1:
+        raise ValueError(f"exp_id must be a positive integer, got {exp_id!r}")
+    agent = load(agent_path)
+    env_id = agent.metadata.get("env_id", "BasketThrow-v0")
+    if env_id != "BasketThrow-v0":
+        raise ValueError(f"only BasketThrow-v0 agents make an RL Zoo folder here, got {env_id}")
+    run = Path(folder) / "ppo" / f"{env_id}_{exp_id}"
+    export_sb3_zip(agent_path, run / f"{env_id}.zip")
+    codec = agent.codec
+    env_kwargs = {
+        "knots": codec.knots.tolist(),
+        "duration_range": list(codec.duration_range),
+        "release_phase_range": list(codec.release_phase_range),
+    }
+    config = yaml.safe_dump({"env_wrapper": ZOO_WRAPPER, "normalize": False})
+    write_bytes(run / env_id / "config.yml", config.encode())
+    write_bytes(run / env_id / "args.yml", yaml.safe_dump({"env_kwargs": env_kwargs}).encode())
+    return run
