@@ -174,6 +174,7 @@ def test_sb3_adapter_equals_dummy_vec_env() -> None:
     ours.close()
 
 
+@pytest.mark.filterwarnings("ignore:BasketThrowEnv runs in a Gymnasium vector env")
 @pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.DISABLED])
 def test_other_autoreset_modes_equal_sync_vector_env_bit_for_bit(mode) -> None:
     """Opt-in modes: every step (throws, next-step resets, masked resets) returns what
