@@ -175,14 +175,18 @@ def test_sb3_adapter_equals_dummy_vec_env() -> None:
 
 
 @pytest.mark.filterwarnings("ignore:BasketThrowEnv runs in a Gymnasium vector env")
+@pytest.mark.parametrize("robot", ["ideal", "realistic"])
 @pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.DISABLED])
-def test_other_autoreset_modes_equal_sync_vector_env_bit_for_bit(mode) -> None:
+def test_other_autoreset_modes_equal_sync_vector_env_bit_for_bit(mode, robot) -> None:
     """Opt-in modes: every step (throws, next-step resets, masked resets) returns what
-    Gymnasium's SyncVectorEnv of single envs returns in the same mode."""
-    vec = gym.make_vec("BasketThrow-v0", num_envs=N, autoreset_mode=mode)
+    Gymnasium's SyncVectorEnv of single envs returns in the same mode (the robot's random
+    effects and perception included)."""
+    vec = gym.make_vec("BasketThrow-v0", num_envs=N, autoreset_mode=mode, robot=robot)
     assert vec.metadata["autoreset_mode"] is mode and vec.autoreset_mode is mode
     assert BasketThrowVectorEnv.metadata["autoreset_mode"] is AutoresetMode.SAME_STEP
-    sync = SyncVectorEnv([BasketThrowEnv for _ in range(N)], autoreset_mode=mode)
+    sync = SyncVectorEnv(
+        [lambda: BasketThrowEnv(robot=robot) for _ in range(N)], autoreset_mode=mode
+    )
     _assert_same(vec.reset(seed=7), sync.reset(seed=7), "reset")
     rng = np.random.default_rng(0)
     some = np.array([True, False, True])
@@ -262,7 +266,8 @@ def test_gymnasium_vector_observation_wrappers(wrapper, modes) -> None:
 def test_pickles_to_an_env_that_steps_identically(mode) -> None:
     import pickle
 
-    vec = gym.make_vec("BasketThrow-v0", num_envs=2, autoreset_mode=mode, n_threads=1)
+    robot = "realistic" if mode is AutoresetMode.NEXT_STEP else "ideal"
+    vec = gym.make_vec("BasketThrow-v0", num_envs=2, autoreset_mode=mode, n_threads=1, robot=robot)
     vec.reset(seed=[3, None])
     rng = np.random.default_rng(6)
     vec.step(_actions(vec, rng))  # mid-run: drawn generators, next-step resets pending
