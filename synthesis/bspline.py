@@ -15,7 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.interpolate import BSpline
 
-from synthesis._validate import finite_array, numeric_array
+from synthesis.validate import finite_array, numeric_array
 
 DEGREE = 5
 """Spline degree used throughout (the paper's "fifth order" splines)."""

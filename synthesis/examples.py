@@ -22,7 +22,6 @@ from pathlib import Path
 import numpy as np
 
 from synthesis._gram import StackedDesign
-from synthesis._validate import finite_array
 from synthesis.bspline import basis_count, validate_knots
 from synthesis.library import MAX_LIBRARY_BYTES, LibraryFormatError
 from synthesis.npz_io import (
@@ -32,6 +31,7 @@ from synthesis.npz_io import (
     read_regular_file,
     write_arrays,
 )
+from synthesis.validate import finite_array
 
 __all__ = ["EXAMPLES_SCHEMA_VERSION", "SplineExamples", "spline_normal_equations"]
 

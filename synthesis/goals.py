@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from synthesis._validate import finite_array
+from synthesis.validate import finite_array
 
 SPAN_TOLERANCE = 1e-9
 """A direction of the centred goals whose singular value is below this share of the largest

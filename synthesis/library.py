@@ -16,7 +16,6 @@ from pathlib import Path
 
 import numpy as np
 
-from synthesis._validate import finite_array
 from synthesis.npz_io import (
     Member,
     UntrustedFileError,
@@ -24,6 +23,7 @@ from synthesis.npz_io import (
     read_regular_file,
     write_arrays,
 )
+from synthesis.validate import finite_array
 
 SCHEMA_VERSION = 1
 SPACES = ("cartesian", "joint")

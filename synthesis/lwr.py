@@ -32,7 +32,6 @@ from synthesis._banded import (
 )
 from synthesis._gram import StackedDesign
 from synthesis._store import ExampleStore
-from synthesis._validate import finite_array, require_fitted
 from synthesis.bspline import DEGREE, SplineMovement, basis_count, design_matrix, validate_knots
 from synthesis.engine import compiled_kernels
 from synthesis.examples import SplineExamples
@@ -41,6 +40,7 @@ from synthesis.kernel import RADIUS_RULES, check_radius_rule, kernel_radii, tric
 from synthesis.knots import library_knots
 from synthesis.library import MovementLibrary
 from synthesis.timing import TimingModel, check_synthesized_timing
+from synthesis.validate import finite_array, require_fitted
 
 __all__ = [
     "LOCAL_MODELS",

@@ -18,8 +18,8 @@ from scipy.interpolate import NdBSpline
 from scipy.sparse.linalg import splu
 from scipy.spatial import cKDTree
 
-from synthesis._validate import finite_array, require_fitted
 from synthesis.goals import GoalDomain, check_goals
+from synthesis.validate import finite_array, require_fitted
 
 SPLINE_DEGREE = 3
 DENSE_LIMIT = 400

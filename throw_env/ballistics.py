@@ -16,7 +16,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from synthesis._validate import numeric_array
+from synthesis.validate import numeric_array
 
 G = 9.81
 """Gravitational acceleration (m/s^2)."""

@@ -23,9 +23,9 @@ import numpy as np
 from gymnasium import spaces
 from scipy.interpolate import BSpline
 
-from synthesis._validate import numeric_array
 from synthesis.bspline import DEGREE, SplineMovement, basis_count, clamped_knots, validate_knots
 from synthesis.lwr import SynthesisBatch
+from synthesis.validate import numeric_array
 
 __all__ = [
     "ACTION_TOLERANCE",

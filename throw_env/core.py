@@ -22,9 +22,9 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from synthesis._validate import finite_array
 from synthesis.bspline import SplineMovement
 from synthesis.lwr import SynthesisBatch
+from synthesis.validate import finite_array
 from throw_env.arm import JOINT_NAMES
 from throw_env.codec import DEFAULT_KNOTS, SplineActionCodec
 from throw_env.executor import BatchExecutor, default_threads

@@ -23,7 +23,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from synthesis._validate import numeric_array
+from synthesis.validate import numeric_array
 from throw_env.ballistics import finite_vectors, miss_and_crossing
 
 __all__ = [

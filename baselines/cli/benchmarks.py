@@ -15,9 +15,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 import scipy
 
-from synthesis._reference import brute_force_lwr
 from synthesis.engine import compiled_kernels
 from synthesis.lwr import LWRSynthesizer
+from synthesis.reference import brute_force_lwr
 from throw_env.demos import make_library
 from throw_env.task import PAPER_AREA
 

@@ -7,7 +7,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from baselines.experiments.plots import _pyplot, _save
+from baselines.experiments.plots import finish_figure, pyplot
 
 __all__ = ["learning_curve_figure", "runs_figure"]
 
@@ -31,7 +31,7 @@ def learning_curve_figure(
     """
     runs = {"learning from throws": curves} if not isinstance(curves, Mapping) else curves
     title = title or _default_title(runs)
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.0, 4.2))
     first = min((r["throws"] for rows in runs.values() for r in rows if r["throws"] > 0), default=1)
     start_x = first / 2
@@ -52,7 +52,7 @@ def learning_curve_figure(
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7, loc="upper right")
-    return _save(fig, path, 120)
+    return finish_figure(fig, path, 120)
 
 
 def _default_title(runs: Mapping[str, Sequence[Mapping[str, Any]]]) -> str:

@@ -19,7 +19,9 @@ __all__ = [
     "budget_curves",
     "comparison_error_maps",
     "error_maps",
+    "finish_figure",
     "line_errors",
+    "pyplot",
     "speed_profiles",
     "timing_surface",
 ]
@@ -39,7 +41,8 @@ _TIMING_GRID = 0.05
 """Spacing (m) of the goals on which the timing surface is drawn."""
 
 
-def _pyplot() -> Any:
+def pyplot() -> Any:
+    """matplotlib's pyplot on the headless Agg backend (the plots extra)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -54,7 +57,7 @@ def _axis_label(area: Area, i: int) -> str:
     return f"basket {word} {name} (m)" if word else f"basket {name} (m)"
 
 
-def _save(fig: Any, path: Path, dpi: int) -> Path:
+def finish_figure(fig: Any, path: Path, dpi: int) -> Path:
     """Lay out (unless the figure has its own layout engine), write atomically
     (:func:`baselines.outputs.save_figure`) and close ``fig``."""
     if fig.get_layout_engine() is None:
@@ -62,7 +65,7 @@ def _save(fig: Any, path: Path, dpi: int) -> Path:
     try:
         return save_figure(fig, path, dpi=dpi)
     finally:
-        _pyplot().close(fig)
+        pyplot().close(fig)
 
 
 def error_maps(
@@ -93,7 +96,7 @@ def error_maps(
             which shows differences well below 1 cm next to misses of several cm; None: a
             linear scale from 0.
     """
-    plt = _pyplot()
+    plt = pyplot()
     goals = np.asarray(goals, dtype=float)
     vmax = vmax_cm or max(float(np.percentile(e * 100, 99.5)) for _, e in panels)
     ncols = min(ncols, len(panels))
@@ -134,7 +137,7 @@ def error_maps(
     extend = "max" if vmin_cm is None else "both"
     visible = [ax for ax in axes.ravel() if ax.get_visible()]
     fig.colorbar(image, ax=visible, label="error (cm)", shrink=0.6, extend=extend)
-    return _save(fig, path, 120)
+    return finish_figure(fig, path, 120)
 
 
 def comparison_error_maps(
@@ -164,7 +167,7 @@ def budget_curves(
     log axis): synthesizers as points at their example count, learners as curves along
     their budget (:class:`~baselines.experiments.budget.MethodCurve`), and the levels of
     the "throws to reach" table as dotted lines labelled at the right axis."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(9.0, 7.6))
     markers = iter("osD^vP")
     for i, c in enumerate(curves):
@@ -188,7 +191,7 @@ def budget_curves(
     ax.set_title("Every method's mean error against the throws it learned from", fontsize=11)
     ax.legend(fontsize=7.5, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2)
     ax.grid(alpha=0.3, which="both")
-    return _save(fig, path, 120)
+    return finish_figure(fig, path, 120)
 
 
 def timing_surface(
@@ -196,7 +199,7 @@ def timing_surface(
 ) -> Path:
     """Fig. 4/7: the fitted release time T(q) s_r(q) (s) over the goals, examples as dots
     (``timing``: a fitted :class:`synthesis.timing.TimingModel`)."""
-    plt = _pyplot()
+    plt = pyplot()
     goals = area.grid(_TIMING_GRID)
     shape = area.grid_shape(_TIMING_GRID)
     duration, phase = timing.predict(goals)
@@ -223,7 +226,7 @@ def timing_surface(
     ax.set_ylabel(_axis_label(area, 1))
     ax.set_zlabel("release time (s)")
     ax.legend(loc="upper left", fontsize=8)
-    return _save(fig, path, 120)
+    return finish_figure(fig, path, 120)
 
 
 def speed_profiles(
@@ -232,7 +235,7 @@ def speed_profiles(
     """Figs. 2 and 6: Cartesian speed profiles (m/s) of the examples at one basket
     ``height`` (m) and of movements synthesized for baskets every ``step`` m in between
     (Cartesian library, fitted ``synthesizer``)."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.4), sharey=True)
     on_row = np.flatnonzero(np.isclose(library.goals[:, 1], height))
     cmap = plt.get_cmap("viridis")
@@ -254,7 +257,7 @@ def speed_profiles(
     for ax in axes:
         ax.set_xlabel("time (ms)")
     axes[0].set_ylabel("ball speed (m/s)")
-    return _save(fig, path, 120)
+    return finish_figure(fig, path, 120)
 
 
 def line_errors(
@@ -265,7 +268,7 @@ def line_errors(
 ) -> Path:
     """Fig. 5: error (cm) of throws along a line at basket x ``distances`` (m), one curve
     per method (errors in m); the examples' x (m) marked."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.0, 3.4))
     for name, e in errors.items():
         ax.plot(distances, e * 100, ".-", label=name, ms=4)
@@ -275,4 +278,4 @@ def line_errors(
     ax.set_ylabel("error in physics (cm)")
     ax.set_ylim(bottom=0)
     ax.legend(fontsize=7)
-    return _save(fig, path, 120)
+    return finish_figure(fig, path, 120)

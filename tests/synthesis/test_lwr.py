@@ -5,10 +5,10 @@ import pytest
 
 import synthesis
 from synthesis import NotFittedError
-from synthesis._reference import brute_force_lwr
 from synthesis.bspline import clamped_knots
 from synthesis.engine import compiled_kernels
 from synthesis.lwr import LWRSynthesizer, kernel_radii, release_states, tricube
+from synthesis.reference import brute_force_lwr
 
 from .helpers import ENGINES, affine_shape, grid_goals, make_library, minimum_jerk, uniform_goals
 

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from synthesis import MovementLibrary, SplineMovement, TimingModel
-from synthesis._validate import finite_array
 from synthesis.bspline import check_times, clamped_knots, validate_knots
 from synthesis.goals import check_goals
+from synthesis.validate import finite_array
 
 
 def test_accepted_arrays_come_back_as_float_arrays():
