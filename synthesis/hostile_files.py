@@ -2,7 +2,8 @@
 chosen members, compression, flags and declared sizes.
 
 The inputs of the untrusted-file tests (``tests/synthesis/test_library_files.py``,
-``tests/test_properties.py``) and of ``scripts/fuzz.py``; nothing of the package uses it.
+``tests/test_properties.py``) and of ``basket-throw fuzz`` (:mod:`baselines.cli.fuzzing`);
+nothing else uses it.
 """
 
 from __future__ import annotations

@@ -260,3 +260,17 @@ def test_codec_and_task_inputs_with_bad_values(w) -> None:
         ActionBox(np.ones(2), np.ones(2))
     outcome = judge([np.nan, 0.0, 1.0], [1.0, 0.0, 1.0], [3.0, 0.0, 1.0], unstable=True)
     assert outcome.error_m == 10.0 and not outcome.is_success
+
+
+def test_stepping_before_reset_is_gymnasiums_reset_needed() -> None:
+    import gymnasium as gym
+
+    import throw_env  # noqa: F401
+
+    env = gym.make("BasketThrow-v0")
+    action = np.zeros(env.action_space.shape, np.float32)
+    with pytest.raises(gym.error.ResetNeeded):
+        env.step(action)
+    bare = env.unwrapped
+    *_, info = bare.step(action)  # the unwrapped env throws at its initial basket
+    np.testing.assert_array_equal(info["basket"], bare.task.goal_xyz(bare.task.area.low))

@@ -148,22 +148,7 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv, EzPickle):
                 "(gym.make('BasketThrow-v0', render_mode=...)) for frames or videos"
             )
         self.num_envs = int(num_envs)
-        ThrowCore.__init__(
-            self,
-            layout=layout,
-            knots=knots,
-            duration_range=duration_range,
-            release_phase_range=release_phase_range,
-            wn=wn,
-            max_error=max_error,
-            n_throws=self.num_envs,
-            n_threads=n_threads,
-            robot=robot,
-            robot_seed=robot_seed,
-        )
-        EzPickle.__init__(
-            self,
-            num_envs=num_envs,
+        world = dict(
             layout=layout,
             knots=knots,
             duration_range=duration_range,
@@ -173,8 +158,9 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv, EzPickle):
             n_threads=n_threads,
             robot=robot,
             robot_seed=robot_seed,
-            autoreset_mode=mode,
         )
+        ThrowCore.__init__(self, **world, n_throws=self.num_envs)
+        EzPickle.__init__(self, num_envs=num_envs, **world, autoreset_mode=mode)
         self.metadata = {**type(self).metadata, "autoreset_mode": mode}
         self.render_mode = None
         self.single_action_space = self.codec.action_space

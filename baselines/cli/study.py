@@ -69,7 +69,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--out", type=Path, default=Path("results/study"), help="the study's folder")
     p.add_argument("--address", default=None, help="a Ray cluster's head; default: local")
-    p.add_argument("--resume", action="store_true", help="continue the study in --out")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the study in --out; Ray Tune's pickled state is restored only when its "
+        "SHA-256 matches the one study.json recorded (other state is set aside unread and the "
+        "trials continue from their run folders; a search refuses it)",
+    )
     p.add_argument("--report", action="store_true", help="only the report, from study.csv")
     p.add_argument("--cpus-per-trial", type=float, default=1.0, help="Ray CPUs per trial")
     p.add_argument("--num-cpus", type=int, default=None, help="local Ray's CPUs (default all)")
