@@ -202,3 +202,13 @@ def test_interrupts_locks_and_bugs(monkeypatch, tmp_path, capsys):
     _failing(monkeypatch, RuntimeError("a bug"))  # not a project error: its traceback
     with pytest.raises(RuntimeError, match="a bug"):
         cli.main(["probe-residual"])
+
+
+def test_fuzz_refuses_every_hostile_agent_file(tmp_path):
+    """The bombs of baselines.rl.hostile_agents are in the fuzz run, and all refused."""
+    out = tmp_path / "fuzz.json"
+    assert cli.main(["fuzz", "--n", "20", "--seed", "1", "--out", str(out)]) == 0
+    figures = json.loads(out.read_text())["entry_points"]
+    bombs = figures["hostile agent files (bombs)"]
+    assert bombs["tried"] == 6 and bombs["refused"] == {"ValueError": 6}
+    assert all(entry["failures"] == 0 for entry in figures.values())

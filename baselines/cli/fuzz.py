@@ -43,10 +43,11 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from baselines.cli.fuzzing import fuzz_env, fuzz_fits, fuzz_library_files, fuzz_synthesizers
+    from baselines.cli.fuzzing_agents import fuzz_agent_files
 
     if args.n < 1:
         raise CommandError("--n must be positive")
-    streams = np.random.default_rng(args.seed).spawn(4)
+    streams = np.random.default_rng(args.seed).spawn(5)
     started = time.perf_counter()
     with tempfile.TemporaryDirectory() as folder, np.errstate(all="ignore"):
         tallies = fuzz_library_files(streams[0], args.n, Path(folder))
@@ -54,6 +55,7 @@ def run(args: argparse.Namespace) -> int:
         tallies += fuzz_env(streams[1], args.n)
         tallies += fuzz_synthesizers(streams[2], args.n)
         tallies += fuzz_fits(streams[3], max(1, args.n // 20))
+        tallies += fuzz_agent_files(streams[4], args.n, Path(folder))
     figures = {
         "command": args.command_line,
         "seconds": round(time.perf_counter() - started, 1),
