@@ -19,7 +19,7 @@ import numpy as np
 
 from baselines.experiments.formats import markdown
 from baselines.experiments.robot import calibrate, mean_ci95, robot_line_errors
-from baselines.outputs import write_json, write_text
+from baselines.outputs import output_lock, write_json, write_text
 from throw_env.robot import RANDOM_EFFECTS, REALISTIC_TYPICAL
 
 
@@ -37,7 +37,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the job and write the record; return the exit code."""
+    """Run the job holding the output folder's lock; return the exit code."""
+    with output_lock(args.out):
+        return _job(args)
+
+
+def _job(args: argparse.Namespace) -> int:
+    """Run the job and write the record."""
     start = time.time()
     base = REALISTIC_TYPICAL
     instances = tuple(range(args.instances))

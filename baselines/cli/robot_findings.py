@@ -18,7 +18,7 @@ import numpy as np
 
 from baselines.experiments.formats import markdown
 from baselines.experiments.robot import mean_ci95, robot_errors, robot_line_goals
-from baselines.outputs import write_json, write_text
+from baselines.outputs import output_lock, write_json, write_text
 from throw_env.demos import library_for_goals, make_library
 from throw_env.task import PAPER_AREA, SUCCESS_RADIUS
 
@@ -33,7 +33,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the job and write the record; return the exit code."""
+    """Run the job holding the output folder's lock; return the exit code."""
+    with output_lock(args.out):
+        return _job(args)
+
+
+def _job(args: argparse.Namespace) -> int:
+    """Run the job and write the record."""
     start = time.time()
     line_examples, line_goals = robot_line_goals()
     experiments = {

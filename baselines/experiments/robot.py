@@ -35,7 +35,7 @@ from throw_env.task import get_layout
 
 __all__ = [
     "ENTRY_ANGLE",
-    "RobotLine",
+    "RobotErrors",
     "calibrate",
     "mean_ci95",
     "noise_floor",
@@ -49,8 +49,8 @@ ENTRY_ANGLE = np.deg2rad(60.0)
 
 
 @dataclass(frozen=True)
-class RobotLine:
-    """The robot line on one robot instance (SI units).
+class RobotErrors:
+    """LWR (paper)'s errors on one robot instance at a set of test baskets (SI units).
 
     Attributes:
         errors_m: (Q,) LWR (paper)'s miss at each test basket (m).
@@ -124,7 +124,7 @@ def robot_errors(
     seed: int = 0,
     repeats: int = 16,
     n_threads: int = 2,
-) -> RobotLine:
+) -> RobotErrors:
     """LWR (paper) from ``library`` (joint space, paper layout; coached on the robot first,
     or as designed) on instance ``robot_seed`` of ``robot`` at ``goals`` (Q, 2) (m): each
     test throw synthesized for the basket as the robot perceives it (kept in the examples'
@@ -152,7 +152,7 @@ def robot_errors(
         *command, goals, model, robot_seed, repeats=repeats, seed=seed + 3,
         n_threads=n_threads, bounds=(library.goals.min(axis=0), library.goals.max(axis=0)),
     )  # fmt: skip
-    return RobotLine(result.error_m, floor, throws)
+    return RobotErrors(result.error_m, floor, throws)
 
 
 def robot_line_errors(
@@ -163,7 +163,7 @@ def robot_line_errors(
     seed: int = 0,
     repeats: int = 16,
     n_threads: int = 2,
-) -> RobotLine:
+) -> RobotErrors:
     """The robot line on instance ``robot_seed`` of ``robot`` (see the module and
     :func:`robot_errors`)."""
     example_goals, goals = robot_line_goals()

@@ -22,11 +22,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from synthesis.bspline import SplineMovement
 from synthesis.knots import fit_examples
 from synthesis.library import MovementLibrary
-from throw_env.batch import evaluate_movements
+from throw_env.executor import BatchExecutor
 from throw_env.robot import RobotModel
-from throw_env.task import get_layout
+from throw_env.task import get_layout, judge
 
 __all__ = ["MAX_STEP", "CoachingReport", "coach", "coach_library", "retimed"]
 
@@ -123,28 +124,32 @@ def coach_library(
     coefficients = fit_examples(library, knots).coefficients
     world = get_layout(layout).goal_xyz(library.goals)
     rng = np.random.default_rng(seed)
+    executor = BatchExecutor(n_threads=n_threads, robot=robot, robot_seed=robot_seed)
 
     def execute(scales: np.ndarray, reps: int) -> tuple[np.ndarray, np.ndarray]:
         goals = np.repeat(world, reps, axis=0)
-        result = evaluate_movements(
-            goals,
-            np.repeat(coefficients, reps, axis=0),
-            np.repeat(library.durations * scales, reps),
-            np.repeat(library.release_phases, reps),
-            knots,
-            n_threads=n_threads,
-            robot=robot,
-            robot_seed=robot_seed,
-            seed=int(rng.integers(2**63)),
-        )
-        ahead = (goals - result.release_position)[:, :2]
+        movements = [
+            SplineMovement.from_checked(knots, c, float(t), float(s))
+            for c, t, s in zip(
+                np.repeat(coefficients, reps, axis=0),
+                np.repeat(library.durations * scales, reps),
+                np.repeat(library.release_phases, reps),
+                strict=True,
+            )
+        ]
+        run = executor.execute(movements, np.random.default_rng(int(rng.integers(2**63))))
+        crossing = judge(run.release_position, run.release_velocity, goals, run.unstable)
+        ahead = (goals - run.release_position)[:, :2]
         distance = np.linalg.norm(ahead, axis=1)
-        miss = np.sum((result.crossing_point - goals)[:, :2] * ahead, axis=1) / distance
+        miss = np.sum((crossing.crossing_point - goals)[:, :2] * ahead, axis=1) / distance
         k = library.n_examples
         return miss.reshape(k, reps), distance.reshape(k, reps).mean(axis=1)
 
-    return coach(library, execute, repeats=repeats, tolerance=tolerance,
-                 max_iterations=max_iterations)  # fmt: skip
+    try:
+        return coach(library, execute, repeats=repeats, tolerance=tolerance,
+                     max_iterations=max_iterations)  # fmt: skip
+    finally:
+        executor.close()
 
 
 def coach(
