@@ -1,10 +1,16 @@
 """The paper's robot line on a robot model, its noise floor, and the calibration of the
 ``"realistic"`` preset (``docs/robot.md``).
 
-- :func:`robot_line_errors`: the paper's robot experiment (5 joint-space examples along a
-  line, tested every 2.5 cm from 1.4 to 2.1 m) on one robot instance: the examples coached
-  on that robot (or as designed), LWR (paper) fitted on them, each test throw synthesized
-  for the basket as the robot perceives it and judged at the true basket.
+- :func:`robot_errors` / :func:`robot_line_errors`: the paper's robot experiment (5
+  joint-space examples along a line, tested every 2.5 cm from 1.4 to 2.1 m) on one robot
+  instance: the examples coached on that robot (or as designed), LWR (paper) fitted on them,
+  each test throw synthesized for the basket as the robot perceives it and judged at the
+  true basket. The synthesizer is trained as :data:`TRAININGS` names: on the examples'
+  *desired* (commanded) joint trajectories, the paper's choice; on the joint trajectories
+  the robot *measured* while executing them once
+  (:func:`throw_env.demos.recording.recorded_library`); or in *Cartesian* space, on their
+  ball-centre paths, each synthesized path then converted to joint space by IK
+  (:func:`throw_env.demos.joint.joint_movements`) and executed by the same joint controller.
 - :func:`noise_floor`: what no method can beat on a robot instance: the mean miss of a
   perfect inverse, i.e. of a command that lands on the observed basket on average. Each
   test command is executed ``repeats`` times; its landings' spread about their mean, plus
@@ -30,11 +36,14 @@ from synthesis.library import MovementLibrary
 from throw_env.batch import evaluate_movements
 from throw_env.demos import library_for_goals
 from throw_env.demos.coaching import coach_library
+from throw_env.demos.joint import ball_library, joint_movements
+from throw_env.demos.recording import recorded_library
 from throw_env.robot import RobotModel, get_robot
 from throw_env.task import get_layout
 
 __all__ = [
     "ENTRY_ANGLE",
+    "TRAININGS",
     "RobotErrors",
     "calibrate",
     "mean_ci95",
@@ -43,6 +52,9 @@ __all__ = [
     "robot_line_errors",
     "robot_line_goals",
 ]
+
+TRAININGS = ("desired", "measured", "cartesian")
+"""What the synthesizer is trained on (see the module)."""
 
 ENTRY_ANGLE = np.deg2rad(60.0)
 """The designed entry angle below horizontal (rad): how a height error moves a landing."""
@@ -121,6 +133,7 @@ def robot_errors(
     goals: np.ndarray,
     *,
     coached: bool = True,
+    training: str = "desired",
     seed: int = 0,
     repeats: int = 16,
     n_threads: int = 2,
@@ -129,7 +142,10 @@ def robot_errors(
     or as designed) on instance ``robot_seed`` of ``robot`` at ``goals`` (Q, 2) (m): each
     test throw synthesized for the basket as the robot perceives it (kept in the examples'
     bounding box, which the synthesizer may not leave) and judged at the true basket, with
-    each command's noise floor. ``seed`` seeds the coaching, the perception and the throws."""
+    each command's noise floor. ``training`` is one of :data:`TRAININGS`. ``seed`` seeds
+    the coaching, the recording, the perception and the throws."""
+    if training not in TRAININGS:
+        raise ValueError(f"training must be one of {TRAININGS}, got {training!r}")
     model = get_robot(robot)
     knots = select_common_knots(library)
     throws = 0
@@ -142,8 +158,7 @@ def robot_errors(
     rng = np.random.default_rng([seed, 1])
     seen = np.array([instance.observe(g, rng) for g in goals])
     inside = np.clip(seen, library.goals.min(axis=0), library.goals.max(axis=0))
-    batch = PAPER_LWR.fitted(True, knots, library).synthesize_batch(inside)
-    command = (batch.coefficients, batch.durations, batch.release_phases, knots)
+    command = _commands(library, knots, inside, training, model, robot_seed, seed)
     result = evaluate_movements(
         goals, *command, n_threads=n_threads, robot=model, robot_seed=robot_seed,
         seed=seed + 2,
@@ -155,11 +170,36 @@ def robot_errors(
     return RobotErrors(result.error_m, floor, throws)
 
 
+def _commands(
+    library: MovementLibrary,
+    knots: np.ndarray,
+    goals: np.ndarray,
+    training: str,
+    model: RobotModel,
+    robot_seed: int,
+    seed: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """LWR (paper)'s joint commands (coefficients, T, s_r, knots) for ``goals`` (Q, 2) (m),
+    trained on ``library`` as ``training`` says (see the module)."""
+    if training == "cartesian":
+        cartesian = ball_library(library)
+        batch = PAPER_LWR.fitted(True, select_common_knots(cartesian), cartesian)
+        synthesized = batch.synthesize_batch(goals)
+        coefficients = joint_movements(synthesized, goals, knots)
+        return coefficients, synthesized.durations, synthesized.release_phases, knots
+    if training == "measured":
+        library = recorded_library(library, knots, model, robot_seed=robot_seed,
+                                   seed=seed + 4)  # fmt: skip
+    batch = PAPER_LWR.fitted(True, knots, library).synthesize_batch(goals)
+    return batch.coefficients, batch.durations, batch.release_phases, knots
+
+
 def robot_line_errors(
     robot: str | RobotModel,
     robot_seed: int = 0,
     *,
     coached: bool = True,
+    training: str = "desired",
     seed: int = 0,
     repeats: int = 16,
     n_threads: int = 2,
@@ -169,7 +209,7 @@ def robot_line_errors(
     example_goals, goals = robot_line_goals()
     return robot_errors(
         robot, robot_seed, library_for_goals(example_goals, "joint"), goals, coached=coached,
-        seed=seed, repeats=repeats, n_threads=n_threads,
+        training=training, seed=seed, repeats=repeats, n_threads=n_threads,
     )  # fmt: skip
 
 

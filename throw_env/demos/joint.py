@@ -2,8 +2,11 @@
 
 :func:`joint_library` turns a Cartesian library into joint trajectories;
 :func:`joint_conversion` does the same and also returns how well each example was converted
-(a :class:`JointConversion`). MuJoCo (through :class:`throw_env.arm.Arm`) is imported only
-when a conversion runs, so the throw designer itself stays free of it.
+(a :class:`JointConversion`); :func:`joint_movements` converts synthesized ball-centre
+movements into joint-space spline coefficients the same way. :func:`ball_library` goes
+back: the ball-centre paths of a joint-space library by forward kinematics. MuJoCo (through
+:class:`throw_env.arm.Arm`) is imported only when a conversion runs, so the throw designer
+itself stays free of it.
 """
 
 from __future__ import annotations
@@ -13,9 +16,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from synthesis.knots import fit_examples
 from synthesis.library import MovementLibrary, finite_difference
 
 if TYPE_CHECKING:
+    from synthesis.lwr import SynthesisBatch
     from throw_env.arm import Arm
 
 __all__ = [
@@ -23,8 +28,10 @@ __all__ = [
     "JOINT_IK_TOL",
     "MAX_IK_RESIDUAL",
     "JointConversion",
+    "ball_library",
     "joint_conversion",
     "joint_library",
+    "joint_movements",
 ]
 
 JOINT_IK_TOL = 1e-7
@@ -172,3 +179,61 @@ def joint_library(cartesian: MovementLibrary) -> MovementLibrary:
         ValueError: as :func:`joint_conversion`.
     """
     return joint_conversion(cartesian)[0]
+
+
+def joint_movements(
+    batch: SynthesisBatch, goals: np.ndarray, knots: np.ndarray, rate: float = 500.0
+) -> np.ndarray:
+    """Joint-space spline coefficients (Q, N, 7) on ``knots`` of Q synthesized ball-centre
+    movements (``batch``, Cartesian, m) for ``goals`` (Q, 2) (m): each movement sampled at
+    ``rate`` Hz, converted by :func:`joint_conversion` and fitted as an example is
+    (:func:`synthesis.knots.fit_examples`); durations and release phases are the batch's.
+
+    Raises:
+        ValueError: as :func:`joint_conversion`, e.g. a path the arm cannot reach.
+    """
+    times, paths, velocities = [], [], []
+    for i in range(len(batch)):
+        movement = batch.movement(i)
+        t = np.linspace(0.0, movement.duration, round(movement.duration * rate) + 1)
+        times.append(t)
+        paths.append(movement.position(t))
+        velocities.append(movement.velocity(t))
+    cartesian = MovementLibrary(
+        goals=goals,
+        trajectories=paths,
+        durations=batch.durations,
+        release_phases=batch.release_phases,
+        space="cartesian",
+        dof_names=("x", "y", "z"),
+        times=times,
+        velocities=velocities,
+    )
+    return fit_examples(joint_library(cartesian), knots).coefficients
+
+
+def ball_library(joint: MovementLibrary) -> MovementLibrary:
+    """The Cartesian library of a joint-space library: every sample's ball-centre position
+    (m) and velocity ``J(q) qd`` (m/s) by the arm's forward kinematics (e.g. a coached
+    library's paths for Cartesian training); goals, times and timing are copied."""
+    from throw_env.arm import Arm
+
+    if joint.space != "joint":
+        raise ValueError("ball_library needs a joint-space library")
+    arm = Arm()
+    paths, velocities = [], []
+    for i in range(joint.n_examples):
+        q, qd = joint.trajectories[i], joint.sample_velocities(i)
+        paths.append(arm.ball_positions(q))
+        velocities.append(np.stack([arm.ball_jacobian(x) @ v for x, v in zip(q, qd, strict=True)]))
+    return MovementLibrary(
+        goals=joint.goals,
+        trajectories=paths,
+        durations=joint.durations,
+        release_phases=joint.release_phases,
+        space="cartesian",
+        dof_names=("x", "y", "z"),
+        meta={**joint.meta, "trajectory": "ball-centre position (m) by forward kinematics"},
+        times=joint.times,
+        velocities=velocities,
+    )
