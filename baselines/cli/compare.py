@@ -72,6 +72,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--no-learning", action="store_true", help="leave the learning-from-throws runs out"
     )
+    p.add_argument(
+        "--robot",
+        default="ideal",
+        help="who throws: a throw_env.robot.PRESETS name; on a robot other than ideal its "
+        "instances share the baskets, the synthesizers are also fitted on examples coached on "
+        "each, the learning runs are made on each, and the robot's noise floor is measured "
+        "(docs/robot.md)",
+    )
+    p.add_argument(
+        "--instances", type=int, default=5, help="--robot: robot instances (robot seeds 0..N-1)"
+    )
     p.add_argument("--threads", type=int, default=2, help="physics threads")
     p.add_argument(
         "--study",
@@ -109,12 +120,28 @@ def _load_agents(args: argparse.Namespace) -> tuple[list, dict]:
         raise CommandError(f"cannot load the agents: {exc}", BAD_FILE) from exc
 
 
+def _agent_curves(agents: list, curves: dict, results: list, on_robot: bool) -> list:
+    """The agents' budget curves: their training evaluations on the ideal robot; on a robot
+    (where those curves do not apply) each agent as a point at its final budget."""
+    from baselines.experiments import budget
+
+    if on_robot:
+        rows = {r.policy: r for r in results}
+        return [budget.synthesizer_point(rows[name]) for name, _ in agents]
+    return [
+        budget.agent_curve(name, curves[name], budget.agent_examples(agent))
+        for name, agent in agents
+        if curves.get(name)
+    ]
+
+
 def compare_policies(args: argparse.Namespace) -> int:
     """Run the comparison of the parsed ``args`` and write its files; return the exit code."""
     from tqdm import tqdm
 
     from baselines.experiments import budget, compare, plots, reports
     from baselines.experiments.compare_learned import LEARNED_RUNS, learned_results
+    from baselines.experiments.robot_trial import RobotTrial, instance_means, robot_noise_floor
 
     t0 = time.perf_counter()
     seed = compare.COMPARE_SEED if args.seed is None else args.seed
@@ -125,9 +152,15 @@ def compare_policies(args: argparse.Namespace) -> int:
         else f"{len(goals)} random baskets over the paper's area (seed {seed})"
     )
     agents, curves = ([], {}) if args.no_agent else _load_agents(args)
+    robot = None
+    if args.robot != "ideal":
+        if args.instances < 2:
+            raise CommandError("--instances must be at least 2 (a 95 % interval over them)")
+        robot = RobotTrial(args.robot, tuple(range(args.instances)), seed)
+        goals_desc = robot.describe(goals_desc)
 
     runs = () if args.no_learning else LEARNED_RUNS
-    steps = 4 + len(runs) + len(agents)
+    steps = 4 * (1 if robot is None else 2) + len(runs) + len(agents)
     bar = tqdm(total=steps, desc="policies", unit="policy")
     started: list[str] = []
 
@@ -138,12 +171,28 @@ def compare_policies(args: argparse.Namespace) -> int:
             started.append(msg)
         bar.set_postfix_str(msg[:60])
 
-    results = compare.run_comparison(goals, agents, n_threads=args.threads, progress=progress)
+    results = compare.run_comparison(goals, agents, args.threads, progress, robot)
     learned, learned_curves = learned_results(
-        runs, args.out / "learning", goals, args.threads, progress
+        runs, args.out / "learning", goals, args.threads, progress, robot
     )
     n_synthesizers = sum(1 for r in results if r.n_examples)
+    synthesizer_rows = results[:n_synthesizers]
     results[n_synthesizers:n_synthesizers] = learned  # before the agents
+    facts, floor_cm = {}, None
+    if robot is not None:
+        bar.set_postfix_str("measuring the robot's noise floor")
+        floor = robot_noise_floor(robot, goals, compare.COMPARE_GRID, args.threads)
+        floor_cm = 100 * float(floor.error_m.mean())
+        facts = {
+            "robot": args.robot,
+            "instances": list(robot.instances),
+            "noise_floor_cm": floor_cm,
+            "noise_floor_instance_mean_cm": (100 * floor.instance_mean_m).tolist(),
+        }
+        goals_desc += (
+            f". The robot's noise floor at these baskets (LWR (paper)'s commands from the "
+            f"coached examples, each executed 4 times): {instance_means(floor.instance_mean_m)}"
+        )
     bar.update(steps - bar.n)
     bar.close()
 
@@ -152,21 +201,21 @@ def compare_policies(args: argparse.Namespace) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     plots.comparison_error_maps(results, goals, args.out / "error_maps.png", args.grid)
     method_curves = (
-        [budget.synthesizer_point(r) for r in results if r.n_examples and not r.n_env_throws]
+        [budget.synthesizer_point(r) for r in synthesizer_rows]
         + [budget.learning_run_curve(name, rows) for name, rows in learned_curves.items()]
-        + [
-            budget.agent_curve(name, curves[name], budget.agent_examples(agent))
-            for name, agent in agents
-            if curves.get(name)
-        ]
+        + _agent_curves(agents, curves, results, robot is not None)
     )
-    plots.budget_curves(method_curves, args.out / "budget.png")
+    title = None if robot is None else f"On the {args.robot} robot: mean error against budget"
+    plots.budget_curves(method_curves, args.out / "budget.png", floor_cm=floor_cm,
+                        **({"title": title} if title else {}))  # fmt: skip
     wall = time.perf_counter() - t0
     study = args.study / "report" / "report.md"
-    appendix = (
-        f"\n## Multi-seed study (scripts/study.py)\n\n{study.read_text()}" if study.exists() else ""
+    appendix = ""
+    if study.exists() and robot is None:  # the studies ran on the ideal robot
+        appendix = f"\n## Multi-seed study (scripts/study.py)\n\n{study.read_text()}"
+    reports.write_comparison(
+        results, answer, goals_desc, args.out, wall, method_curves, appendix, facts
     )
-    reports.write_comparison(results, answer, goals_desc, args.out, wall, method_curves, appendix)
     print((args.out / "compare.md").read_text())
     print(answer)
     print(f"wrote {args.out}/compare.csv, compare.md, compare.json, reach.csv, error_maps.png, "

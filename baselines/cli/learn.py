@@ -12,7 +12,10 @@ random baskets (or, with --active, where the expected error is largest), execute
 MuJoCo (BasketThrow-v0's controller), relabels every throw with the basket it reached (at
 the aimed basket's height) and adds it to the synthesizer. After every round the
 synthesizer is judged in physics on a fixed held-out set of baskets (--held-out baskets
-drawn from --seed; never learned from).
+drawn from --seed; never learned from). With --robot (e.g. realistic) the run is the one
+a real robot can make: coached start examples, throws relabeled with their measured landing,
+held-out baskets thrown at as the robot perceives them, and at the end the robot's noise
+floor on the held-out baskets (docs/robot.md).
 
 Writes under --out: curve.csv and learning_curve.png (held-out error vs learning throws),
 settings.json (the run's and the synthesizer's settings), start_library.npz,
@@ -61,6 +64,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         help="relabel each throw at these heights relative to the aimed basket's (m); "
         "default 0 (the aimed height only)",
+    )
+    p.add_argument(
+        "--robot",
+        default="ideal",
+        help="who throws: a throw_env.robot.PRESETS name; on a robot the start examples are "
+        "coached on it and every throw is relabeled with its measured landing",
+    )
+    p.add_argument("--robot-seed", type=int, default=0, help="which instance of --robot")
+    p.add_argument(
+        "--timing-smoothing",
+        type=float,
+        default=None,
+        help="smoothing of the timing model's fit (default: LearningSettings'; larger for a "
+        "robot's noisy measured examples)",
     )
     p.add_argument("--threads", type=int, default=2, help="physics threads")
     p.add_argument(
@@ -118,6 +135,9 @@ def learn(args: argparse.Namespace) -> int:
         kernel_scale=args.kernel_scale or defaults.kernel_scale,
         radius_neighbours=args.neighbours or defaults.radius_neighbours,
         relabel_offsets=tuple(args.relabel_offsets or defaults.relabel_offsets),
+        timing_smoothing=args.timing_smoothing or defaults.timing_smoothing,
+        robot=args.robot,
+        robot_seed=args.robot_seed,
     )
 
     def show(row: dict) -> None:
@@ -127,9 +147,8 @@ def learn(args: argparse.Namespace) -> int:
             flush=True,
         )
 
-    state = run_learning(
-        args.out, settings, args.throws, physics_executor(args.threads), progress=show
-    )
+    execute = physics_executor(args.threads, settings.robot, settings.robot_seed)
+    state = run_learning(args.out, settings, args.throws, execute, progress=show)
     last = state["curve"][-1]
     check = state["area_check"]
     print(
@@ -138,5 +157,9 @@ def learn(args: argparse.Namespace) -> int:
         f"({check['n_goals']} baskets) synthesizable: {check['synthesizable']}; "
         f"{state['wall_s']:.0f} s in all"
     )
+    if "noise_floor" in state:
+        floor = state["noise_floor"]["mean_cm"]
+        print(f"the robot's noise floor on the held-out baskets: {floor:.3f} cm; the learned "
+              f"mean is {last['mean_cm'] / floor:.2f}x it")  # fmt: skip
     print(f"wrote {args.out}/curve.csv, learning_curve.png, settings.json, examples.npz")
     return 0

@@ -83,10 +83,11 @@ def throws_to_reach(curve: MethodCurve, levels_cm: Sequence[float] = REACH_CM) -
 
 def synthesizer_point(result: Any) -> MethodCurve:
     """A synthesizer (:class:`~baselines.experiments.compare.PolicyResult` with
-    ``n_examples``) as one point: its example count and mean error on the comparison goals."""
+    ``n_examples``) as one point: its example count (plus the throws that coached them, if
+    any) and mean error on the comparison goals; also any policy at its final budget."""
     return MethodCurve(
         result.policy,
-        np.array([int(result.n_examples)]),
+        np.array([int(result.n_examples or 0) + int(result.n_env_throws or 0)]),
         np.array([float(result.errors_m.mean() * 100)]),
         "comparison goals",
     )

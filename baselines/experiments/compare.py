@@ -20,6 +20,12 @@ import gymnasium as gym
 import numpy as np
 
 import throw_env  # noqa: F401  (registers BasketThrow-v0)
+from baselines.experiments.robot_trial import (
+    RobotTrial,
+    coached_library,
+    instance_means,
+    policy_actions,
+)
 from baselines.experiments.throw_errors import physics_errors
 from baselines.policies import SynthesisPolicy
 from baselines.rl.defaults import DEFAULT_GRID
@@ -36,6 +42,7 @@ __all__ = [
     "answer_line",
     "comparison_goals",
     "evaluate_policy_physics",
+    "judged",
     "load_agents",
     "run_comparison",
     "seconds_per_decision",
@@ -153,16 +160,34 @@ def evaluate_policy_physics(
     ``layout`` by :func:`throw_env.batch.evaluate_movements` (what ``env.step`` runs).
     """
     goals = np.asarray(goals, dtype=np.float64)
-    actions = np.concatenate(
-        [
-            np.asarray(
-                policy.predict(goals[s : s + chunk].astype(np.float32), deterministic=True)[0]
-            ).reshape(-1, codec.size)
-            for s in range(0, len(goals), chunk)
-        ]
-    )
+    actions = policy_actions(policy, codec, goals, chunk)
     errors = physics_errors(codec.decode_batch(actions), goals, layout, n_threads)
     return errors.error_m, errors.is_success
+
+
+def judged(
+    policy_for: Callable[[int | None], Any],
+    codec_of: Callable[[Any], SplineActionCodec],
+    goals: np.ndarray,
+    layout: str,
+    n_threads: int,
+    robot: RobotTrial | None = None,
+) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """Errors (Q,) (m), success flags (Q,) and extra facts of the policy ``policy_for(i)``
+    (i: the robot instance; None on the ideal robot), whose actions ``codec_of(policy)``
+    decodes, at baskets ``goals`` (Q, 2) (m): on the ideal robot by
+    :func:`evaluate_policy_physics`, on a robot by :meth:`RobotTrial.evaluate` (the extra
+    facts then hold each instance's mean error, m)."""
+    if robot is None:
+        policy = policy_for(None)
+        return (*evaluate_policy_physics(policy, codec_of(policy), goals, layout, n_threads), {})
+
+    def with_codec(instance: int) -> tuple[Any, SplineActionCodec]:
+        policy = policy_for(instance)
+        return policy, codec_of(policy)
+
+    trial = robot.evaluate(with_codec, goals, n_threads)
+    return trial.error_m, trial.is_success, {"instance_mean_m": trial.instance_mean_m.tolist()}
 
 
 def _provenance(meta: dict[str, Any]) -> str:
@@ -197,10 +222,14 @@ def _agent_result(
     goals: np.ndarray,
     layout: str,
     n_threads: int,
+    robot: RobotTrial | None = None,
 ) -> PolicyResult:
-    """An agent's row: its actions decoded by its own codec (``agent.codec``)."""
+    """An agent's row: its actions decoded by its own codec (``agent.codec``); on a
+    robot, ``robot``'s instances throw them."""
     meta = agent.metadata
-    errors, success = evaluate_policy_physics(agent, agent.codec, goals, layout, n_threads)
+    errors, success, extra = judged(
+        lambda _: agent, lambda a: a.codec, goals, layout, n_threads, robot
+    )
     prior = (
         "action box narrowed to the 45 examples' coefficient range (LibraryBox)"
         if meta.get("narrow")
@@ -223,6 +252,12 @@ def _agent_result(
     throws = int(meta.get("total_timesteps") or 0) or None
     notes = f"{meta.get('algo', '?').upper()}, seed {meta.get('seed', '?')}, "
     notes += f"{throws or 0:,} training throws in {wall:.0f} s, " + _provenance(meta)
+    trained_on = (meta.get("env_kwargs") or {}).get("robot", "ideal")
+    if robot is not None:
+        notes += (
+            f"; trained on the {trained_on} robot, here thrown by {robot.robot} instances: "
+            f"{instance_means(extra['instance_mean_m'])}"
+        )
     return PolicyResult(
         name,
         errors,
@@ -234,7 +269,7 @@ def _agent_result(
         seconds_per_decision(agent, goals),
         prior_knowledge=prior,
         notes=notes,
-        extra={"best_model_timesteps": meta.get("best_model_timesteps")},
+        extra={"best_model_timesteps": meta.get("best_model_timesteps"), **extra},
         example_goals=agent_example_goals(agent),
     )
 
@@ -296,15 +331,17 @@ def run_comparison(
     agents: Sequence[tuple[str, Any]],
     n_threads: int = 2,
     progress: Callable[[str], None] | None = None,
+    robot: RobotTrial | None = None,
 ) -> list[PolicyResult]:
     """Fit the synthesizers on the 45-example joint-space library and evaluate them and the
     ``agents`` ((row label, :class:`baselines.rl.agent.ThrowAgent`)) on baskets ``goals``
     (Q, 2) (m) of ``BasketThrow-v0``; ``progress`` is called with a line before each
-    policy."""
+    policy. On a ``robot`` its instances throw, and the synthesizers are also fitted on the
+    examples coached on each instance (rows "(coached)")."""
     say = progress or (lambda s: None)
     env = gym.make("BasketThrow-v0")
     try:
-        return _run(goals, agents, env, n_threads, say)
+        return _run(goals, agents, env, n_threads, say, robot)
     finally:
         env.close()
 
@@ -315,39 +352,59 @@ def _run(
     env: gym.Env,
     n_threads: int,
     say: Callable[[str], None],
+    robot: RobotTrial | None,
 ) -> list[PolicyResult]:
     from throw_env.demos import make_library
 
     codec, layout = env.unwrapped.codec, env.unwrapped.task.name
     say("building the 45-example joint-space library")
     library = make_library(COMPARE_GRID, space="joint")
+    libraries = {None: library}
+    coaching: dict[int, int] = {}
+    if robot is not None:
+        say(f"coaching the 45 examples on {len(robot.instances)} {robot.robot} robots")
+        for instance in robot.instances:
+            libraries[instance], coaching[instance] = coached_library(
+                robot.robot, instance, COMPARE_GRID, n_threads
+            )
     results = []
     for name, factory in synthesizers(codec.knots):
-        say(f"fitting and evaluating {name}")
-        t = time.perf_counter()
-        synth = factory().fit(library)
-        fit_time = time.perf_counter() - t
-        policy = SynthesisPolicy(synth, env)
-        errors, success = evaluate_policy_physics(policy, codec, goals, layout, n_threads)
-        results.append(
-            PolicyResult(
-                name,
-                errors,
-                success,
-                f"{len(library.goals)} examples",
-                len(library.goals),
-                None,
-                fit_time,
-                seconds_per_decision(policy, goals),
-                notes=(
-                    f"{policy.n_clipped} actions clipped to the box" if policy.n_clipped else ""
-                ),
-                example_goals=library.goals,
+        for coached in (False, True) if robot is not None else (False,):
+            label = f"{name} (coached)" if coached else name
+            say(f"fitting and evaluating {label}")
+            t = time.perf_counter()
+            fitted = {k: SynthesisPolicy(factory().fit(lib), env) for k, lib in libraries.items()
+                      if coached == (k is not None)}  # fmt: skip
+            fit_time = (time.perf_counter() - t) / len(fitted)
+            errors, success, extra = judged(
+                lambda i, fitted=fitted, coached=coached: fitted[i if coached else None],
+                lambda p: p.codec, goals, layout, n_threads, robot,
+            )  # fmt: skip
+            throws = round(np.mean(list(coaching.values()))) if coached else None
+            clipped = sum(p.n_clipped for p in fitted.values())
+            notes = f"{clipped} actions clipped to the box" if clipped else ""
+            if robot is not None:
+                spread = "instances' means " + instance_means(extra["instance_mean_m"])
+                notes = f"{notes}; {spread}" if notes else spread
+            results.append(
+                PolicyResult(
+                    label,
+                    errors,
+                    success,
+                    f"{len(library.goals)} examples"
+                    + (f" coached with {throws:,} throws" if coached else ""),
+                    len(library.goals),
+                    throws,
+                    fit_time,
+                    seconds_per_decision(next(iter(fitted.values())), goals),
+                    notes=notes,
+                    extra=extra,
+                    example_goals=library.goals,
+                )
             )
-        )
     for name, agent in agents:
         say(f"evaluating {name}")
-        results.append(_agent_result(name, agent, codec, goals, layout, n_threads))
+        results.append(_agent_result(name, agent, codec, goals, layout, n_threads, robot))
     return results
 
 

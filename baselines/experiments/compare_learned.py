@@ -9,6 +9,7 @@ like every other policy.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -18,11 +19,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from baselines.experiments.compare import (
-    PolicyResult,
-    evaluate_policy_physics,
-    seconds_per_decision,
-)
+from baselines.experiments.compare import PolicyResult, judged, seconds_per_decision
 from baselines.experiments.learning import LearningSettings, physics_executor
 from baselines.experiments.learning_run import (
     RECORD_FILES,
@@ -30,6 +27,7 @@ from baselines.experiments.learning_run import (
     missing_data,
     run_learning,
 )
+from baselines.experiments.robot_trial import RobotTrial, instance_means
 from baselines.policies import SynthesisPolicy
 from throw_env.task import PAPER_AREA
 
@@ -52,7 +50,8 @@ class LearnedRun:
     def folder(self) -> str:
         """Its folder's name under the comparison's ``learning/``."""
         s = self.settings
-        return f"grid{s.start_grid}_{'active' if s.active else 'random'}_s{s.seed}"
+        robot = "" if s.robot == "ideal" else f"_{s.robot}{s.robot_seed}"
+        return f"grid{s.start_grid}_{'active' if s.active else 'random'}_s{s.seed}{robot}"
 
     @property
     def label(self) -> str:
@@ -64,12 +63,27 @@ class LearnedRun:
     def command(self) -> str:
         """The ``learn_from_throws.py`` command that makes the same run."""
         s = self.settings
+        robot = ""
+        if s.robot != "ideal":
+            robot = (f" --robot {s.robot} --robot-seed {s.robot_seed} --timing-smoothing "
+                     f"{s.timing_smoothing:g}")  # fmt: skip
         return (
             f"python scripts/learn_from_throws.py --start-grid {s.start_grid} --throws "
-            f"{self.throws}{' --active' if s.active else ''} --seed {s.seed} --out "
+            f"{self.throws}{' --active' if s.active else ''} --seed {s.seed}{robot} --out "
             f"results/learn/{self.folder}"
         )
 
+    def on_robot(self, robot: str, robot_seed: int) -> LearnedRun:
+        """The same run made by instance ``robot_seed`` of ``robot`` (its noisy measured
+        examples timed with :data:`ROBOT_TIMING_SMOOTHING`)."""
+        settings = dataclasses.replace(self.settings, robot=robot, robot_seed=robot_seed,
+                                       timing_smoothing=ROBOT_TIMING_SMOOTHING)  # fmt: skip
+        return LearnedRun(settings, self.throws)
+
+
+ROBOT_TIMING_SMOOTHING = 0.1
+"""The timing model's smoothing of a run on a robot (``docs/robot.md``: the measured
+examples' noisy landings make an unsmoothed T and s_r fit swing, down to T < 0)."""
 
 LEARNED_RUNS = (
     LearnedRun(LearningSettings(start_grid=1.0, active=True), 500),
@@ -84,31 +98,48 @@ def learned_results(
     goals: np.ndarray,
     n_threads: int = 2,
     progress: Callable[[str], None] | None = None,
+    robot: RobotTrial | None = None,
 ) -> tuple[list[PolicyResult], dict[str, list[dict[str, Any]]]]:
     """Run (or continue) each run in ``folder/<run.folder>``, evaluate its grown synthesizer
     on baskets ``goals`` (Q, 2) (m) of ``BasketThrow-v0``; return the rows and each run's
-    learning curve (its ``curve.csv`` rows) by row label."""
+    learning curve (its ``curve.csv`` rows) by row label. On a ``robot`` each run is made
+    by every instance (:meth:`LearnedRun.on_robot`), each instance's synthesizer throws at
+    that instance's baskets, and the curve is the instances' mean."""
     say = progress or (lambda s: None)
     env = gym.make("BasketThrow-v0")
-    codec, layout = env.unwrapped.codec, env.unwrapped.task.name
+    layout = env.unwrapped.task.name
     results, curves = [], {}
     try:
         for run in runs:
             say(f"learning from throws: {run.label}")
-            out = Path(folder) / run.folder
-            if missing_data(out):  # only its record is here (the npz are not in git): remake
-                for name in RECORD_FILES:
-                    (out / name).unlink(missing_ok=True)
-            state = run_learning(out, run.settings, run.throws, physics_executor(n_threads))
-            t = time.perf_counter()
-            synth = load_learned(out)
-            fit_s = time.perf_counter() - t
-            policy = SynthesisPolicy(synth, env)
-            errors, success = evaluate_policy_physics(policy, codec, goals, layout, n_threads)
+            made = {None: run} if robot is None else {
+                i: run.on_robot(robot.robot, i) for i in robot.instances
+            }  # fmt: skip
+            states, policies, fit_s = {}, {}, 0.0
+            for key, each in made.items():
+                out = Path(folder) / each.folder
+                if missing_data(out):  # only its record is here (the npz are not in git): remake
+                    for name in RECORD_FILES:
+                        (out / name).unlink(missing_ok=True)
+                execute = physics_executor(n_threads, each.settings.robot, each.settings.robot_seed)
+                states[key] = run_learning(out, each.settings, each.throws, execute)
+                t = time.perf_counter()
+                policies[key] = SynthesisPolicy(load_learned(out), env)
+                fit_s += time.perf_counter() - t
+            errors, success, extra = judged(policies.__getitem__, lambda p: p.codec, goals,
+                                            layout, n_threads, robot)  # fmt: skip
+            wall = float(np.mean([state["wall_s"] for state in states.values()]))
             notes = (
-                f"{run.throws} learning throws in {state['wall_s']:.0f} s, refitted in "
-                f"{fit_s:.2f} s; made by `{run.command}`"
+                f"{run.throws} learning throws in {wall:.0f} s, refitted in "
+                f"{fit_s / len(made):.2f} s; made by `{next(iter(made.values())).command}`"
             )
+            if robot is not None:
+                floors = [state["noise_floor"]["mean_cm"] for state in states.values()]
+                notes += (
+                    f" (robot seeds {', '.join(map(str, robot.instances))}); instances' means "
+                    f"{instance_means(extra['instance_mean_m'])}; their noise floors on their "
+                    f"held-out baskets {np.mean(floors):.2f} cm"
+                )
             results.append(
                 PolicyResult(
                     run.label,
@@ -117,14 +148,26 @@ def learned_results(
                     f"{run.n_start} examples + {run.throws} throws",
                     run.n_start,
                     run.throws,
-                    float(state["wall_s"]) + fit_s,
-                    seconds_per_decision(policy, goals),
-                    prior_knowledge="the examples; its own throws, relabeled",
+                    wall + fit_s / len(made),
+                    seconds_per_decision(next(iter(policies.values())), goals),
+                    prior_knowledge="the examples; its own throws, relabeled"
+                    + ("" if robot is None else " with their measured landings"),
                     notes=notes,
+                    extra=extra,
                     example_goals=PAPER_AREA.grid(run.settings.start_grid),
                 )
             )
-            curves[run.label] = list(state["curve"])
+            curves[run.label] = _mean_curve([state["curve"] for state in states.values()])
     finally:
         env.close()
     return results, curves
+
+
+def _mean_curve(curves: list[list[dict[str, Any]]]) -> list[dict[str, Any]]:
+    """The rows of one run's curve, or the mean of several runs' (same rounds) row by row."""
+    if len(curves) == 1:
+        return list(curves[0])
+    return [
+        {key: float(np.mean([rows[k][key] for rows in curves])) for key in curves[0][k]}
+        for k in range(min(map(len, curves)))
+    ]

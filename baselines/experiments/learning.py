@@ -24,6 +24,16 @@ from different families make the local linear model fit a gradient that is not t
 (``relabel_offsets`` adds such crossings; what they did to the held-out error:
 ``docs/design_notes.md``, "Learning from throws").
 
+On a robot (``LearningSettings.robot``, e.g. ``"realistic"``) the loop is the one a real
+robot can run: it starts from the designed examples *coached* on that robot instance
+(:func:`throw_env.demos.coaching.coach_library`); it relabels each throw with its *measured*
+landing, the crossing at the aimed height plus the robot's perception noise, since a robot
+never knows its release state; and a throw that leaves the throwing plane (a robot's
+systematic lateral error) is kept as the example of its in-plane landing, as a 2-D goal
+cannot say more. The held-out baskets are thrown at as the robot perceives them and judged
+at the true ones. Every random effect is seeded by the settings' seed and the round, so a
+resumed run is the uninterrupted one.
+
 A run's folder (:mod:`.learning_run`) is saved atomically after every round, and a rerun
 continues it exactly.
 """
@@ -44,7 +54,8 @@ from synthesis.library import MovementLibrary
 from synthesis.lwr import LWRSynthesizer, SynthesisBatch
 from synthesis.timing import TimingModel
 from throw_env.ballistics import rim_crossing
-from throw_env.task import SUCCESS_RADIUS, Area, get_layout
+from throw_env.robot import PRESETS, RobotInstance, get_robot
+from throw_env.task import PAPER_AREA, SUCCESS_RADIUS, Area, get_layout
 
 __all__ = [
     "PLANE_TOLERANCE",
@@ -56,6 +67,7 @@ __all__ = [
     "fitted_synthesizer",
     "kernel_radius",
     "make_synthesizer",
+    "perceived",
     "physics_executor",
     "relabel",
     "round_baskets",
@@ -149,6 +161,11 @@ class LearningSettings:
         radius_neighbours: k of the ``"knn"`` kernel radius rule.
         relabel_offsets: heights (m) relative to the aimed basket's at which each throw
             is relabeled (``(0.0,)``: the aimed height only, the recommended choice).
+        timing_smoothing: the timing model's smoothing
+            (:class:`synthesis.timing.TimingModel`); a robot's measured examples are noisy,
+            and an unsmoothed fit of their T and s_r swings between neighbours.
+        robot: who throws (a :data:`throw_env.robot.PRESETS` name; see the module).
+        robot_seed: which instance of that robot.
     """
 
     start_grid: float = 1.0
@@ -160,6 +177,9 @@ class LearningSettings:
     kernel_scale: float = 1.1
     radius_neighbours: int = 6
     relabel_offsets: tuple[float, ...] = field(default=(0.0,))
+    timing_smoothing: float = 1e-6
+    robot: str = "ideal"
+    robot_seed: int = 0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "relabel_offsets", tuple(float(v) for v in self.relabel_offsets))
@@ -169,6 +189,13 @@ class LearningSettings:
             raise ValueError("kernel_scale must exceed 1 (else the k-th neighbour has no weight)")
         if not self.relabel_offsets:
             raise ValueError("relabel_offsets needs at least one height")
+        if self.robot not in PRESETS:
+            raise ValueError(f"unknown robot {self.robot!r}; presets: {', '.join(PRESETS)}")
+
+    def robot_instance(self) -> RobotInstance | None:
+        """The robot instance that throws (None: the ideal robot)."""
+        model = get_robot(self.robot)
+        return None if model.is_ideal else model.instance(int(self.robot_seed))
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-serializable form."""
@@ -185,7 +212,7 @@ class LearningSettings:
 def synthesizer_settings(settings: LearningSettings, knots: np.ndarray) -> dict[str, Any]:
     """The synthesizer's settings as JSON-serializable keyword arguments, knots included
     (:func:`make_synthesizer` rebuilds it)."""
-    timing = TimingModel()
+    timing = TimingModel(smoothing=settings.timing_smoothing)
     return {
         "class": "synthesis.lwr.LWRSynthesizer",
         "local": "linear",
@@ -297,15 +324,16 @@ class ThrowLog:
         )
 
 
-Executor = Callable[[np.ndarray, SynthesisBatch], Any]
-"""Runs movements at baskets (Q, 2) in physics; returns a
-:class:`throw_env.batch.BatchResult`."""
+Executor = Callable[..., Any]
+"""``execute(goals, batch)`` runs movements at baskets (Q, 2) in physics and returns a
+:class:`throw_env.batch.BatchResult`; on a robot it is called with ``seed=`` (an int) too."""
 
 
-def physics_executor(n_threads: int = 2) -> Executor:
-    """:func:`throw_env.batch.evaluate_movements` on ``n_threads`` threads."""
+def physics_executor(n_threads: int = 2, robot: str = "ideal", robot_seed: int = 0) -> Executor:
+    """:func:`throw_env.batch.evaluate_movements` on ``n_threads`` threads, by instance
+    ``robot_seed`` of ``robot`` (its random effects seeded by ``seed``)."""
 
-    def run(goals: np.ndarray, batch: SynthesisBatch) -> Any:
+    def run(goals: np.ndarray, batch: SynthesisBatch, seed: int = 0) -> Any:
         from throw_env.batch import evaluate_movements
 
         return evaluate_movements(
@@ -315,9 +343,41 @@ def physics_executor(n_threads: int = 2) -> Executor:
             batch.release_phases,
             batch.knots,
             n_threads=n_threads,
+            robot=robot,
+            robot_seed=robot_seed,
+            seed=seed,
         )
 
     return run
+
+
+def _draw_seed(settings: LearningSettings, *key: int) -> int:
+    """A seed of the run's random effects for ``key`` (a purpose and a round)."""
+    return int(np.random.default_rng([settings.seed, 3, *key]).integers(2**63))
+
+
+def _robot_throws(
+    execute: Executor,
+    settings: LearningSettings,
+    goals: np.ndarray,
+    batch: SynthesisBatch,
+    *key: int,
+) -> Any:
+    """``execute`` on the run's robot: the ideal robot's call, or one seeded by ``key``."""
+    if settings.robot_instance() is None:
+        return execute(goals, batch)
+    return execute(goals, batch, seed=_draw_seed(settings, *key))
+
+
+def perceived(
+    instance: RobotInstance | None, baskets: np.ndarray, rng: np.random.Generator
+) -> np.ndarray:
+    """Baskets (Q, 2) (m) as robot ``instance`` perceives them (None: exactly), kept in the
+    paper's area as the env keeps them."""
+    if instance is None:
+        return baskets
+    seen = np.array([instance.observe(b, rng) for b in baskets]).reshape(baskets.shape)
+    return np.clip(seen, PAPER_AREA.low, PAPER_AREA.high)
 
 
 @dataclass(frozen=True)
@@ -342,8 +402,9 @@ def throw_round(
     radius = kernel_radius(synthesizer, baskets)
     batch = synthesizer.synthesize_batch(baskets)
     t1 = time.perf_counter()
-    result = execute(baskets, batch)
+    result = _robot_throws(execute, settings, baskets, batch, 0, round_index)
     t2 = time.perf_counter()
+    instance = settings.robot_instance()
     hind = [
         relabel(
             result.release_position,
@@ -351,9 +412,13 @@ def throw_round(
             baskets,
             result.unstable,
             height_offset=offset,
+            plane_tolerance=PLANE_TOLERANCE if instance is None else np.inf,
         )
         for offset in settings.relabel_offsets
     ]
+    if instance is not None:  # the robot measures each landing with its perception noise
+        rng = np.random.default_rng(_draw_seed(settings, 1, round_index))
+        hind = [Relabeled(perceived(instance, h.goals, rng), h.valid, h.off_plane_m) for h in hind]
     log = ThrowLog(
         np.full(len(baskets), round_index, np.int64),
         np.asarray(baskets, dtype=float),
@@ -375,11 +440,20 @@ def kernel_radius(synthesizer: LWRSynthesizer, goals: np.ndarray) -> np.ndarray:
 
 
 def evaluate(
-    synthesizer: LWRSynthesizer, baskets: np.ndarray, execute: Executor
+    synthesizer: LWRSynthesizer,
+    baskets: np.ndarray,
+    execute: Executor,
+    settings: LearningSettings | None = None,
+    round_index: int = 0,
 ) -> dict[str, float]:
     """The held-out physics errors of ``synthesizer`` at baskets (Q, 2) (m): mean, median
-    and max (cm), success rate (fraction, error < :data:`SUCCESS_RADIUS`)."""
-    result = execute(baskets, synthesizer.synthesize_batch(baskets))
+    and max (cm), success rate (fraction, error < :data:`SUCCESS_RADIUS`); on the robot of
+    ``settings``, thrown at the baskets as it perceives them after round ``round_index``."""
+    settings = settings or LearningSettings()
+    instance = settings.robot_instance()
+    rng = np.random.default_rng(_draw_seed(settings, 2, round_index))
+    batch = synthesizer.synthesize_batch(perceived(instance, baskets, rng))
+    result = _robot_throws(execute, settings, baskets, batch, 3, round_index)
     e = np.asarray(result.error_m) * 100.0
     return {
         "mean_cm": float(e.mean()),

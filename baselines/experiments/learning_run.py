@@ -139,13 +139,28 @@ def _start(out: Path, settings: lr.LearningSettings) -> dict[str, Any]:
     from throw_env.demos import make_library
 
     library = make_library(settings.start_grid, space="joint")
+    coaching = None
+    if settings.robot_instance() is not None:
+        from throw_env.demos.coaching import coach_library
+
+        library, report = coach_library(
+            library, DEFAULT_KNOTS, settings.robot, robot_seed=settings.robot_seed,
+            seed=settings.seed,
+        )  # fmt: skip
+        coaching = {
+            "throws": report.total_throws,
+            "converged": int(report.converged.sum()),
+            "duration_scale": report.duration_scale.tolist(),
+        }
     library.save(out / "start_library.npz")
     record = {
         "learning": settings.to_dict(),
         "synthesizer": lr.synthesizer_settings(settings, DEFAULT_KNOTS),
         "held_out": f"PAPER_AREA.sample(np.random.default_rng({settings.seed}), "
         f"{settings.n_held_out})",
-        "start_examples": f"make_library({settings.start_grid}, space='joint')",
+        "start_examples": f"make_library({settings.start_grid}, space='joint')"
+        + ("" if coaching is None else f", coached on {settings.robot} #{settings.robot_seed}"),
+        "coaching": coaching,
     }
     write_json(out / "settings.json", record)
     return {"throws": 0, "rounds": 0, "curve": [], "wall_s": 0.0}
@@ -175,7 +190,7 @@ def run_learning(
         LearningRunError: if ``out`` holds a run with other settings or damaged files.
     """
     out = Path(out)
-    execute = execute or lr.physics_executor()
+    execute = execute or lr.physics_executor(robot=settings.robot, robot_seed=settings.robot_seed)
     with output_lock(out):
         remove_temporaries(out)
         missing = missing_data(out)
@@ -187,7 +202,7 @@ def run_learning(
         if (out / "state.json").exists():
             state = json.loads((out / "state.json").read_text())
             record = json.loads((out / "settings.json").read_text())
-            if record["learning"] != settings.to_dict():
+            if lr.LearningSettings.from_dict(record["learning"]) != settings:
                 raise LearningRunError(
                     f"{out} holds a run with other settings ({record['learning']}); use "
                     f"another folder or the same settings"
@@ -209,7 +224,7 @@ def run_learning(
         held_out = PAPER_AREA.sample(np.random.default_rng(settings.seed), settings.n_held_out)
         if not state["curve"]:
             row = {"round": 0, "throws": 0, "examples": len(synthesizer.goals)}
-            row |= lr.evaluate(synthesizer, held_out, execute)
+            row |= lr.evaluate(synthesizer, held_out, execute, settings, 0)
             row |= {"extend_s": 0.0, "round_s": 0.0}
             _commit(out, state, row, log, knots, library, progress, 0.0)
         while state["throws"] < throws:
@@ -226,13 +241,42 @@ def run_learning(
             state["rounds"] += 1
             row = {"round": state["rounds"], "throws": state["throws"]}
             row |= {"examples": len(synthesizer.goals)}
-            row |= lr.evaluate(synthesizer, held_out, execute)
+            row |= lr.evaluate(synthesizer, held_out, execute, settings, state["rounds"])
             row |= {"extend_s": extend_s, "round_s": time.perf_counter() - t0}
             _commit(out, state, row, log, knots, library, progress, row["round_s"])
         state["area_check"] = area_check(synthesizer, state["throws"])
+        if settings.robot_instance() is not None:
+            state["noise_floor"] = _noise_floor(synthesizer, held_out, settings, state)
         write_json(out / "state.json", state)
         _draw_curve(state["curve"], out / "learning_curve.png")
         return state
+
+
+FLOOR_REPEATS = 4
+"""Executions of each held-out command that measure a robot run's noise floor."""
+
+
+def _noise_floor(
+    synthesizer: LWRSynthesizer,
+    held_out: np.ndarray,
+    settings: lr.LearningSettings,
+    state: dict[str, Any],
+) -> dict[str, Any]:
+    """The robot's noise floor (:func:`baselines.experiments.robot.noise_floor`) at the
+    held-out baskets (m) for the grown synthesizer's commands, in cm, measured once per
+    throw count (kept in ``state``)."""
+    known = state.get("noise_floor")
+    if known and known.get("throws") == state["throws"]:
+        return known
+    from baselines.experiments.robot import noise_floor
+
+    batch = synthesizer.synthesize_batch(held_out)
+    floor = noise_floor(
+        batch.coefficients, batch.durations, batch.release_phases, batch.knots, held_out,
+        settings.robot, settings.robot_seed, repeats=FLOOR_REPEATS, seed=settings.seed + 5,
+        bounds=(PAPER_AREA.low, PAPER_AREA.high),
+    )  # fmt: skip
+    return {"throws": state["throws"], "repeats": FLOOR_REPEATS, "mean_cm": 100 * floor.mean()}
 
 
 def area_check(synthesizer: LWRSynthesizer, throws: int) -> dict[str, Any]:

@@ -161,12 +161,17 @@ def comparison_error_maps(
 
 
 def budget_curves(
-    curves: Sequence[Any], path: Path, levels_cm: Sequence[float] = (5.0, 2.0, 1.0, 0.5)
+    curves: Sequence[Any],
+    path: Path,
+    levels_cm: Sequence[float] = (5.0, 2.0, 1.0, 0.5),
+    floor_cm: float | None = None,
+    title: str = "Every method's mean error against the throws it learned from",
 ) -> Path:
     """Every method's mean error (cm) against the throws it used (examples + env throws,
     log axis): synthesizers as points at their example count, learners as curves along
-    their budget (:class:`~baselines.experiments.budget.MethodCurve`), and the levels of
-    the "throws to reach" table as dotted lines labelled at the right axis."""
+    their budget (:class:`~baselines.experiments.budget.MethodCurve`), the levels of the
+    "throws to reach" table as dotted lines labelled at the right axis, and on a robot its
+    noise floor ``floor_cm`` (cm) as a solid line."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(9.0, 7.6))
     markers = iter("osD^vP")
@@ -184,11 +189,16 @@ def budget_curves(
     threshold = SUCCESS_RADIUS * 100
     ax.axhline(threshold, color="0.2", ls="--", lw=0.8, label=f"success ({threshold:.1f} cm)")
     ax.text(1.005, threshold, f"{threshold:.1f} cm", transform=on_the_axis, va="center", fontsize=9)
+    if floor_cm is not None:
+        ax.axhline(
+            floor_cm, color="k", lw=1.6, label=f"the robot's noise floor ({floor_cm:.2f} cm)"
+        )
+        ax.text(1.005, floor_cm, "floor", transform=on_the_axis, va="center", fontsize=9)
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("throws learned from: examples + env throws (log)")
     ax.set_ylabel("mean error (cm, log)")
-    ax.set_title("Every method's mean error against the throws it learned from", fontsize=11)
+    ax.set_title(title, fontsize=11)
     ax.legend(fontsize=7.5, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2)
     ax.grid(alpha=0.3, which="both")
     return finish_figure(fig, path, 120)

@@ -225,10 +225,12 @@ def write_comparison(
     wall_s: float | None = None,
     curves: Sequence[MethodCurve] = (),
     appendix: str = "",
+    facts: dict[str, Any] | None = None,
 ) -> list[Path]:
     """Write ``compare.csv`` (one row per policy, :data:`CSV_FIELDS`), ``compare.json``
     (the answer, the rows and the "throws to reach" rows of ``curves``,
-    :class:`~baselines.experiments.budget.MethodCurve`), ``reach.csv`` (those rows, if
+    :class:`~baselines.experiments.budget.MethodCurve`, and ``facts``, e.g. the robot's
+    noise floor), ``reach.csv`` (those rows, if
     any) and ``compare.md`` (:func:`comparison_markdown`, then ``appendix``) under ``out``;
     return their paths."""
     out = Path(out)
@@ -238,7 +240,10 @@ def write_comparison(
         write_text(out / "compare.csv", csv_text(rows, CSV_FIELDS)),
         write_text(
             out / "compare.json",
-            json.dumps({"answer": answer, "rows": rows, "throws_to_reach": reach}, indent=2),
+            json.dumps(
+                {"answer": answer, "rows": rows, "throws_to_reach": reach, **(facts or {})},
+                indent=2,
+            ),
         ),
     ]
     if reach:
