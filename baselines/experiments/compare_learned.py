@@ -65,8 +65,8 @@ class LearnedRun:
         s = self.settings
         robot = ""
         if s.robot != "ideal":
-            robot = (f" --robot {s.robot} --robot-seed {s.robot_seed} --timing-smoothing "
-                     f"{s.timing_smoothing:g}")  # fmt: skip
+            robot = (f" --robot {s.robot} --robot-seed {s.robot_seed} --held-out "
+                     f"{s.n_held_out} --timing-smoothing {s.timing_smoothing:g}")  # fmt: skip
         return (
             f"python scripts/learn_from_throws.py --start-grid {s.start_grid} --throws "
             f"{self.throws}{' --active' if s.active else ''} --seed {s.seed}{robot} --out "
@@ -74,16 +74,23 @@ class LearnedRun:
         )
 
     def on_robot(self, robot: str, robot_seed: int) -> LearnedRun:
-        """The same run made by instance ``robot_seed`` of ``robot`` (its noisy measured
-        examples timed with :data:`ROBOT_TIMING_SMOOTHING`)."""
-        settings = dataclasses.replace(self.settings, robot=robot, robot_seed=robot_seed,
-                                       timing_smoothing=ROBOT_TIMING_SMOOTHING)  # fmt: skip
+        """The same run made by instance ``robot_seed`` of ``robot``: its noisy measured
+        examples timed with :data:`ROBOT_TIMING_SMOOTHING`, its curve measured on
+        :data:`ROBOT_HELD_OUT` baskets (every instance of the comparison makes each run)."""
+        settings = dataclasses.replace(
+            self.settings, robot=robot, robot_seed=robot_seed, n_held_out=ROBOT_HELD_OUT,
+            timing_smoothing=ROBOT_TIMING_SMOOTHING,
+        )  # fmt: skip
         return LearnedRun(settings, self.throws)
 
 
 ROBOT_TIMING_SMOOTHING = 0.1
 """The timing model's smoothing of a run on a robot (``docs/robot.md``: the measured
 examples' noisy landings make an unsmoothed T and s_r fit swing, down to T < 0)."""
+
+ROBOT_HELD_OUT = 200
+"""Held-out baskets of a run on a robot (its curve's; the comparison judges every run on its
+own baskets)."""
 
 LEARNED_RUNS = (
     LearnedRun(LearningSettings(start_grid=1.0, active=True), 500),
