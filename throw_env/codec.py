@@ -236,8 +236,9 @@ class SplineActionCodec:
         """The movement (joint space, rad) that an action (D,) in [-1, 1] stands for."""
         x = self._physical(self.check_actions(action))
         n = self.n_basis
-        coefficients = x[: self.n_dof * n].reshape(self.n_dof, n).T
-        return SplineMovement(self.knots, coefficients, float(x[-2]), float(x[-1]))
+        coefficients = np.ascontiguousarray(x[: self.n_dof * n].reshape(self.n_dof, n).T)
+        # the knots were checked once (the codec's), the coefficients are finite and (N, 7)
+        return SplineMovement.from_checked(self.knots, coefficients, float(x[-2]), float(x[-1]))
 
     def decode_batch(self, actions: np.ndarray) -> SynthesisBatch:
         """The movements of actions (Q, D): coefficients (Q, N, n_dof) (rad), T (Q,) (s),

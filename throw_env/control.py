@@ -44,8 +44,9 @@ from typing import Any
 
 import mujoco
 import numpy as np
+from scipy.interpolate import BSpline
 
-from synthesis.bspline import SplineMovement
+from synthesis.bspline import DEGREE, SplineMovement, check_times
 from synthesis.user_cache import njit
 from throw_env.arm import JOINT_NAMES
 from throw_env.dynamics import (
@@ -97,6 +98,8 @@ FATAL_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADCTRL,
 )
 """MuJoCo warnings that mean the simulation blew up (checking only these is cheaper)."""
+_FATAL_INDEX = np.array([int(w) for w in FATAL_WARNINGS])
+"""Their rows in ``data.warning``."""
 
 _NO_CYCLE = np.zeros(1, dtype=np.int64)
 """The cycle counter the kernel gets with a perfect actuator (never read)."""
@@ -162,6 +165,32 @@ def servo_steps(
         mj_step(model, data)
 
 
+def reference(
+    movement: SplineMovement, times: np.ndarray, start: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``movement``'s positions (rad) and velocities (rad/s) at ``times`` (s) and its
+    accelerations (rad/s^2) at ``times[start:]``: the values of ``movement.position``,
+    ``.velocity`` and ``.acceleration`` there, bit for bit, from one check of the times and
+    one spline (the three methods would check, clip and normalize the times thrice).
+
+    Raises:
+        ValueError: as ``movement.position``, for times outside [0, T].
+    """
+    duration = movement.duration
+    phase = check_times(times, duration) / duration
+    spline = BSpline.construct_fast(  # what SplineMovement's spline holds, unchecked again
+        np.ascontiguousarray(movement.knots, dtype=np.float64),
+        np.ascontiguousarray(movement.coefficients, dtype=np.float64),
+        DEGREE,
+        extrapolate=False,
+    )
+    return (
+        spline(phase, 0) / duration**0,
+        spline(phase, 1) / duration**1,
+        spline(phase[start:], 2) / duration**2,
+    )
+
+
 class ThrowController:
     """Computed-torque + PD execution of joint-space movements: the plan and the steps.
 
@@ -225,6 +254,7 @@ class ThrowController:
                 plant=mujoco.MjData(self.plant),
                 gains=mujoco.MjData(self.controller_model),
                 partial={},
+                sites={},  # id(model): (model, its ball site's id), per model released from
                 # the Jacobian in the scene's layout, so that J qd sums alike on every plant
                 jac=np.zeros((3, self.held_model.nv)),
             )
@@ -266,9 +296,9 @@ class ThrowController:
             t_start = np.arange(n_full) * h
             t_mid = np.append(t_start + 0.5 * h, n_full * h + 0.5 * partial)
             times = np.concatenate([t_start, [n_full * h], t_mid])
-            q, qd = movement.position(times), movement.velocity(times)
+            q, qd, qdd = reference(movement, times, n_full + 1)
             refs.append((q[: n_full + 1], qd[: n_full + 1], n_full, partial, release))
-            mids.append((q[n_full + 1 :], qd[n_full + 1 :], movement.acceleration(t_mid)))
+            mids.append((q[n_full + 1 :], qd[n_full + 1 :], qdd))
         if not refs:
             return []
         ff = self._inverse(*(np.concatenate([m[i] for m in mids]) for i in range(3)))
@@ -362,8 +392,13 @@ class ThrowController:
     # ------------------------------------------------------------------ release
     def release(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
         """Ball-site position (m) and velocity (m/s) of ``data``'s state (of ``model``)."""
-        jac = self._workspace().jac
-        site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "ball_site")
+        ws = self._workspace()
+        jac, known = ws.jac, ws.sites.get(id(model))
+        if known is None or known[0] is not model:
+            known = ws.sites[id(model)] = (
+                model, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "ball_site")
+            )
+        site = known[1]
         mujoco.mj_kinematics(model, data)
         mujoco.mj_comPos(model, data)
         own = jac if model.nv == jac.shape[1] else np.zeros((3, model.nv))
@@ -376,7 +411,7 @@ class ThrowController:
         """Whether a run blew up: a fatal MuJoCo warning (:data:`FATAL_WARNINGS`), a
         non-finite arm state or release state (``position`` (3,) m, ``velocity`` (3,) m/s),
         or a joint speed above :data:`MAX_JOINT_SPEED`."""
-        if any(data.warning[int(w)].number > 0 for w in FATAL_WARNINGS):
+        if data.warning.number[_FATAL_INDEX].any():
             return True
         q, qd = data.qpos[:N_ARM], data.qvel[:N_ARM]
         with np.errstate(invalid="ignore"):

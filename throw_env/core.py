@@ -289,8 +289,7 @@ class ThrowCore:
                 f"{np.shape(baskets)}"
             )
         run = self.executor.execute(movements, rngs)
-        results = [run.result(i) for i in range(len(goals))]
-        executed = {name: np.array([getattr(r, name) for r in results]) for name in _RESULT_FIELDS}
+        executed = {name: getattr(run, name) for name in _RESULT_FIELDS}
         outcome = judge(
             executed["release_position"],
             executed["release_velocity"],
@@ -345,8 +344,9 @@ class ThrowScene:
         self.controller = executor.controller
         self.model = self.controller.model
         """The MuJoCo model drawn (read-only)."""
-        self.data = mujoco.MjData(self.model)
-        """The drawn state: the start pose, or the last throw's frames."""
+        self._data = mujoco.MjData(self.model)
+        self._pending: np.ndarray | None = None
+        """The basket of a start pose not yet posed (:attr:`data` poses it when read)."""
         basket = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "basket")
         self.basket_mocap = int(self.model.body_mocapid[basket])
         self.home = self.model.key_qpos[0, : len(JOINT_NAMES)].copy()
@@ -360,13 +360,22 @@ class ThrowScene:
         )
         self.last_throw: tuple[SplineMovement, np.ndarray] | None = None
 
+    @property
+    def data(self) -> mujoco.MjData:
+        """The drawn state: the start pose (posed when first read after :meth:`start`)."""
+        if self._pending is not None:
+            basket, self._pending = self._pending, None
+            self.controller.pose(self._data, self.home)
+            self._data.mocap_pos[self.basket_mocap] = basket
+            mujoco.mj_kinematics(self.model, self._data)
+            mujoco.mj_camlight(self.model, self._data)
+        return self._data
+
     def start(self, basket: np.ndarray) -> None:
         """The arm at its rest posture holding the ball and the basket's rim centre at
-        ``basket`` (3,) (m); no throw yet."""
-        self.controller.pose(self.data, self.home)
-        self.data.mocap_pos[self.basket_mocap] = basket
-        mujoco.mj_kinematics(self.model, self.data)
-        mujoco.mj_camlight(self.model, self.data)
+        ``basket`` (3,) (m); no throw yet. Posed when :attr:`data` is next read (a reset
+        that nobody draws poses nothing)."""
+        self._pending = np.array(basket, dtype=np.float64)
         self.thrown(None)
 
     def thrown(self, throw: tuple[SplineMovement, np.ndarray] | None) -> None:

@@ -117,7 +117,8 @@ def tracking_summary(errors: np.ndarray, unstable: bool) -> tuple[float, float]:
     tracking means nothing), inf if no step was finite."""
     if unstable:
         return float("nan"), float("nan")
-    finite = errors[np.all(np.isfinite(errors), axis=1)]
+    finite_rows = np.all(np.isfinite(errors), axis=1)
+    finite = errors if finite_rows.all() else errors[finite_rows]  # (the same values)
     if not finite.size:
         return float("inf"), float("inf")
     return float(np.sqrt(np.mean(finite**2))), float(np.abs(finite).max())
