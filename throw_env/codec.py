@@ -21,7 +21,6 @@ from typing import Any
 
 import numpy as np
 from gymnasium import spaces
-from scipy.interpolate import BSpline
 
 from synthesis.bspline import DEGREE, SplineMovement, basis_count, clamped_knots, validate_knots
 from synthesis.lwr import SynthesisBatch
@@ -266,6 +265,8 @@ class SplineActionCodec:
                 f"the codec's knots, LWRSynthesizer(knots=env.unwrapped.codec.knots), or make "
                 f"the env on the movement's knots, gym.make(..., knots=synthesizer.knots)"
             )
+        from scipy.interpolate import BSpline  # (only knot insertion needs it here)
+
         spline = BSpline(np.asarray(movement.knots), movement.coefficients, DEGREE)
         for knot in insert:
             spline = spline.insert_knot(knot)
