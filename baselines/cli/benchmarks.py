@@ -161,6 +161,42 @@ def _feedforward_costs(executor: object, movements: list, repeats: int) -> dict:
     return out
 
 
+_COLD_START = """
+import time
+start = time.perf_counter()
+import gymnasium, throw_env
+imported = time.perf_counter()
+env = gymnasium.make("BasketThrow-v0")
+env.reset(seed=0)
+env.step(env.action_space.sample())
+print(imported - start, time.perf_counter() - imported)
+"""
+
+
+def cold_start(runs: int = 5) -> dict[str, float]:
+    """Seconds of ``import gymnasium, throw_env`` and of the first ``gym.make`` + ``reset``
+    + ``step`` after it, each in a fresh process (``runs`` of them, the fastest and the
+    median kept); the compiled kernels come from numba's cache, warm by then (the caller
+    has stepped them in this process)."""
+    import subprocess
+    import sys
+
+    imports, firsts = [], []
+    for _ in range(runs):
+        out = subprocess.run(
+            [sys.executable, "-c", _COLD_START], check=True, capture_output=True, text=True
+        )
+        seconds = [float(x) for x in out.stdout.split()]
+        imports.append(seconds[0])
+        firsts.append(seconds[1])
+    return {
+        "cold_import_throw_env_s": min(imports),
+        "cold_import_throw_env_median_s": float(np.median(imports)),
+        "cold_first_step_s": min(firsts),
+        "cold_first_step_median_s": float(np.median(firsts)),
+    }
+
+
 def env_benchmark(n_throws: int = 300, repeats: int = 3, num_envs: int = 64) -> dict:
     """The limit, the env, the executor, the vector env and the grid; see
     :mod:`baselines.cli.benchmark`."""
@@ -239,6 +275,7 @@ def env_benchmark(n_throws: int = 300, repeats: int = 3, num_envs: int = 64) -> 
         grid, full.coefficients, full.durations, full.release_phases, full.knots, n_threads=cores
     )
     results[f"physics_{len(grid)}_throws_s"] = time.perf_counter() - start
+    results.update(cold_start())
     results["load_average_after"] = os.getloadavg()[0]
     return results
 
