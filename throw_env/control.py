@@ -396,7 +396,8 @@ class ThrowController:
         jac, known = ws.jac, ws.sites.get(id(model))
         if known is None or known[0] is not model:
             known = ws.sites[id(model)] = (
-                model, mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "ball_site")
+                model,
+                mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "ball_site"),
             )
         site = known[1]
         mujoco.mj_kinematics(model, data)
