@@ -21,7 +21,6 @@ from typing import Any
 
 import numpy as np
 from gymnasium import spaces
-from scipy.interpolate import BSpline
 
 from synthesis.bspline import DEGREE, SplineMovement, basis_count, clamped_knots, validate_knots
 from synthesis.lwr import SynthesisBatch
@@ -236,8 +235,9 @@ class SplineActionCodec:
         """The movement (joint space, rad) that an action (D,) in [-1, 1] stands for."""
         x = self._physical(self.check_actions(action))
         n = self.n_basis
-        coefficients = x[: self.n_dof * n].reshape(self.n_dof, n).T
-        return SplineMovement(self.knots, coefficients, float(x[-2]), float(x[-1]))
+        coefficients = np.ascontiguousarray(x[: self.n_dof * n].reshape(self.n_dof, n).T)
+        # the knots were checked once (the codec's), the coefficients are finite and (N, 7)
+        return SplineMovement.from_checked(self.knots, coefficients, float(x[-2]), float(x[-1]))
 
     def decode_batch(self, actions: np.ndarray) -> SynthesisBatch:
         """The movements of actions (Q, D): coefficients (Q, N, n_dof) (rad), T (Q,) (s),
@@ -265,6 +265,8 @@ class SplineActionCodec:
                 f"the codec's knots, LWRSynthesizer(knots=env.unwrapped.codec.knots), or make "
                 f"the env on the movement's knots, gym.make(..., knots=synthesizer.knots)"
             )
+        from scipy.interpolate import BSpline  # (only knot insertion needs it here)
+
         spline = BSpline(np.asarray(movement.knots), movement.coefficients, DEGREE)
         for knot in insert:
             spline = spline.insert_knot(knot)
