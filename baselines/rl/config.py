@@ -4,7 +4,11 @@
 :func:`resolve_config` derives from it and the YAML file what the run acts through
 (:class:`TrainSetup`). Also the fixed evaluation baskets (:func:`eval_baskets`), the
 smaller action spaces (:func:`coarse_knots`) and the run's length in whole rollouts
-(:func:`rollout_throws`, :func:`target_timesteps`)."""
+(:func:`rollout_throws`, :func:`target_timesteps`).
+
+Importing it is light (the project's defaults: no numpy, SB3, torch, scipy or MuJoCo),
+so ``basket-throw train --help``, which builds its flags from :class:`TrainConfig`, starts
+at once; what a run needs is imported where it is used."""
 
 from __future__ import annotations
 
@@ -14,9 +18,6 @@ import typing
 from dataclasses import KW_ONLY, dataclass, field, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
-
-import gymnasium as gym
-import numpy as np
 
 from baselines.rl.defaults import (
     AGENT_ENV_IDS,
@@ -28,14 +29,20 @@ from baselines.rl.defaults import (
     RESIDUAL_LWR,
     VEC_ENVS,
 )
-from baselines.rl.hyperparams import ALGOS, algo_class, check_algo, env_wrappers, load_hyperparams
-from baselines.rl.library_box import library_box
-from baselines.rl.residual_spec import ResidualSpec
-from throw_env.codec import ActionBox, SplineActionCodec
-from throw_env.task import PAPER_AREA
+from baselines.rl.hyperparams import (
+    ALGO_NAMES,
+    algo_class,
+    check_algo,
+    env_wrappers,
+    load_hyperparams,
+)
 
 if TYPE_CHECKING:
+    import numpy as np
     from stable_baselines3.common.base_class import BaseAlgorithm
+
+    from baselines.rl.residual_spec import ResidualSpec
+    from throw_env.codec import ActionBox, SplineActionCodec
 
 __all__ = [
     "EVAL_SEED",
@@ -59,6 +66,10 @@ EVAL_SEED = 12345
 
 def eval_baskets(n: int = N_EVAL_BASKETS, seed: int = EVAL_SEED) -> np.ndarray:
     """(n, 2) baskets (x, z) (m) drawn uniformly over the paper's area from ``seed``."""
+    import numpy as np
+
+    from throw_env.task import PAPER_AREA
+
     return PAPER_AREA.sample(np.random.default_rng(seed), int(n))
 
 
@@ -105,7 +116,7 @@ class TrainConfig:
             positive integer.
     """
 
-    algo: str = field(default="ppo", metadata=_cli("the algorithm", choices=tuple(ALGOS)))
+    algo: str = field(default="ppo", metadata=_cli("the algorithm", choices=ALGO_NAMES))
     total_timesteps: int | None = field(
         default=None,
         metadata=_cli("env throws in all (default: the YAML's n_timesteps)", flag="--timesteps"),
@@ -234,20 +245,31 @@ def _positive(name: str, value: Any) -> int:
     return v
 
 
+def _flag_hint(annotation: Any) -> Any:
+    """A flag's field annotation as a type: the fields with a flag are annotated with
+    builtins, ``Path`` and ``None`` only (evaluated here, without the numpy that
+    ``typing.get_type_hints`` of every field, ``knots`` included, would import)."""
+    if not isinstance(annotation, str):
+        return annotation
+    return eval(annotation, {"__builtins__": {}}, _FLAG_TYPES)  # noqa: S307 - our own source
+
+
+_FLAG_TYPES = {"Path": Path, "None": None, "int": int, "float": float, "str": str, "bool": bool}
+"""The names the annotations of :class:`TrainConfig`'s fields with a flag use."""
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Add a flag to ``parser`` for each :class:`TrainConfig` field with a command-line
     flag (``--n-envs`` for ``n_envs``, ...; a bool field: its flag and its ``negative``
     one), each defaulting to None: an absent flag leaves the field's default
     (:func:`config_from_arguments`)."""
-    hints = typing.get_type_hints(TrainConfig)
     for f in fields(TrainConfig):
         meta = f.metadata
         if not meta.get("cli", False):
             continue
         flag = meta["flag"] or "--" + f.name.replace("_", "-")
-        kind = next(
-            t for t in typing.get_args(hints[f.name]) or (hints[f.name],) if t is not type(None)
-        )
+        hint = _flag_hint(f.type)
+        kind = next(t for t in typing.get_args(hint) or (hint,) if t is not type(None))
         if kind is bool:
             group = parser.add_mutually_exclusive_group()
             if f.default is not True:
@@ -337,6 +359,8 @@ def transform_settings(hp: dict[str, Any]) -> tuple[dict[str, float] | None, Res
     Raises:
         ValueError: for unknown arguments or bad values.
     """
+    from baselines.rl.residual_spec import ResidualSpec
+
     listed = env_wrappers(hp)
     box_kwargs = None
     if LIBRARY_BOX in listed:
@@ -361,6 +385,12 @@ def resolve_config(config: TrainConfig) -> TrainSetup:
         ValueError: for a residual agent (:mod:`baselines.rl.residual`) asked to act in
             the ``LibraryBox`` too, or bad YAML settings.
     """
+    import gymnasium as gym
+    import numpy as np
+
+    import throw_env  # noqa: F401  (registers the envs)
+    from baselines.rl.library_box import library_box
+
     if not isinstance(config, TrainConfig):
         raise TypeError(f"config must be a TrainConfig, got {type(config).__name__}")
     hp = load_hyperparams(config.algo, config.hyperparams, config.env_id)

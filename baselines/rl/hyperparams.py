@@ -1,6 +1,9 @@
 """Algorithms and their hyperparameters, in RL Zoo's conventions.
 
-- :data:`ALGOS`: the one table of algorithms, name -> SB3 class, as RL Zoo's;
+- :data:`ALGOS`: the one table of algorithms, name -> SB3 class, as RL Zoo's (imported from
+  SB3 on first use: this module imports neither SB3 nor torch, so the command line's
+  ``--help`` and the checks of untrusted files run without them; :data:`ALGO_NAMES` are its
+  keys);
 - :func:`load_hyperparams`: the ``BasketThrow-v0`` entry of a YAML file in RL Zoo's format
   (``baselines/hyperparams/<algo>.yml``), read with ``yaml.safe_load`` (which understands
   the ``!!float`` tags of RL Zoo's files);
@@ -17,20 +20,18 @@ from __future__ import annotations
 
 import ast
 import keyword
+import math
 from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-from stable_baselines3 import PPO, SAC, TD3
-
 from baselines.rl.defaults import ENV_ID, LIBRARY_BOX, RESIDUAL_LWR, WRAPPER_ALIASES
-from synthesis.npz_io import UntrustedFileError, read_regular_file
 
 __all__ = [
     "ACTIVATIONS",
     "ALGOS",
+    "ALGO_NAMES",
     "MAX_YAML_BYTES",
     "MAX_YAML_NODES",
     "OPTIMIZERS",
@@ -82,25 +83,46 @@ MAX_YAML_NODES = 100_000
 """Most nodes of a hyperparameter file with its aliases expanded (a 2 kB billion-laughs file
 expands to 10^9)."""
 
-ALGOS: dict[str, type] = {"ppo": PPO, "sac": SAC, "td3": TD3}
-"""The algorithms, as RL Zoo's ``ALGOS``: ``{"ppo": PPO, "sac": SAC, "td3": TD3}``."""
+ALGO_NAMES = ("ppo", "sac", "td3")
+"""The algorithms' names, the keys of :data:`ALGOS` (known without importing SB3)."""
+
+
+def _algos() -> dict[str, type]:
+    from stable_baselines3 import PPO, SAC, TD3
+
+    return {"ppo": PPO, "sac": SAC, "td3": TD3}
+
+
+def __getattr__(name: str) -> Any:
+    """:data:`ALGOS`, built from SB3 when first asked for (importing SB3 and torch)."""
+    if name == "ALGOS":
+        table = globals()["ALGOS"] = _algos()
+        return table
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+ALGOS: dict[str, type]
+"""The algorithms, as RL Zoo's ``ALGOS``: ``{"ppo": PPO, "sac": SAC, "td3": TD3}`` (SB3's
+classes, imported on first access of this name)."""
 
 
 def check_algo(algo: str) -> str:
-    """``algo`` in lower case, one of :data:`ALGOS`'s keys.
+    """``algo`` in lower case, one of :data:`ALGO_NAMES` (:data:`ALGOS`'s keys); imports
+    nothing.
 
     Raises:
         ValueError: for another name.
     """
     name = str(algo).lower()
-    if name not in ALGOS:
-        raise ValueError(f"algo must be one of {tuple(ALGOS)}, got {algo!r}")
+    if name not in ALGO_NAMES:
+        raise ValueError(f"algo must be one of {ALGO_NAMES}, got {algo!r}")
     return name
 
 
 def algo_class(algo: str) -> type:
-    """The SB3 class of ``algo`` (``"ppo"`` -> ``stable_baselines3.PPO``)."""
-    return ALGOS[check_algo(algo)]
+    """The SB3 class of ``algo`` (``"ppo"`` -> ``stable_baselines3.PPO``; imports SB3)."""
+    name = check_algo(algo)
+    return (globals().get("ALGOS") or __getattr__("ALGOS"))[name]
 
 
 def hyperparams_path(algo: str) -> Path:
@@ -133,6 +155,8 @@ def load_hyperparams(
     """
     import yaml
 
+    from synthesis.npz_io import UntrustedFileError, read_regular_file
+
     p = hyperparams_path(algo) if path is None else Path(path)
     try:
         data = _safe_yaml(read_regular_file(p, MAX_YAML_BYTES))
@@ -152,6 +176,8 @@ def _safe_yaml(raw: bytes) -> Any:
     """``yaml.safe_load`` of ``raw``, refusing a document of more than
     :data:`MAX_YAML_NODES` nodes once its aliases are expanded (a billion-laughs file)."""
     import yaml
+
+    from synthesis.npz_io import UntrustedFileError
 
     loader = yaml.SafeLoader(raw)
     try:
@@ -306,7 +332,7 @@ def _format(value: Any) -> str:
     if isinstance(value, tuple):
         inner = ", ".join(_format(v) for v in value)
         return f"({inner},)" if len(value) == 1 else f"({inner})"
-    if isinstance(value, float) and not np.isfinite(value):
+    if isinstance(value, float) and not math.isfinite(value):
         raise ValueError(f"policy_kwargs cannot hold the non-finite number {value}")
     if value is None or isinstance(value, bool | int | float | str):
         return repr(value)
@@ -365,6 +391,7 @@ def algo_kwargs(hp: dict[str, Any], n_actions: int, seed: int) -> dict[str, Any]
     if "replay_buffer_class" in kw:
         kw["replay_buffer_class"] = _replay_buffer(kw["replay_buffer_class"])
     if hp.get("noise_type"):
+        import numpy as np
         from stable_baselines3.common.noise import NormalActionNoise
 
         if hp["noise_type"] != "normal":
