@@ -205,9 +205,9 @@ def test_export_refuses_what_cannot_be_folded(tmp_path) -> None:
 
     with pytest.raises(ValueError, match=r"residual agent cannot be exported.*nonlinear"):
         export_sb3_zip(AGENTS / "ppo_residual_basket_throw.pt", tmp_path / "r.zip")
-    with pytest.raises(ValueError, match=r"only PPO agents.*tanh"):
-        export_sb3_zip(AGENTS / "sac_her_basket_throw.pt", tmp_path / "s.zip")
     assert not list(tmp_path.iterdir())
+    # SAC / TD3 are exported with their box as the zip's action space:
+    # tests/baselines/test_agent_load.py::test_sac_and_td3_zips_act_as_the_agents
 
 
 def test_export_refuses_a_policy_that_saturates(tmp_path) -> None:

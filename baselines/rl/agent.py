@@ -4,9 +4,13 @@ An agent is its weights ``<name>.pt`` (:mod:`baselines.rl.weights`: tensors only
 with ``torch.load(weights_only=True)``) and its record (:mod:`baselines.rl.record`):
 ``<name>.json`` beside it (an exported agent) or ``train_meta.json`` (a training run's
 folder, for its ``best_model.pt`` and ``final_model.pt``). The record holds the codec and
-box it acts through and the description of its network; :func:`load` rebuilds the SB3
-policy from it and reads the weights over it, building nothing else (no example library,
-no env): a fraction of a second once SB3 is imported.
+box it acts through and the description of its network; :func:`load` rebuilds the policy
+from it with the stored weights (:func:`~baselines.rl.weights.load_policy`: SB3's MLP
+policies without SB3, bit for bit), building nothing else (no example library, no env; a
+residual agent's base synthesizer is read fitted from ``<name>_base.npz``). Importing this
+module imports neither torch, SB3 nor MuJoCo: every check of a file that needs no torch
+runs before torch is imported (``docs/reliability.md``), and a shipped agent loads in a
+fraction of a second beyond ``import torch``.
 
 SB3 zips (a training run's ``*.zip`` and checkpoints, or an agent from elsewhere) hold
 cloudpickled objects: loading one runs code from the file. :func:`load` reads them only
@@ -18,15 +22,15 @@ from __future__ import annotations
 
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
 
+from baselines.rl.box_transform import BoxTransform
 from baselines.rl.curves import read_curve, write_curve
 from baselines.rl.defaults import ENV_ID
 from baselines.rl.hyperparams import algo_class, check_algo
-from baselines.rl.library_box import BoxTransform
 from baselines.rl.record import (
     RECORD_FORMAT,
     RUN_RECORD,
@@ -40,10 +44,11 @@ from baselines.rl.record import (
     zip_timesteps,
 )
 from baselines.rl.residual_spec import ResidualSpec
-from baselines.rl.transforms import ActionTransform
 from baselines.rl.weights import WEIGHTS_SUFFIX, load_policy, policy_spec, save_weights
 from throw_env.codec import ActionBox, SplineActionCodec
-from throw_env.goal_env import goal_observation
+
+if TYPE_CHECKING:
+    from baselines.rl.transforms import ActionTransform
 
 __all__ = [
     "DEFAULT_AGENT",
@@ -60,6 +65,7 @@ __all__ = [
     "save_agent",
     "shipped_agent_path",
     "shipped_agent_paths",
+    "store_fitted_base",
     "write_record",
     "zip_timesteps",
 ]
@@ -72,7 +78,7 @@ CURVE_NOTE = (
 )
 TRUST_NOTE = "runs code from the file: SB3 zips hold cloudpickled objects"
 """What loading an SB3 zip with ``trusted=True`` does."""
-_RUN_ONLY = ("checkpoints", "weights")
+_RUN_ONLY = ("checkpoints", "weights", "residual_base")
 """Fields of a run's record that describe the run's files, not an exported agent."""
 
 
@@ -86,8 +92,12 @@ class ThrowAgent:
     go through.
 
     Attributes:
-        model: the SB3 policy network (``stable_baselines3.common.policies.BasePolicy``:
-            PPO's ``ActorCriticPolicy``, ``SACPolicy``, ``TD3Policy``), in evaluation mode.
+        model: the policy network, in evaluation mode: SB3's layers with SB3's names,
+            ``state_dict`` and ``predict`` (:class:`~baselines.rl.policy_net.PolicyNet` for
+            SB3's MLP policies, as :func:`load` rebuilds them from a record), or an SB3
+            policy (``stable_baselines3.common.policies.BasePolicy``: PPO's
+            ``ActorCriticPolicy``, ``SACPolicy``, ``TD3Policy``; a trusted zip's, or a
+            network only SB3 builds).
         codec: the :class:`SplineActionCodec` of the env it acts on (:meth:`make_env`).
         transform: the :class:`~baselines.rl.transforms.ActionTransform` that maps the
             policy's actions onto the env's: the examples' box
@@ -187,7 +197,7 @@ class ThrowAgent:
             (actions float32 (D,) or (B, D) in [-1, 1], the model's state: None).
         """
         if self.goal_conditioned and not isinstance(observation, dict):
-            observation = goal_observation(np.asarray(observation, dtype=np.float64))
+            observation = _goal_observation(np.asarray(observation, dtype=np.float64))
         elif not isinstance(observation, dict):
             observation = np.asarray(observation, dtype=np.float32)
         action, state = self.model.predict(
@@ -201,6 +211,21 @@ class ThrowAgent:
             batch = self.transform(observation, np.atleast_2d(action))
             action = batch[0] if single else batch
         return np.asarray(action, dtype=np.float32), state
+
+
+def _goal_observation(baskets: np.ndarray) -> dict[str, np.ndarray]:
+    """:func:`throw_env.goal_env.goal_observation` on the paper's layout, without importing
+    the goal env's module (and with it the env and MuJoCo) to act (``test_agent_load.py``
+    checks they are equal)."""
+    from throw_env.task import get_layout
+
+    desired = get_layout("paper").goal_xyz(baskets)
+    lead = desired.shape[:-1]
+    return {
+        "observation": np.zeros((*lead, 1)),
+        "achieved_goal": np.zeros((*lead, 3)),
+        "desired_goal": desired,
+    }
 
 
 # --------------------------------------------------------------------------- load
@@ -265,12 +290,49 @@ def _load_safe(p: Path, given: bool) -> ThrowAgent:
     entry = entry if isinstance(entry, dict) else {}
     if not meta.get("curve") and (p.parent / "evaluations.npz").exists():
         meta["curve"] = read_curve(p.parent / "evaluations.npz")
+    codec = SplineActionCodec.from_dict(meta["codec"])
+    box = None if meta["box"] is None else ActionBox.from_dict(meta["box"])
+    base = _stored_base(meta, record_path, codec)  # its checks need no torch either
     policy = load_policy(meta["algo"], meta["policy"], p, entry.get("sha256"))
     if isinstance(entry.get("timesteps"), int):
         meta["model_timesteps"] = entry["timesteps"]
-    codec = SplineActionCodec.from_dict(meta["codec"])
-    box = None if meta["box"] is None else ActionBox.from_dict(meta["box"])
-    return _agent(policy, codec, box, meta)
+    return _agent(policy, codec, box, meta, base)
+
+
+def _stored_base(meta: dict, record_path: Path, codec: SplineActionCodec) -> Any:
+    """The residual's base read fitted from the file the record's ``"residual_base"`` names
+    beside it (:class:`~baselines.rl.residual_map.FittedBase`), or None (no such entry:
+    the base is fitted from the examples).
+
+    Raises:
+        ValueError: naming the record, for an entry that is not a file name ending in
+            ``_base.npz`` with its SHA-256, for a record without ``"residual"``; naming the
+            file, for a bad file.
+    """
+    entry = meta.get("residual_base")
+    if entry is None:
+        return None
+    from baselines.rl.residual_map import BASE_SUFFIX, FittedBase
+
+    name = entry.get("file") if isinstance(entry, dict) else None
+    sha = entry.get("sha256") if isinstance(entry, dict) else None
+    if (
+        not isinstance(name, str)
+        or Path(name).name != name
+        or not name.endswith(BASE_SUFFIX)
+        or not isinstance(sha, str)
+        or meta.get("residual") is None
+    ):
+        raise ValueError(
+            f"{record_path}: 'residual_base' must be {{'file': '<name>{BASE_SUFFIX}', "
+            f"'sha256': ...}} (a file beside the record) in a residual agent's record, got "
+            f"{entry!r}"
+        )
+    try:
+        spec = ResidualSpec.from_dict(meta["residual"])
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{record_path}: bad 'residual': {exc}") from None
+    return FittedBase.read(record_path.parent / name, spec, codec, sha)
 
 
 def load(
@@ -358,17 +420,24 @@ def load(
     return _agent(model.policy, codec, box, meta)
 
 
-def _agent(policy: Any, codec: SplineActionCodec, box: ActionBox | None, meta: dict) -> ThrowAgent:
+def _agent(
+    policy: Any,
+    codec: SplineActionCodec,
+    box: ActionBox | None,
+    meta: dict,
+    base: Any = None,
+) -> ThrowAgent:
     """The agent of a loaded policy and its record: acting through the residual on LWR
-    (refitted from the record's ``"residual"`` settings) if the record has them, else
-    through ``box`` (None: the env's own box)."""
+    (of the record's ``"residual"`` settings, its base ``base`` read fitted or, if None,
+    fitted from the examples) if the record has them, else through ``box`` (None: the
+    env's own box)."""
     if meta.get("residual") is None:
         return ThrowAgent(policy, codec, None if box is None else BoxTransform(box), meta)
-    from baselines.rl.residual import ResidualMap
+    from baselines.rl.residual_map import ResidualMap
 
     if box is not None:
         raise ValueError("a residual agent's record has no action box (box must be null)")
-    residual = ResidualMap.for_codec(ResidualSpec.from_dict(meta["residual"]), codec)
+    residual = ResidualMap.for_agent(ResidualSpec.from_dict(meta["residual"]), codec, base)
     return ThrowAgent(policy, codec, residual, meta)
 
 
@@ -401,8 +470,64 @@ def save_agent(agent: ThrowAgent, path: str | Path, **facts: Any) -> Path:
     )
     record.update(facts)
     record["weights"] = {path.name: {"sha256": sha, "timesteps": timesteps}}
+    base = _write_base(agent.transform, agent.codec, path)
+    if base is not None:
+        record["residual_base"] = base
     write_record(record, path.with_suffix(".json"))
     return path
+
+
+def _write_base(
+    transform: ActionTransform | None, codec: SplineActionCodec, path: Path
+) -> dict[str, str] | None:
+    """Write the base synthesizer of a residual ``transform``, fitted, as
+    ``<stem>_base.npz`` beside ``path``; return its record entry (None: not a residual,
+    or a base that is not an LWR)."""
+    from baselines.rl.residual_map import BASE_SUFFIX, FittedBase, ResidualMap
+    from synthesis.lwr import LWRSynthesizer
+
+    if not isinstance(transform, ResidualMap):
+        return None
+    synthesizer = transform.base_policy.synthesizer
+    if not isinstance(synthesizer, LWRSynthesizer):
+        return None
+    name = f"{path.stem}{BASE_SUFFIX}"
+    sha = FittedBase(synthesizer, codec).write(path.with_name(name))
+    return {"file": name, "sha256": sha}
+
+
+def store_fitted_base(path: str | Path) -> Path:
+    """Store the residual agent ``path``'s base synthesizer fitted: write
+    ``<stem>_base.npz`` beside its weights (the LWR fitted on the record's example library,
+    as loading fits it without that file) and name it, with its SHA-256, as
+    ``"residual_base"`` in its record ``<stem>.json`` (nothing else of the record changes);
+    return the base file's path. Loading the agent then builds no example library.
+
+    ``python -c "from baselines.rl.agent import store_fitted_base; store_fitted_base(
+    'baselines/agents/ppo_residual_basket_throw.pt')"`` made the shipped one.
+
+    Raises:
+        ValueError: for an agent that is not a residual one on an LWR, or without its own
+            ``<stem>.json`` record; as :func:`load`.
+    """
+    p = Path(path)
+    record_path = p.with_suffix(".json")
+    if find_record(p) != record_path:
+        raise ValueError(f"{p}: its own record {record_path.name} is needed beside it")
+    record = read_record(record_path)
+    record.pop("residual_base", None)  # fitted anew from the examples, not read back
+    if record.get("residual") is None:
+        raise ValueError(f"{p} is not a residual agent (its record has no 'residual')")
+    from baselines.rl.residual_map import ResidualMap
+
+    spec = ResidualSpec.from_dict(record["residual"])
+    codec = SplineActionCodec.from_dict(record["codec"])
+    base = _write_base(ResidualMap.for_agent(spec, codec), codec, p)
+    if base is None:
+        raise ValueError(f"{p}: its base {spec.method!r} is not an LWR: nothing to store")
+    record["residual_base"] = base
+    write_record(record, record_path)
+    return p.with_name(base["file"])
 
 
 def export_agent(

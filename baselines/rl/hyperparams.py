@@ -220,14 +220,19 @@ def _expanded_size(node: Any, sizes: dict[int, int]) -> int:
 
 
 # ------------------------------------------------------------------ policy_kwargs
-def _named_class(dotted: str, text: str) -> type:
-    """The activation (``nn.X``) or optimizer (``th.optim.X``) class ``dotted`` names."""
+def _named_class(dotted: str, text: str, resolve: bool = True) -> type | str:
+    """The activation (``nn.X``) or optimizer (``th.optim.X``) class ``dotted`` names (its
+    dotted name itself, checked, if not ``resolve``)."""
     prefix, _, name = dotted.rpartition(".")
     if prefix in _NN_PREFIXES and name in ACTIVATIONS:
+        if not resolve:
+            return dotted
         import torch.nn
 
         return getattr(torch.nn, name)
     if prefix in _OPTIM_PREFIXES and name in OPTIMIZERS:
+        if not resolve:
+            return dotted
         import torch.optim
 
         return getattr(torch.optim, name)
@@ -247,7 +252,7 @@ def _dotted(node: ast.expr) -> str | None:
     return None
 
 
-def _value(node: ast.expr, text: str) -> Any:
+def _value(node: ast.expr, text: str, resolve: bool = True) -> Any:
     if isinstance(node, ast.Call):
         if (
             not isinstance(node.func, ast.Name)
@@ -259,19 +264,20 @@ def _value(node: ast.expr, text: str) -> Any:
                 f"policy_kwargs {text!r}: only dict(key=value, ...) calls are allowed, got "
                 f"{ast.get_source_segment(text, node)!r}"
             )
-        return {k.arg: _value(k.value, text) for k in node.keywords}
+        return {k.arg: _value(k.value, text, resolve) for k in node.keywords}
     if isinstance(node, ast.Dict):
         if any(k is None for k in node.keys):
             raise ValueError(f"policy_kwargs {text!r}: ** unpacking is not allowed")
         return {
-            _value(k, text): _value(v, text) for k, v in zip(node.keys, node.values, strict=True)
+            _value(k, text, resolve): _value(v, text, resolve)
+            for k, v in zip(node.keys, node.values, strict=True)
         }
     if isinstance(node, ast.List | ast.Tuple):
-        items = [_value(e, text) for e in node.elts]
+        items = [_value(e, text, resolve) for e in node.elts]
         return items if isinstance(node, ast.List) else tuple(items)
     dotted = _dotted(node)
     if dotted is not None:
-        return _named_class(dotted, text)
+        return _named_class(dotted, text, resolve)
     try:
         return ast.literal_eval(node)
     except (ValueError, TypeError, SyntaxError):
@@ -281,13 +287,15 @@ def _value(node: ast.expr, text: str) -> Any:
         ) from None
 
 
-def parse_policy_kwargs(text: str) -> dict[str, Any]:
+def parse_policy_kwargs(text: str, resolve: bool = True) -> dict[str, Any]:
     """The dict that RL Zoo's ``policy_kwargs`` string stands for, parsed without ``eval``.
 
     Accepted: Python literals (numbers, strings, booleans, None, lists, tuples, dicts),
     ``dict(key=value, ...)`` calls, the activation classes :data:`ACTIVATIONS` written
     ``nn.ReLU`` (or ``th.nn.ReLU``, ``torch.nn.ReLU``) and the optimizers
     :data:`OPTIMIZERS` written ``th.optim.Adam`` (or ``torch.optim.Adam``, ``optim.Adam``).
+    With ``resolve=False`` those names stay strings (checked against the same lists):
+    nothing is imported, torch included (the size checks of an untrusted record).
 
     Raises:
         ValueError: for anything else (other calls, names, attributes, operators), naming
@@ -299,7 +307,7 @@ def parse_policy_kwargs(text: str) -> dict[str, Any]:
         tree = ast.parse(text.strip(), mode="eval")
     except SyntaxError as exc:
         raise ValueError(f"policy_kwargs {text!r} is not a Python expression: {exc}") from None
-    value = _value(tree.body, text.strip())
+    value = _value(tree.body, text.strip(), resolve)
     if not isinstance(value, dict):
         raise ValueError(f"policy_kwargs {text!r} must describe a dict")
     return value

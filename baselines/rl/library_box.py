@@ -1,6 +1,7 @@
 """The action box the example throws span: :func:`library_box`, its transform
-:class:`BoxTransform` and :class:`LibraryBox` (the box on a single env, the name RL Zoo
-gives it in ``env_wrapper``: :data:`~baselines.rl.defaults.LIBRARY_BOX`).
+:class:`BoxTransform` (defined in the light :mod:`baselines.rl.box_transform`, re-exported
+here) and :class:`LibraryBox` (the box on a single env, the name RL Zoo gives it in
+``env_wrapper``: :data:`~baselines.rl.defaults.LIBRARY_BOX`).
 
 Acting in the box is prior knowledge taken from the examples; say so wherever an agent
 trained with it is reported.
@@ -12,6 +13,7 @@ import gymnasium as gym
 import numpy as np
 
 import throw_env  # noqa: F401  (registers BasketThrow-v0)
+from baselines.rl.box_transform import BoxTransform
 from baselines.rl.defaults import DEFAULT_GRID, DEFAULT_MARGIN, DEFAULT_MIN_HALF_WIDTH
 from baselines.rl.transforms import TransformedEnv
 from throw_env.codec import ActionBox, SplineActionCodec
@@ -100,28 +102,6 @@ def library_box(
     if not (np.isfinite(min_half_width) and 0 < min_half_width <= 1):
         raise ValueError(f"min_half_width must lie in (0, 1] (action units), got {min_half_width}")
     return ActionBox.around(_example_actions(codec, grid), margin, min_half_width)
-
-
-class BoxTransform:
-    """Actions in [-1, 1] mapped through ``box`` onto the env's:
-    ``box.low + (a + 1) / 2 (box.high - box.low)`` (:meth:`ActionBox.to_env`), whatever
-    the observation (an :class:`~baselines.rl.transforms.ActionTransform`).
-
-    Attributes:
-        box: the :class:`~throw_env.codec.ActionBox`.
-        action_space, env_action_shape: ``Box(-1, 1, (D,), float32)`` and ``(D,)``.
-    """
-
-    def __init__(self, box: ActionBox) -> None:
-        if not isinstance(box, ActionBox):
-            raise TypeError(f"box must be an ActionBox, got {type(box).__name__}")
-        self.box = box
-        self.env_action_shape = box.low.shape
-        self.action_space = gym.spaces.Box(-1.0, 1.0, box.low.shape, np.float32)
-
-    def __call__(self, observations: object, actions: np.ndarray) -> np.ndarray:
-        """The env's actions (B, D) float32 for ``actions`` (B, D) of the box."""
-        return self.box.to_env(actions)
 
 
 class LibraryBox(TransformedEnv):

@@ -13,9 +13,13 @@ one runs code from the file. The safe format is two files instead:
   ``policy_kwargs`` in RL Zoo's string form (:func:`~baselines.rl.hyperparams.
   format_policy_kwargs`, parsed back by the same whitelist as the YAML files).
 
-:func:`load_policy` builds the SB3 policy as the algorithm builds it
-(``policy_class(observation_space, action_space, lr_schedule, **policy_kwargs)``) and
-loads the weights over it, so its actions equal those of the SB3 zip bit for bit.
+:func:`load_policy` checks everything a file could make it allocate before it imports torch
+(the file's size, the record's network against the values the file's zip directory says it
+stores), then reads the tensors and builds the network: SB3's plain MLP policies as
+:class:`baselines.rl.policy_net.PolicyNet` (SB3's layers and ``predict`` without SB3 and
+without a random initialisation: the actions of the SB3 zip, bit for bit), any other as the
+algorithm builds it (``policy_class(observation_space, action_space, lr_schedule,
+**policy_kwargs)``) with the weights loaded over it.
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ import hashlib
 import io
 import itertools
 import math
+import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -31,7 +36,12 @@ import gymnasium as gym
 import numpy as np
 
 from baselines.outputs import write_bytes
-from baselines.rl.hyperparams import algo_class, format_policy_kwargs, parse_policy_kwargs
+from baselines.rl.hyperparams import (
+    algo_class,
+    check_algo,
+    format_policy_kwargs,
+    parse_policy_kwargs,
+)
 from synthesis.npz_io import UntrustedFileError, read_regular_file
 
 if TYPE_CHECKING:
@@ -166,16 +176,51 @@ def save_weights(policy: BasePolicy, path: str | Path) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def _read_state(path: Path, sha256: str | None) -> dict[str, Any]:
-    """The tensors of the weights file ``path``, checked against ``sha256`` if given."""
-    import torch
-
+def _read_weights(path: Path, sha256: str | None) -> bytes:
+    """The bytes of the weights file ``path`` (a regular file within
+    :data:`MAX_WEIGHTS_BYTES`), checked against ``sha256`` if given; no torch."""
     try:
         data = read_regular_file(path, MAX_WEIGHTS_BYTES)
     except UntrustedFileError as exc:
         raise ValueError(f"{path}: {exc} (the weights file limit, MAX_WEIGHTS_BYTES)") from None
     if sha256 is not None and hashlib.sha256(data).hexdigest() != sha256:
         raise ValueError(f"{path}: the weights are not the ones its record names (SHA-256)")
+    return data
+
+
+def declared_bytes(data: bytes, path: Path) -> int:
+    """The bytes the members of the weights file ``data`` (torch's zip format, the one
+    ``torch.save`` writes) declare, read from its zip directory without torch: an upper
+    bound of the values its tensors can store (one byte each at the least).
+
+    Raises:
+        ValueError: for a file that is not such a zip archive, a member that is compressed
+            (``torch.save`` stores them) or members that declare more bytes than the file
+            holds.
+    """
+    try:
+        with zipfile.ZipFile(io.BytesIO(data)) as archive:
+            infos = archive.infolist()
+    except (zipfile.BadZipFile, ValueError, EOFError) as exc:
+        raise ValueError(
+            f"{path}: not a weights file (tensors only, in torch.save's zip format): {exc}"
+        ) from None
+    packed = [i.filename for i in infos if i.compress_type != zipfile.ZIP_STORED]
+    if packed:
+        raise ValueError(f"{path}: not a weights file: compressed members {packed[:3]}")
+    total = sum(i.file_size for i in infos)
+    if total > len(data):
+        raise ValueError(
+            f"{path}: not a weights file: its members declare {total} bytes, the file "
+            f"holds {len(data)}"
+        )
+    return total
+
+
+def _read_state(data: bytes, path: Path) -> dict[str, Any]:
+    """The tensors of the weights file ``path`` whose bytes are ``data``."""
+    import torch
+
     try:
         state = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
     except Exception as exc:  # any failure of the restricted loader: not a weights file
@@ -259,13 +304,18 @@ def network_size(algo: str, kwargs: dict[str, Any], n_obs: int, n_act: int) -> i
 def load_policy(
     algo: str, spec: dict[str, Any], path: str | Path, sha256: str | None = None
 ) -> BasePolicy:
-    """The SB3 policy that ``spec`` (:func:`policy_spec`) describes, with the weights of
-    ``path`` (a :data:`WEIGHTS_SUFFIX` file), on the CPU, in evaluation mode.
+    """The policy that ``spec`` (:func:`policy_spec`) describes, with the weights of
+    ``path`` (a :data:`WEIGHTS_SUFFIX` file), on the CPU, in evaluation mode: a
+    :class:`~baselines.rl.policy_net.PolicyNet` for SB3's plain MLP policies
+    (:func:`~baselines.rl.policy_net.supported`; SB3's layer names, ``state_dict`` and
+    ``predict``), else SB3's own policy class.
 
     Nothing from the file runs: the network is built from the JSON description and the
-    file is read with ``torch.load(weights_only=True)``. Built on one torch thread (the
-    random initialisation that the weights then replace is ~30x slower on a busy
-    machine's thread pool); the caller's thread count is restored.
+    file is read with ``torch.load(weights_only=True)``. Torch is imported only once the
+    record's network fits what the file's zip directory declares (so a crafted file is
+    refused in a process that holds neither torch nor SB3). SB3's policy is built on one
+    torch thread (its random initialisation, which the weights then replace, is ~30x
+    slower on a busy machine's thread pool); the caller's thread count is restored.
 
     Args:
         algo: ``"ppo"``, ``"sac"`` or ``"td3"``.
@@ -276,34 +326,69 @@ def load_policy(
 
     Raises:
         ValueError: for a bad description, a file that is not a regular file of at most
-            :data:`MAX_WEIGHTS_BYTES` holding tensors only (none expanded), a network that
+            :data:`MAX_WEIGHTS_BYTES` in torch's zip format (stored members) holding
+            tensors only (none expanded), a network that
             needs more than 4 times the values the file stores (plus
             :data:`SPARE_PARAMETERS`; :func:`network_size`), weights that do not fit the
             network, or a SHA-256 that does not match.
     """
-    import torch
-
     path = Path(path)
+    algo = check_algo(algo)
     if not isinstance(spec, dict) or spec.get("class") not in POLICY_CLASSES:
         found = spec.get("class") if isinstance(spec, dict) else spec
         raise ValueError(f"{path}: policy class {found!r} is not one of {POLICY_CLASSES}")
-    cls = algo_class(algo).policy_aliases[spec["class"]]
     obs_space = _space_from_dict(spec.get("observation_space"), "observation_space")
     act_space = _box_from_dict(spec.get("action_space"), "action_space")
-    kwargs = parse_policy_kwargs(spec.get("kwargs", "dict()"))
-    state = _read_state(path, sha256)
-    stored = stored_parameters(state)
+    text = spec.get("kwargs", "dict()")
     try:
         needed = network_size(
-            algo, kwargs, gym.spaces.flatdim(obs_space), math.prod(act_space.shape)
+            algo,
+            parse_policy_kwargs(text, resolve=False),
+            gym.spaces.flatdim(obs_space),
+            math.prod(act_space.shape),
         )
     except ValueError as exc:
         raise ValueError(f"{path}: bad policy description: {exc}") from None
-    if needed > 4 * stored + SPARE_PARAMETERS:  # a crafted record: do not allocate its network
+    data = _read_weights(path, sha256)
+    # Before torch: the file cannot store more values than its members declare bytes.
+    _check_budget(path, needed, declared_bytes(data, path), "declares at most")
+    state = _read_state(data, path)
+    _check_budget(path, needed, stored_parameters(state), "holds")
+    kwargs = parse_policy_kwargs(text)
+    from baselines.rl import policy_net
+
+    if policy_net.supported(algo, kwargs, obs_space, act_space):
+        try:
+            return policy_net.build(algo, obs_space, act_space, kwargs, state)
+        except ValueError as exc:
+            raise ValueError(f"{path}: {exc}") from None
+    return _sb3_policy(algo, spec["class"], obs_space, act_space, kwargs, state, path)
+
+
+def _check_budget(path: Path, needed: int, stored: int, how: str) -> None:
+    """Refuse a recorded network of ``needed`` parameters for a file storing ``stored``
+    values (see :data:`SPARE_PARAMETERS`): a crafted record, whose network is not built."""
+    if needed > 4 * stored + SPARE_PARAMETERS:
         raise ValueError(
             f"{path}: the recorded network needs at least {needed} parameters, the file "
-            f"holds {stored}; not building it"
+            f"{how} {stored}; not building it"
         )
+
+
+def _sb3_policy(
+    algo: str,
+    name: str,
+    obs_space: gym.Space,
+    act_space: gym.spaces.Box,
+    kwargs: dict[str, Any],
+    state: dict[str, Any],
+    path: Path,
+) -> BasePolicy:
+    """The SB3 policy ``name`` of ``algo`` with the weights ``state``, built as the
+    algorithm builds it, on one torch thread."""
+    import torch
+
+    cls = algo_class(algo).policy_aliases[name]
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
