@@ -251,7 +251,7 @@ def _flag_hint(annotation: Any) -> Any:
     ``typing.get_type_hints`` of every field, ``knots`` included, would import)."""
     if not isinstance(annotation, str):
         return annotation
-    return eval(annotation, {"__builtins__": {}}, _FLAG_TYPES)  # noqa: S307 - our own source
+    return eval(annotation, {"__builtins__": {}}, _FLAG_TYPES)
 
 
 _FLAG_TYPES = {"Path": Path, "None": None, "int": int, "float": float, "str": str, "bool": bool}

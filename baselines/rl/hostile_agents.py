@@ -7,6 +7,10 @@ expanded tensor, an ``evaluations.npz`` whose headers declare gigabytes, and a
 billion-laughs YAML file. The inputs of ``tests/baselines/test_untrusted_files.py`` and
 ``tests/test_properties.py``, and of the fuzz script (:data:`BOMBS`: name -> maker, each
 taking the folder and a shipped agent's ``.pt``); nothing of the package uses it.
+
+:func:`measure_refusals` refuses each of them, and the library bombs of
+:mod:`synthesis.hostile_files`, in a fresh process and reports the time and peak RSS:
+``python -m baselines.rl.hostile_agents`` prints the table of ``docs/reliability.md``.
 """
 
 from __future__ import annotations
@@ -14,6 +18,9 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import subprocess
+import sys
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -23,11 +30,13 @@ from synthesis import hostile_files as hostile
 
 __all__ = [
     "BOMBS",
+    "LIBRARY_BOMBS",
     "alias_bomb_yaml",
     "critics_record",
     "dev_zero_link",
     "evaluations_bomb",
     "expanded_weights",
+    "measure_refusals",
     "with_record",
 ]
 
@@ -131,3 +140,115 @@ BOMBS: dict[str, Callable[[Path, Path], Path]] = {
 """Each bomb by name: a maker ``(folder, shipped agent .pt) -> path`` (the agent's ``.pt``
 to load, or the YAML file for ``--hyperparams``). The critics bomb needs an off-policy
 agent (``sac_her_basket_throw.pt``)."""
+
+
+LIBRARY_BOMBS: dict[str, Callable[[Path], Path]] = {
+    "library deflate bomb (1.6 GB declared)": lambda folder: _library_file(
+        folder, hostile.deflate_bomb("goals", 1_600 << 20)
+    ),
+    "library 8 TB array declared in 200 bytes": lambda folder: _library_file(
+        folder,
+        hostile.archive({"goals": hostile.npy_with_header(hostile.header("<f8", (10**12,)))}),
+    ),
+}
+"""Library files (``MovementLibrary.load``) whose headers declare gigabytes, by name: a
+maker ``folder -> path``."""
+
+_CALLS = {
+    "agent": "from baselines.rl.agent import load as call",
+    "yaml": "import yaml, synthesis.npz_io\nfrom baselines.rl.hyperparams import load_hyperparams"
+    "\ndef call(p): return load_hyperparams('ppo', p)",
+    "library": "from synthesis import MovementLibrary\ncall = MovementLibrary.load",
+}
+"""What each probe imports (its reader and what the reader imports when called) before
+the clock starts."""
+_PROBE = """
+import json, resource, sys, time
+{imports}
+before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+started = time.perf_counter()
+try:
+    call(sys.argv[1])
+    refused = None
+except ValueError as exc:
+    refused = str(exc)[:200]
+seconds = time.perf_counter() - started
+after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+print(json.dumps(dict(seconds=seconds, rss_before_mb=before, rss_after_mb=after,
+                      refused=refused, torch="torch" in sys.modules)))
+"""
+_LAUNCHER = """
+import json, subprocess, sys
+for code, path in json.loads(sys.stdin.read()):
+    out = subprocess.run([sys.executable, "-c", code, path], capture_output=True, text=True)
+    if out.returncode:
+        sys.exit(out.stderr)
+    print(out.stdout.strip().splitlines()[-1], flush=True)
+"""
+"""Starts the probes from a small interpreter: Linux carries a process's peak RSS over
+``fork`` and ``exec`` into ``ru_maxrss`` of the new program, so a probe started by a
+process holding torch would report torch's memory as its own."""
+
+
+def _library_file(folder: Path, raw: bytes) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / "library.npz"
+    path.write_bytes(raw)
+    return path
+
+
+def measure_refusals(agents: Path | None = None) -> list[dict]:
+    """Make every bomb of :data:`BOMBS` (on the shipped agents in ``agents``, default the
+    package's) and :data:`LIBRARY_BOMBS`, and refuse each in a fresh Python process that
+    imports only its reader (``baselines.rl.agent.load``, ``load_hyperparams``,
+    ``MovementLibrary.load``); return one row per bomb: its name, ``seconds`` from the
+    call to the refusal, the process's peak RSS (MB, ``resource.getrusage``) after the
+    imports and after the call, ``refused`` (the message, or None if it was accepted) and
+    whether torch was imported."""
+    agents = Path(agents) if agents is not None else Path(__file__).parents[1] / "agents"
+    rows = []
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join(
+            [str(Path(__file__).parents[2]), *filter(None, [os.environ.get("PYTHONPATH")])]
+        ),
+    }
+    with tempfile.TemporaryDirectory() as tmp:
+        cases: list[tuple[str, Path, str]] = []
+        for name, maker in BOMBS.items():
+            shipped = agents / (
+                "sac_her_basket_throw.pt" if "critics" in name else "ppo_basket_throw.pt"
+            )
+            path = maker(Path(tmp) / str(len(cases)), shipped)
+            cases.append((name, path, "yaml" if path.suffix == ".yml" else "agent"))
+        for name, maker in LIBRARY_BOMBS.items():
+            cases.append((name, maker(Path(tmp) / str(len(cases))), "library"))
+        jobs = [(_PROBE.format(imports=_CALLS[kind]), str(path)) for _, path, kind in cases]
+        result = subprocess.run(
+            [sys.executable, "-c", _LAUNCHER],
+            input=json.dumps(jobs),
+            capture_output=True,
+            text=True,
+            env=env,
+            check=True,
+        )
+        for (name, _, _), line in zip(cases, result.stdout.splitlines(), strict=True):
+            rows.append({"bomb": name, **json.loads(line)})
+    return rows
+
+
+def main() -> int:
+    """Print :func:`measure_refusals` as the table of ``docs/reliability.md``."""
+    print("| Bomb | Refused in | Peak RSS after the imports / after the call | torch imported |")
+    print("|---|---|---|---|")
+    for row in measure_refusals():
+        status = f"{row['seconds']:.3f} s" if row["refused"] else "ACCEPTED"
+        print(
+            f"| {row['bomb']} | {status} | {row['rss_before_mb']:.0f} / "
+            f"{row['rss_after_mb']:.0f} MB | {'yes' if row['torch'] else 'no'} |"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

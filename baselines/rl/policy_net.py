@@ -70,7 +70,9 @@ def _float_box(space: gym.Space, ndim: int = 1) -> bool:
     )
 
 
-def supported(algo: str, kwargs: dict[str, Any], obs_space: gym.Space, act_space: gym.Space) -> bool:
+def supported(
+    algo: str, kwargs: dict[str, Any], obs_space: gym.Space, act_space: gym.Space
+) -> bool:
     """Whether :func:`build` makes ``algo``'s policy of ``policy_kwargs`` ``kwargs`` on these
     spaces (else the loader builds SB3's own): only the keys of SB3's plain MLP policies
     (``net_arch`` of integer widths, a whitelisted ``activation_fn``, ``n_critics``, and
@@ -167,7 +169,9 @@ class PolicyNet(nn.Module):
         n_obs = gym.spaces.flatdim(observation_space)
         n_act = int(action_space.shape[0])
         if algo == "ppo":
-            pi, vf = (arch.get("pi", []), arch.get("vf", [])) if isinstance(arch, dict) else (arch,) * 2
+            pi, vf = (
+                (arch.get("pi", []), arch.get("vf", [])) if isinstance(arch, dict) else (arch,) * 2
+            )
             self.log_std = nn.Parameter(torch.empty(n_act))
             self.mlp_extractor = _Heads()
             self.mlp_extractor.policy_net = _mlp(n_obs, list(pi), 0, activation, False)
@@ -205,7 +209,9 @@ class PolicyNet(nn.Module):
         """
         if self._keys is None:
             if isinstance(observation, dict):
-                raise ValueError(f"a Dict observation for the observation space {self.observation_space}")
+                raise ValueError(
+                    f"a Dict observation for the observation space {self.observation_space}"
+                )
             obs = np.array(observation)
             batch = _is_batch(obs, self.observation_space)
             tensor = torch.as_tensor(obs.reshape((-1, *self.observation_space.shape))).float()

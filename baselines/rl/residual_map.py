@@ -223,7 +223,9 @@ class FittedBase:
             "release_phases": s._release_phases,
         }
         buffer = io.BytesIO()
-        np.savez(buffer, allow_pickle=False, **{k: np.asarray(v, np.float64) for k, v in state.items()})
+        np.savez(
+            buffer, allow_pickle=False, **{k: np.asarray(v, np.float64) for k, v in state.items()}
+        )
         write_bytes(path, buffer.getvalue())
         return hashlib.sha256(buffer.getvalue()).hexdigest()
 
@@ -258,7 +260,9 @@ class FittedBase:
         except (OSError, MemoryError):
             raise
         except Exception as exc:  # anything else the bytes provoke (zipfile, zlib)
-            raise ValueError(f"{path}: not a residual base file ({type(exc).__name__}: {exc})") from None
+            raise ValueError(
+                f"{path}: not a residual base file ({type(exc).__name__}: {exc})"
+            ) from None
         synthesizer = method_named(spec.method).make(spec.velocities, codec.knots)
         if not isinstance(synthesizer, LWRSynthesizer):
             raise ValueError(f"{path}: the residual's base {spec.method!r} is not stored fitted")

@@ -127,10 +127,10 @@ class _Spaces(gym.Env):
         self.observation_space = observation_space
         self.action_space = action_space
 
-    def reset(self, *, seed: int | None = None, options: dict | None = None):  # noqa: D102
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
         raise RuntimeError("an exported agent's placeholder env does not step")
 
-    def step(self, action):  # noqa: D102
+    def step(self, action):
         raise RuntimeError("an exported agent's placeholder env does not step")
 
 
