@@ -197,14 +197,18 @@ def _library_file(folder: Path, raw: bytes) -> Path:
     return path
 
 
-def measure_refusals(agents: Path | None = None) -> list[dict]:
+def measure_refusals(
+    agents: Path | None = None,
+    library_bombs: dict[str, Callable[[Path], Path]] | None = None,
+) -> list[dict]:
     """Make every bomb of :data:`BOMBS` (on the shipped agents in ``agents``, default the
     package's) and :data:`LIBRARY_BOMBS`, and refuse each in a fresh Python process that
     imports only its reader (``baselines.rl.agent.load``, ``load_hyperparams``,
     ``MovementLibrary.load``); return one row per bomb: its name, ``seconds`` from the
     call to the refusal, the process's peak RSS (MB, ``resource.getrusage``) after the
     imports and after the call, ``refused`` (the message, or None if it was accepted) and
-    whether torch was imported."""
+    whether torch was imported. ``library_bombs`` replaces :data:`LIBRARY_BOMBS` (a
+    smaller deflate bomb is quicker to make)."""
     agents = Path(agents) if agents is not None else Path(__file__).parents[1] / "agents"
     rows = []
     env = {
@@ -221,7 +225,7 @@ def measure_refusals(agents: Path | None = None) -> list[dict]:
             )
             path = maker(Path(tmp) / str(len(cases)), shipped)
             cases.append((name, path, "yaml" if path.suffix == ".yml" else "agent"))
-        for name, maker in LIBRARY_BOMBS.items():
+        for name, maker in (LIBRARY_BOMBS if library_bombs is None else library_bombs).items():
             cases.append((name, maker(Path(tmp) / str(len(cases))), "library"))
         jobs = [(_PROBE.format(imports=_CALLS[kind]), str(path)) for _, path, kind in cases]
         result = subprocess.run(

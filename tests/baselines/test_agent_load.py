@@ -58,7 +58,14 @@ def test_loading_and_acting_import_neither_sb3_mujoco_nor_numba():
 
 
 def test_every_bomb_is_refused_before_torch_under_300_mb():
-    rows = hostile_agents.measure_refusals()
+    from synthesis import hostile_files
+
+    library = dict(hostile_agents.LIBRARY_BOMBS)  # the 1.6 GB bomb takes a minute to make:
+    library["library deflate bomb (1.6 GB declared)"] = lambda folder: hostile_agents._library_file(
+        folder,
+        hostile_files.deflate_bomb("goals", 300 << 20),  # over the 256 MiB limit too
+    )
+    rows = hostile_agents.measure_refusals(library_bombs=library)
     assert [r["bomb"] for r in rows] == [*hostile_agents.BOMBS, *hostile_agents.LIBRARY_BOMBS]
     for row in rows:
         assert row["refused"], row
