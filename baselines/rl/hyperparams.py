@@ -1,6 +1,9 @@
 """Algorithms and their hyperparameters, in RL Zoo's conventions.
 
-- :data:`ALGOS`: the one table of algorithms, name -> SB3 class, as RL Zoo's;
+- :data:`ALGOS`: the one table of algorithms, name -> SB3 class, as RL Zoo's (imported from
+  SB3 on first use: this module imports neither SB3 nor torch, so the command line's
+  ``--help`` and the checks of untrusted files run without them; :data:`ALGO_NAMES` are its
+  keys);
 - :func:`load_hyperparams`: the ``BasketThrow-v0`` entry of a YAML file in RL Zoo's format
   (``baselines/hyperparams/<algo>.yml``), read with ``yaml.safe_load`` (which understands
   the ``!!float`` tags of RL Zoo's files);
@@ -17,20 +20,18 @@ from __future__ import annotations
 
 import ast
 import keyword
+import math
 from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-from stable_baselines3 import PPO, SAC, TD3
-
 from baselines.rl.defaults import ENV_ID, LIBRARY_BOX, RESIDUAL_LWR, WRAPPER_ALIASES
-from synthesis.npz_io import UntrustedFileError, read_regular_file
 
 __all__ = [
     "ACTIVATIONS",
     "ALGOS",
+    "ALGO_NAMES",
     "MAX_YAML_BYTES",
     "MAX_YAML_NODES",
     "OPTIMIZERS",
@@ -82,25 +83,46 @@ MAX_YAML_NODES = 100_000
 """Most nodes of a hyperparameter file with its aliases expanded (a 2 kB billion-laughs file
 expands to 10^9)."""
 
-ALGOS: dict[str, type] = {"ppo": PPO, "sac": SAC, "td3": TD3}
-"""The algorithms, as RL Zoo's ``ALGOS``: ``{"ppo": PPO, "sac": SAC, "td3": TD3}``."""
+ALGO_NAMES = ("ppo", "sac", "td3")
+"""The algorithms' names, the keys of :data:`ALGOS` (known without importing SB3)."""
+
+
+def _algos() -> dict[str, type]:
+    from stable_baselines3 import PPO, SAC, TD3
+
+    return {"ppo": PPO, "sac": SAC, "td3": TD3}
+
+
+def __getattr__(name: str) -> Any:
+    """:data:`ALGOS`, built from SB3 when first asked for (importing SB3 and torch)."""
+    if name == "ALGOS":
+        table = globals()["ALGOS"] = _algos()
+        return table
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+ALGOS: dict[str, type]
+"""The algorithms, as RL Zoo's ``ALGOS``: ``{"ppo": PPO, "sac": SAC, "td3": TD3}`` (SB3's
+classes, imported on first access of this name)."""
 
 
 def check_algo(algo: str) -> str:
-    """``algo`` in lower case, one of :data:`ALGOS`'s keys.
+    """``algo`` in lower case, one of :data:`ALGO_NAMES` (:data:`ALGOS`'s keys); imports
+    nothing.
 
     Raises:
         ValueError: for another name.
     """
     name = str(algo).lower()
-    if name not in ALGOS:
-        raise ValueError(f"algo must be one of {tuple(ALGOS)}, got {algo!r}")
+    if name not in ALGO_NAMES:
+        raise ValueError(f"algo must be one of {ALGO_NAMES}, got {algo!r}")
     return name
 
 
 def algo_class(algo: str) -> type:
-    """The SB3 class of ``algo`` (``"ppo"`` -> ``stable_baselines3.PPO``)."""
-    return ALGOS[check_algo(algo)]
+    """The SB3 class of ``algo`` (``"ppo"`` -> ``stable_baselines3.PPO``; imports SB3)."""
+    name = check_algo(algo)
+    return (globals().get("ALGOS") or __getattr__("ALGOS"))[name]
 
 
 def hyperparams_path(algo: str) -> Path:
@@ -133,6 +155,8 @@ def load_hyperparams(
     """
     import yaml
 
+    from synthesis.npz_io import UntrustedFileError, read_regular_file
+
     p = hyperparams_path(algo) if path is None else Path(path)
     try:
         data = _safe_yaml(read_regular_file(p, MAX_YAML_BYTES))
@@ -152,6 +176,8 @@ def _safe_yaml(raw: bytes) -> Any:
     """``yaml.safe_load`` of ``raw``, refusing a document of more than
     :data:`MAX_YAML_NODES` nodes once its aliases are expanded (a billion-laughs file)."""
     import yaml
+
+    from synthesis.npz_io import UntrustedFileError
 
     loader = yaml.SafeLoader(raw)
     try:
@@ -194,14 +220,19 @@ def _expanded_size(node: Any, sizes: dict[int, int]) -> int:
 
 
 # ------------------------------------------------------------------ policy_kwargs
-def _named_class(dotted: str, text: str) -> type:
-    """The activation (``nn.X``) or optimizer (``th.optim.X``) class ``dotted`` names."""
+def _named_class(dotted: str, text: str, resolve: bool = True) -> type | str:
+    """The activation (``nn.X``) or optimizer (``th.optim.X``) class ``dotted`` names (its
+    dotted name itself, checked, if not ``resolve``)."""
     prefix, _, name = dotted.rpartition(".")
     if prefix in _NN_PREFIXES and name in ACTIVATIONS:
+        if not resolve:
+            return dotted
         import torch.nn
 
         return getattr(torch.nn, name)
     if prefix in _OPTIM_PREFIXES and name in OPTIMIZERS:
+        if not resolve:
+            return dotted
         import torch.optim
 
         return getattr(torch.optim, name)
@@ -221,7 +252,7 @@ def _dotted(node: ast.expr) -> str | None:
     return None
 
 
-def _value(node: ast.expr, text: str) -> Any:
+def _value(node: ast.expr, text: str, resolve: bool = True) -> Any:
     if isinstance(node, ast.Call):
         if (
             not isinstance(node.func, ast.Name)
@@ -233,19 +264,20 @@ def _value(node: ast.expr, text: str) -> Any:
                 f"policy_kwargs {text!r}: only dict(key=value, ...) calls are allowed, got "
                 f"{ast.get_source_segment(text, node)!r}"
             )
-        return {k.arg: _value(k.value, text) for k in node.keywords}
+        return {k.arg: _value(k.value, text, resolve) for k in node.keywords}
     if isinstance(node, ast.Dict):
         if any(k is None for k in node.keys):
             raise ValueError(f"policy_kwargs {text!r}: ** unpacking is not allowed")
         return {
-            _value(k, text): _value(v, text) for k, v in zip(node.keys, node.values, strict=True)
+            _value(k, text, resolve): _value(v, text, resolve)
+            for k, v in zip(node.keys, node.values, strict=True)
         }
     if isinstance(node, ast.List | ast.Tuple):
-        items = [_value(e, text) for e in node.elts]
+        items = [_value(e, text, resolve) for e in node.elts]
         return items if isinstance(node, ast.List) else tuple(items)
     dotted = _dotted(node)
     if dotted is not None:
-        return _named_class(dotted, text)
+        return _named_class(dotted, text, resolve)
     try:
         return ast.literal_eval(node)
     except (ValueError, TypeError, SyntaxError):
@@ -255,13 +287,15 @@ def _value(node: ast.expr, text: str) -> Any:
         ) from None
 
 
-def parse_policy_kwargs(text: str) -> dict[str, Any]:
+def parse_policy_kwargs(text: str, resolve: bool = True) -> dict[str, Any]:
     """The dict that RL Zoo's ``policy_kwargs`` string stands for, parsed without ``eval``.
 
     Accepted: Python literals (numbers, strings, booleans, None, lists, tuples, dicts),
     ``dict(key=value, ...)`` calls, the activation classes :data:`ACTIVATIONS` written
     ``nn.ReLU`` (or ``th.nn.ReLU``, ``torch.nn.ReLU``) and the optimizers
     :data:`OPTIMIZERS` written ``th.optim.Adam`` (or ``torch.optim.Adam``, ``optim.Adam``).
+    With ``resolve=False`` those names stay strings (checked against the same lists):
+    nothing is imported, torch included (the size checks of an untrusted record).
 
     Raises:
         ValueError: for anything else (other calls, names, attributes, operators), naming
@@ -273,7 +307,7 @@ def parse_policy_kwargs(text: str) -> dict[str, Any]:
         tree = ast.parse(text.strip(), mode="eval")
     except SyntaxError as exc:
         raise ValueError(f"policy_kwargs {text!r} is not a Python expression: {exc}") from None
-    value = _value(tree.body, text.strip())
+    value = _value(tree.body, text.strip(), resolve)
     if not isinstance(value, dict):
         raise ValueError(f"policy_kwargs {text!r} must describe a dict")
     return value
@@ -306,7 +340,7 @@ def _format(value: Any) -> str:
     if isinstance(value, tuple):
         inner = ", ".join(_format(v) for v in value)
         return f"({inner},)" if len(value) == 1 else f"({inner})"
-    if isinstance(value, float) and not np.isfinite(value):
+    if isinstance(value, float) and not math.isfinite(value):
         raise ValueError(f"policy_kwargs cannot hold the non-finite number {value}")
     if value is None or isinstance(value, bool | int | float | str):
         return repr(value)
@@ -365,6 +399,7 @@ def algo_kwargs(hp: dict[str, Any], n_actions: int, seed: int) -> dict[str, Any]
     if "replay_buffer_class" in kw:
         kw["replay_buffer_class"] = _replay_buffer(kw["replay_buffer_class"])
     if hp.get("noise_type"):
+        import numpy as np
         from stable_baselines3.common.noise import NormalActionNoise
 
         if hp["noise_type"] != "normal":
