@@ -220,6 +220,14 @@ class TrainConfig:
             choices=AGENT_ENV_IDS,
         ),
     )
+    robot: str = field(
+        default="ideal",
+        metadata=_cli(
+            "who throws, in training and in its evaluations: a throw_env.robot.PRESETS name "
+            "(docs/robot.md)"
+        ),
+    )
+    robot_seed: int = field(default=0, metadata=_cli("which instance of --robot"))
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "algo", check_algo(self.algo))
@@ -236,6 +244,10 @@ class TrainConfig:
         if self.hyperparams is not None:
             object.__setattr__(self, "hyperparams", Path(self.hyperparams))
         object.__setattr__(self, "overrides", dict(self.overrides))
+        from throw_env.robot import PRESETS
+
+        if self.robot not in PRESETS:
+            raise ValueError(f"robot must be one of {tuple(PRESETS)}, got {self.robot!r}")
 
 
 def _positive(name: str, value: Any) -> int:
@@ -402,6 +414,8 @@ def resolve_config(config: TrainConfig) -> TrainSetup:
         box_kwargs = dict(_BOX_KWARGS)
     knots = config.knots
     env_kwargs = {} if knots is None else {"knots": np.asarray(knots, dtype=float)}
+    if config.robot != "ideal":
+        env_kwargs |= {"robot": config.robot, "robot_seed": int(config.robot_seed)}
     probe = gym.make(config.env_id, **env_kwargs)
     codec = probe.unwrapped.codec
     probe.close()

@@ -144,6 +144,11 @@ def run_record(setup: TrainSetup, model: BaseAlgorithm, total: int, **facts: Any
         overrides={k: str(v) for k, v in cfg.overrides.items()},
         eval_baskets={"n": cfg.n_eval_baskets, "seed": EVAL_SEED},
         torch_threads=cfg.torch_threads,
+        **(
+            {}
+            if cfg.robot == "ideal"
+            else {"robot": {"robot": cfg.robot, "robot_seed": cfg.robot_seed}}
+        ),
         **policy,
         **facts,
         versions=_versions(),
