@@ -1,5 +1,6 @@
 """The study on Ray Tune (the `study` extra): a tiny 2-trial study killed with SIGKILL and
-resumed, and a tiny hyperparameter search whose YAML file loads."""
+resumed on a Ray cluster given its address, and a tiny hyperparameter search on that cluster
+whose YAML file loads."""
 
 from __future__ import annotations
 
@@ -53,8 +54,24 @@ def _curves(out: Path) -> dict[int, list[dict]]:
     return curves
 
 
+@pytest.fixture(scope="module")
+def cluster():
+    """A one-node Ray cluster on this machine (Ray's own test cluster), shared by the tests
+    that connect to one by its address: the resumed study and the search."""
+    from ray.cluster_utils import Cluster
+
+    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 2})
+    yield cluster
+    cluster.shutdown()
+
+
 @pytest.mark.slow
-def test_killed_study_resumes_and_finishes_every_trial_without_redoing_any(tmp_path):
+def test_killed_study_resumes_on_a_cluster_and_finishes_every_trial_without_redoing_any(
+    tmp_path, cluster
+):
+    """A study on a Ray of its own, killed (SIGKILL) after a round, then resumed with
+    `--address` on a running cluster instead of starting Ray: the resumed part connects
+    there and finishes every trial, keeping the rounds done before the kill."""
     out = tmp_path / "study"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     first = subprocess.Popen(
@@ -78,9 +95,16 @@ def test_killed_study_resumes_and_finishes_every_trial_without_redoing_any(tmp_p
     assert not all(c[-1]["throws"] == BUDGET for c in before.values()) or len(before) < 2
 
     second = subprocess.run(
-        _study(out, "--resume"), env=env, capture_output=True, text=True, timeout=300
+        _study(out, "--resume", "--address", cluster.address),
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert second.returncode == 0, second.stdout[-3000:] + second.stderr[-3000:]
+    assert f"Connecting to existing Ray cluster at address: {cluster.address}" in (
+        second.stdout + second.stderr
+    )
     after = _curves(out)
     for seed in (0, 1):
         throws = [row["throws"] for row in after[seed]]
@@ -105,7 +129,8 @@ def test_killed_study_resumes_and_finishes_every_trial_without_redoing_any(tmp_p
 
 
 @pytest.mark.slow
-def test_search_writes_a_tuned_yaml_that_loads(tmp_path):
+def test_search_writes_a_tuned_yaml_that_loads(tmp_path, cluster):
+    """On the running cluster (connected by its address, in this process)."""
     from baselines.rl.hyperparams import load_hyperparams, parse_policy_kwargs
     from baselines.study.search import SEARCH_SPACES, tune_hyperparams
 
@@ -120,7 +145,7 @@ def test_search_writes_a_tuned_yaml_that_loads(tmp_path):
                 "eval_freq": 256,
                 "n_eval_baskets": 4,
             },
-            num_cpus=2,
+            address=cluster.address,
             tuned_out=tmp_path / "ppo_tuned.yml",
             resume=resume,
         )
@@ -157,34 +182,3 @@ def test_search_writes_a_tuned_yaml_that_loads(tmp_path):
     assert search(resume=True) == path and path.read_text() == text
     assert {p: p.stat().st_mtime_ns for p in stamps} == stamps
     assert len(list((tmp_path / "search" / "runs").iterdir())) == 2
-
-
-@pytest.mark.slow
-def test_a_study_runs_on_a_ray_cluster_given_its_address(tmp_path):
-    """`--address` connects to a running cluster (here a one-node one on this machine,
-    Ray's own test cluster) instead of starting Ray: the study runs there and finishes."""
-    from ray.cluster_utils import Cluster
-
-    from baselines.study.tidy import read_tidy
-
-    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 2})
-    try:
-        out = tmp_path / "study"
-        env = {**os.environ, "PYTHONPATH": str(ROOT)}
-        done = subprocess.run(
-            _study(out, "--address", cluster.address),
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=300,
-        )
-        assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-        assert f"Connecting to existing Ray cluster at address: {cluster.address}" in (
-            done.stdout + done.stderr
-        )
-        rows = read_tidy(out / "study.csv")
-        assert sorted((r["seed"], r["throws"]) for r in rows) == [
-            (s, t) for s in (0, 1) for t in range(0, BUDGET + 1, ROUND)
-        ]
-    finally:
-        cluster.shutdown()
