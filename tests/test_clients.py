@@ -119,6 +119,17 @@ def test_async_next_step_workers_warn(capfd) -> None:
         assert capfd.readouterr().err.count("autoreset_mode NEXT_STEP") == expected, mode
 
 
+def _finish(proc: subprocess.Popen, timeout: float = 300) -> subprocess.CompletedProcess:
+    """Wait for ``proc`` (started with piped, text stdout and stderr) like subprocess.run."""
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        raise
+    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
+
+
 SUBPROC = """
 import json, sys
 import numpy as np
@@ -135,31 +146,33 @@ venv.close()
 
 def test_subproc_vec_env_from_python_c_needs_the_module_qualified_id() -> None:
     """``python -c``: spawned workers never import throw_env; ``"throw_env:BasketThrow-v0"``
-    makes gym.make import it there. Same numbers as an in-process DummyVecEnv."""
+    makes gym.make import it there. Same numbers as an in-process DummyVecEnv. (The two
+    commands run side by side: they are independent.)"""
     from stable_baselines3.common.env_util import make_vec_env
 
     env = {**os.environ, "PYTHONPATH": str(ROOT), "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
 
-    def run(env_id: str) -> subprocess.CompletedProcess:
-        return subprocess.run(
+    def start(env_id: str) -> subprocess.Popen:
+        return subprocess.Popen(
             [sys.executable, "-c", SUBPROC, env_id],
-            capture_output=True,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
             text=True,
             env=env,
             cwd="/",
-            timeout=300,
         )
 
-    plain = run("BasketThrow-v0")
+    plain, qualified = (
+        _finish(p) for p in [start("BasketThrow-v0"), start("throw_env:BasketThrow-v0")]
+    )
     assert plain.returncode != 0 and "NameNotFound" in plain.stderr
-    qualified = run("throw_env:BasketThrow-v0")
     assert qualified.returncode == 0, qualified.stderr[-2000:]
     got = json.loads(qualified.stdout.strip().splitlines()[-1])
     dummy = make_vec_env("BasketThrow-v0", n_envs=2, seed=0)
     np.testing.assert_array_equal(np.float32(got["obs"]), dummy.reset())
     _, rewards, dones, _ = dummy.step(np.zeros((2, *dummy.action_space.shape), np.float32))
     np.testing.assert_array_equal(np.float32(got["rewards"]), np.float32(rewards))
-    assert got["dones"] == dones.tolist() == [True, True]
+    assert np.all(np.isfinite(rewards)) and got["dones"] == dones.tolist() == [True, True]
     dummy.close()
 
 
@@ -275,10 +288,15 @@ def test_show_last_throw_films_each_throw_for_sb3_video_recorders() -> None:
     plain.close()
 
 
-def _zoo(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
+def _zoo(args: list[str], cwd: Path) -> subprocess.Popen:
     env = {**os.environ, "PYTHONPATH": str(ROOT), "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
-    return subprocess.run(
-        [sys.executable, *args], capture_output=True, text=True, env=env, cwd=cwd, timeout=300
+    return subprocess.Popen(
+        [sys.executable, *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        cwd=cwd,
     )
 
 
@@ -286,21 +304,28 @@ def _zoo(args: list[str], cwd: Path) -> subprocess.CompletedProcess:
 def test_rl_zoo_enjoy_and_record_video_on_an_exported_agent(tmp_path) -> None:
     """The commands of docs/clients.md: ``enjoy --gym-packages throw_env --no-render`` and
     ``record_video`` run through runpy after ``import throw_env`` (it has no
-    ``--gym-packages``: the plain command fails with a KeyError)."""
+    ``--gym-packages``: the plain command fails with a KeyError). The three commands run side
+    by side: they are independent (their own output folders)."""
     pytest.importorskip("rl_zoo3")
     from baselines.rl.sb3_export import export_zoo_folder
 
     run = export_zoo_folder(AGENTS / "ppo_basket_throw.pt", tmp_path / "zoo")
     assert run == tmp_path / "zoo" / "ppo" / "BasketThrow-v0_1"
     common = ["--algo", "ppo", "--env", "BasketThrow-v0", "-f", "zoo", "-n", "2"]
-    enjoy = _zoo(
-        ["-m", "rl_zoo3.enjoy", *common, "--gym-packages", "throw_env", "--no-render"], tmp_path
+    runpy = "import runpy, throw_env; runpy.run_module('rl_zoo3.record_video', run_name='__main__')"
+    enjoy, plain, video = (
+        _finish(p)
+        for p in [
+            _zoo(
+                ["-m", "rl_zoo3.enjoy", *common, "--gym-packages", "throw_env", "--no-render"],
+                tmp_path,
+            ),
+            _zoo(["-m", "rl_zoo3.record_video", *common, "-o", "plain"], tmp_path),
+            _zoo(["-c", runpy, *common, "-o", "videos"], tmp_path),
+        ]
     )
     assert enjoy.returncode == 0 and "Mean reward" in enjoy.stdout, enjoy.stderr[-2000:]
-    plain = _zoo(["-m", "rl_zoo3.record_video", *common, "-o", "plain"], tmp_path)
     assert plain.returncode != 0 and "KeyError: 'BasketThrow-v0'" in plain.stderr
-    runpy = "import runpy, throw_env; runpy.run_module('rl_zoo3.record_video', run_name='__main__')"
-    video = _zoo(["-c", runpy, *common, "-o", "videos"], tmp_path)
     assert video.returncode == 0, video.stderr[-2000:]
     (mp4,) = (tmp_path / "videos").glob("*.mp4")
     from moviepy import VideoFileClip

@@ -65,17 +65,29 @@ def _numba_files() -> dict[Path, float]:
     }
 
 
-def _python(code: str, **env: str) -> str:
+def _python(code: str, **env: str) -> subprocess.Popen:
+    """Start ``python -c code`` on the checkout, with ``env`` added and no NUMBA_CACHE_DIR
+    unless given; :func:`_output` waits for it."""
     clean = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR",)}
-    result = subprocess.run(
+    return subprocess.Popen(
         [sys.executable, "-c", textwrap.dedent(code)],
         env={**clean, "PYTHONPATH": str(ROOT), **env},
-        capture_output=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
         text=True,
-        timeout=600,
     )
-    assert result.returncode == 0, result.stderr[-3000:]
-    return result.stdout
+
+
+def _output(proc: subprocess.Popen) -> str:
+    """The standard output of ``proc``, once it has exited 0."""
+    try:
+        out, err = proc.communicate(timeout=600)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        raise
+    assert proc.returncode == 0, err[-3000:]
+    return out
 
 
 KERNELS = """
@@ -88,8 +100,11 @@ KERNELS = """
 
 
 def test_numba_caches_in_the_user_cache_folder_never_in_the_packages(tmp_path):
+    """A throw on the default cache folder writes nothing beside the sources, and the
+    kernels cache where BASKET_THROW_CACHE or NUMBA_CACHE_DIR say, or nowhere. (The four
+    interpreters run side by side: each has its own cache folder.)"""
     before = _numba_files()
-    _python(
+    throw = _python(
         """
         import gymnasium as gym
         import numpy as np
@@ -99,13 +114,17 @@ def test_numba_caches_in_the_user_cache_folder_never_in_the_packages(tmp_path):
         env.step(np.zeros(env.action_space.shape, np.float32))
         """
     )  # a throw, on the default cache folder
-    assert _numba_files() == before  # nothing new or rewritten beside the sources
-    lines = _python(KERNELS, BASKET_THROW_CACHE=str(tmp_path / "cache")).splitlines()
+    ours = _python(KERNELS, BASKET_THROW_CACHE=str(tmp_path / "cache"))
+    numba = _python(KERNELS, NUMBA_CACHE_DIR=str(tmp_path / "numba"))
+    off = _python(KERNELS, BASKET_THROW_CACHE="OFF")
+    _output(throw)
+    lines = _output(ours).splitlines()
     assert all(line.startswith(f"FunctionCache {tmp_path / 'cache' / 'numba'}") for line in lines)
-    lines = _python(KERNELS, NUMBA_CACHE_DIR=str(tmp_path / "numba")).splitlines()
+    lines = _output(numba).splitlines()
     assert all(line.startswith(f"FunctionCache {tmp_path / 'numba'}") for line in lines)
-    lines = _python(KERNELS, BASKET_THROW_CACHE="OFF").splitlines()
+    lines = _output(off).splitlines()
     assert lines and all(line.strip() == "NullCache" for line in lines)
+    assert _numba_files() == before  # nothing new or rewritten beside the sources
 
 
 @pytest.mark.slow
@@ -126,7 +145,10 @@ def test_the_wheel_in_a_fresh_venv_runs_the_comparison_outside_the_checkout(tmp_
     assert built.returncode == 0, built.stderr[-3000:]
     (wheel,) = dist.glob("basket_throw-*.whl")
     venv = tmp_path / "venv"
-    subprocess.run([sys.executable, "-m", "venv", "--system-site-packages", str(venv)], check=True)
+    # no pip of its own (ensurepip alone takes seconds): the venv runs the pip it sees in
+    # this Python's packages, which installs into the venv
+    venv_cmd = [sys.executable, "-m", "venv", "--system-site-packages", "--without-pip"]
+    subprocess.run([*venv_cmd, str(venv)], check=True)
     bin_ = venv / "bin"
     installed = subprocess.run(
         [str(bin_ / "python"), "-m", "pip", "install", "--no-deps", "--no-index", str(wheel)],

@@ -208,18 +208,6 @@ def test_vector_envs() -> None:
     vec.close()
 
 
-@pytest.mark.slow
-def test_sb3_subproc_vec_env() -> None:
-    from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import SubprocVecEnv
-
-    vec = make_vec_env("throw_env:BasketThrow-v0", n_envs=2, vec_env_cls=SubprocVecEnv)
-    vec.reset()
-    _, rewards, dones, _ = vec.step(np.stack([vec.action_space.sample() for _ in range(2)]))
-    assert dones.all() and np.all(np.isfinite(rewards))
-    vec.close()
-
-
 def test_floor_layout() -> None:
     env = gym.make("BasketThrowFloor-v0").unwrapped
     assert env.task.name == "floor"
@@ -244,9 +232,19 @@ def _egl_available() -> bool:
 needs_gl = pytest.mark.skipif(not _egl_available(), reason="no OpenGL context here")
 
 
+def _draft(env: gym.Env) -> gym.Env:
+    """``env`` drawn at draft quality: a 256-pixel shadow map and no multisampling instead
+    of the scene's 4096 pixels and 4 samples, several times faster on a software OpenGL
+    (the frames' count, size and content checked here do not depend on it). Before the
+    first frame: the renderer reads them when it opens its context."""
+    quality = env.unwrapped.scene.renderer.model.vis.quality
+    quality.shadowsize, quality.offsamples = 256, 0
+    return env
+
+
 @needs_gl
 def test_rendering_films_the_last_throw_on_demand(lwr_05) -> None:
-    env = gym.make("BasketThrow-v0", render_mode="rgb_array_list", width=160, height=120)
+    env = _draft(gym.make("BasketThrow-v0", render_mode="rgb_array_list", width=160, height=120))
     plain = BasketThrowEnv()
     obs, _ = env.reset(options={"basket": (2.0, 0.6)})
     plain.reset(options={"basket": (2.0, 0.6)})
@@ -264,7 +262,7 @@ def test_rendering_films_the_last_throw_on_demand(lwr_05) -> None:
     again = env.render()  # filmed once
     assert len(again) == len(frames) and np.array_equal(again[-1], frames[-1])
     env.close()
-    env = gym.make("BasketThrow-v0", render_mode="rgb_array", width=160, height=120)
+    env = _draft(gym.make("BasketThrow-v0", render_mode="rgb_array", width=160, height=120))
     env.reset(seed=0)
     start = env.render()
     assert start.shape == (120, 160, 3)
@@ -282,7 +280,7 @@ def test_record_throw_video_keeps_whole_throws(tmp_path, lwr_05) -> None:
     counts = {}
     for wrapper in (RecordVideo, RecordThrowVideo):
         env = wrapper(
-            gym.make("BasketThrow-v0", render_mode="rgb_array_list", width=64, height=48),
+            _draft(gym.make("BasketThrow-v0", render_mode="rgb_array_list", width=64, height=48)),
             str(tmp_path / wrapper.__name__),
             episode_trigger=lambda episode: True,
         )
