@@ -281,11 +281,10 @@ def test_a_run_ending_between_two_evaluations_evaluates_its_final_model(tmp_path
     assert rl_agent.load(out / "final_model.pt").metadata["model_timesteps"] == 128
 
 
-def test_export_copies_the_weights_and_writes_the_record(tmp_path):
-    train_tiny_ppo(tmp_path / "run")
-    path = rl_agent.export_agent(tmp_path / "run", tmp_path / "agents", name="tiny")
+def test_export_copies_the_weights_and_writes_the_record(tmp_path, tiny_ppo_run):
+    path = rl_agent.export_agent(tiny_ppo_run, tmp_path / "agents", name="tiny")
     assert path.name == "tiny.pt"
-    assert path.read_bytes() == (tmp_path / "run" / "best_model.pt").read_bytes()
+    assert path.read_bytes() == (tiny_ppo_run / "best_model.pt").read_bytes()
     assert sorted(p.name for p in path.parent.iterdir()) == [
         "tiny.json",
         "tiny.pt",

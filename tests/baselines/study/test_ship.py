@@ -7,9 +7,10 @@ import pytest
 from baselines.study.tidy import run_folder, write_tidy
 
 
-def test_shipping_exports_the_median_seeds_final_model_with_the_rule(tmp_path):
+def test_shipping_exports_the_median_seeds_final_model_with_the_rule(tmp_path, tiny_ppo_run):
+    import shutil
+
     from baselines.study.ship import SELECTION_RULE, ship_selected
-    from tests.baselines.helpers import train_tiny_ppo
 
     out = tmp_path / "study"
     finals = {0: 5.0, 1: 1.0, 2: 3.0, 3: 9.0, 4: 2.0}  # cm; the median is seed 2's 3.0
@@ -32,7 +33,7 @@ def test_shipping_exports_the_median_seeds_final_model_with_the_rule(tmp_path):
     (out / "study.json").write_text(json.dumps({"spec": {}, "parts": [part]}))
     with pytest.raises(FileNotFoundError, match="no finished run"):
         ship_selected(out, "ppo", "picked", tmp_path / "agents")
-    train_tiny_ppo(run_folder(out / "runs", "ppo", 2))
+    shutil.copytree(tiny_ppo_run, run_folder(out / "runs", "ppo", 2))  # seed 2's finished run
     path = ship_selected(out, "ppo", "picked", tmp_path / "agents")
     assert path.read_bytes() == (run_folder(out / "runs", "ppo", 2) / "final_model.pt").read_bytes()
     record = json.loads(path.with_suffix(".json").read_text())
