@@ -71,6 +71,7 @@ def test_a_robot_learning_run_relabels_measured_landings_and_resumes_exactly(tmp
     whole = run_learning(tmp_path / "whole", ROBOT, 20, lr.physics_executor(1, "realistic", 1))
     run_learning(tmp_path / "parts", ROBOT, 10, lr.physics_executor(1, "realistic", 1))
     parts = run_learning(tmp_path / "parts", ROBOT, 20, lr.physics_executor(1, "realistic", 1))
+
     def timeless(curve):
         return [{k: v for k, v in row.items() if not k.endswith("_s")} for row in curve]
 
