@@ -6,16 +6,15 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from baselines.interpolation import CoefficientInterpolator, NearestExample
 from synthesis.bspline import DEGREE
-from synthesis.library import MovementLibrary
-from synthesis.lwr import LWRSynthesizer
-from synthesis.timing import TimingModel
 from throw_env.demos import release_at_samples
+
+if TYPE_CHECKING:
+    from synthesis.library import MovementLibrary
 
 __all__ = [
     "METHODS",
@@ -57,33 +56,48 @@ class Method:
         return self.make(velocities, knots).fit(self.prepare(library) if self.prepare else library)
 
 
-PAPER_LWR = Method(
-    "LWR (paper, Eq. 6)", lambda v, k: LWRSynthesizer("constant", v, knots=k), paper=True
-)
+def _lwr(local: str, **kwargs: Any) -> Callable[[bool, np.ndarray], Any]:
+    """The maker of an LWR synthesizer with these settings (scipy imported when it makes
+    one, not when this module is imported)."""
+
+    def make(velocities: bool, knots: np.ndarray) -> Any:
+        from synthesis.lwr import LWRSynthesizer
+        from synthesis.timing import TimingModel
+
+        timing = kwargs.get("timing_spacing")
+        more = {k: v for k, v in kwargs.items() if k != "timing_spacing"}
+        if timing is not None:
+            more["timing"] = TimingModel(knot_spacing=timing)
+        return LWRSynthesizer(local, velocities, knots=knots, **more)
+
+    return make
+
+
+def _interpolator(name: str) -> Callable[[bool, np.ndarray], Any]:
+    """The maker of :mod:`baselines.interpolation`'s ``name`` on the given knots."""
+
+    def make(velocities: bool, knots: np.ndarray) -> Any:
+        from baselines import interpolation
+
+        return getattr(interpolation, name)(knots=knots)
+
+    return make
+
+
+PAPER_LWR = Method("LWR (paper, Eq. 6)", _lwr("constant"), paper=True)
 """The paper's LWR (Eq. 6, locally constant), the first row of every table."""
 METHODS = (
     PAPER_LWR,
-    Method(
-        SAMPLED_RELEASE_NAME,
-        lambda v, k: LWRSynthesizer("constant", v, knots=k),
-        paper=True,
-        prepare=release_at_samples,
-    ),
-    Method(
-        "LWR (paper) with a fixed 1 m timing basis",
-        lambda v, k: LWRSynthesizer("constant", v, knots=k, timing=TimingModel(knot_spacing=1.0)),
-    ),
-    Method("LWR locally linear", lambda v, k: LWRSynthesizer("linear", v, knots=k)),
-    Method(
-        TUNED_NAME,
-        lambda v, k: LWRSynthesizer("linear", v, kernel_scale=TUNED_KERNEL_SCALE, knots=k),
-    ),
+    Method(SAMPLED_RELEASE_NAME, _lwr("constant"), paper=True, prepare=release_at_samples),
+    Method("LWR (paper) with a fixed 1 m timing basis", _lwr("constant", timing_spacing=1.0)),
+    Method("LWR locally linear", _lwr("linear")),
+    Method(TUNED_NAME, _lwr("linear", kernel_scale=TUNED_KERNEL_SCALE)),
     Method(
         "Eq. 5 coefficient interpolation",
-        lambda v, k: CoefficientInterpolator(knots=k),
+        _interpolator("CoefficientInterpolator"),
         uses_velocities=False,
     ),
-    Method("nearest example", lambda v, k: NearestExample(knots=k), uses_velocities=False),
+    Method("nearest example", _interpolator("NearestExample"), uses_velocities=False),
 )
 
 

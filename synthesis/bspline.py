@@ -10,12 +10,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.interpolate import BSpline
 
 from synthesis.validate import finite_array, numeric_array
+
+if TYPE_CHECKING:
+    import scipy.sparse as sp
+    from scipy.interpolate import BSpline
 
 DEGREE = 5
 """Spline degree used throughout (the paper's "fifth order" splines)."""
@@ -70,6 +73,9 @@ def design_matrix(s: np.ndarray, knots: np.ndarray, derivative: int = 0) -> sp.c
     Raises:
         ValueError: if a phase is not finite or lies outside [0, 1].
     """
+    import scipy.sparse as sp  # scipy is imported where a spline is first used
+    from scipy.interpolate import BSpline
+
     s = finite_array(s, "phases s").ravel()
     if s.size and (s.min() < 0.0 or s.max() > 1.0):
         raise ValueError("phases s must lie inside [0, 1]")
@@ -161,6 +167,8 @@ class SplineMovement:
 
     @cached_property
     def _spline(self) -> BSpline:
+        from scipy.interpolate import BSpline
+
         return BSpline(self.knots, self.coefficients, DEGREE, extrapolate=False)
 
     @property

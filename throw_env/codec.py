@@ -17,13 +17,15 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from gymnasium import spaces
 
 from synthesis.bspline import DEGREE, SplineMovement, basis_count, clamped_knots, validate_knots
-from synthesis.lwr import SynthesisBatch
+
+if TYPE_CHECKING:
+    from synthesis.lwr import SynthesisBatch
 from synthesis.validate import numeric_array
 
 __all__ = [
@@ -245,6 +247,8 @@ class SplineActionCodec:
         x = self._physical(self.check_actions(actions, batched=True))
         n = self.n_basis
         coefficients = x[:, : self.n_dof * n].reshape(len(x), self.n_dof, n).transpose(0, 2, 1)
+        from synthesis.lwr import SynthesisBatch
+
         return SynthesisBatch(self.knots, np.ascontiguousarray(coefficients), x[:, -2], x[:, -1])
 
     # --------------------------------------------------------------- encoding
@@ -326,6 +330,8 @@ class SplineActionCodec:
             clip: clip a movement outside the box to [-1, 1] (and flag it) instead of
                 raising ``ValueError``.
         """
+        from synthesis.lwr import SynthesisBatch
+
         if isinstance(movements, SynthesisBatch):
             movements = [movements.movement(i) for i in range(len(movements))]
         a, x = self._normalized(list(movements))

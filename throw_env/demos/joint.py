@@ -16,7 +16,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from synthesis.knots import fit_examples
 from synthesis.library import MovementLibrary, finite_difference
 
 if TYPE_CHECKING:
@@ -192,6 +191,8 @@ def joint_movements(
     Raises:
         ValueError: as :func:`joint_conversion`, e.g. a path the arm cannot reach.
     """
+    from synthesis.knots import fit_examples
+
     times, paths, velocities = [], [], []
     for i in range(len(batch)):
         movement = batch.movement(i)
