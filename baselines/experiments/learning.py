@@ -67,6 +67,7 @@ __all__ = [
     "fitted_synthesizer",
     "kernel_radius",
     "make_synthesizer",
+    "measured",
     "perceived",
     "physics_executor",
     "relabel",
@@ -369,6 +370,12 @@ def _robot_throws(
     return execute(goals, batch, seed=_draw_seed(settings, *key))
 
 
+def measured(instance: RobotInstance, points: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Points (Q, 2) (m), e.g. landings, as robot ``instance`` measures them (its perception
+    noise drawn from ``rng``)."""
+    return np.array([instance.observe(p, rng) for p in points]).reshape(points.shape)
+
+
 def perceived(
     instance: RobotInstance | None, baskets: np.ndarray, rng: np.random.Generator
 ) -> np.ndarray:
@@ -376,8 +383,7 @@ def perceived(
     paper's area as the env keeps them."""
     if instance is None:
         return baskets
-    seen = np.array([instance.observe(b, rng) for b in baskets]).reshape(baskets.shape)
-    return np.clip(seen, PAPER_AREA.low, PAPER_AREA.high)
+    return np.clip(measured(instance, baskets, rng), PAPER_AREA.low, PAPER_AREA.high)
 
 
 @dataclass(frozen=True)
@@ -418,7 +424,9 @@ def throw_round(
     ]
     if instance is not None:  # the robot measures each landing with its perception noise
         rng = np.random.default_rng(_draw_seed(settings, 1, round_index))
-        hind = [Relabeled(perceived(instance, h.goals, rng), h.valid, h.off_plane_m) for h in hind]
+        # not kept in the area: a landing outside it is an example there (clipping would pile
+        # examples onto one edge point, where the local linear fit has no slope)
+        hind = [Relabeled(measured(instance, h.goals, rng), h.valid, h.off_plane_m) for h in hind]
     log = ThrowLog(
         np.full(len(baskets), round_index, np.int64),
         np.asarray(baskets, dtype=float),

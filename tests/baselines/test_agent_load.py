@@ -44,9 +44,10 @@ SHIPPED = rl_agent.shipped_agent_paths()
 
 
 def test_loading_and_acting_import_neither_sb3_mujoco_nor_numba():
-    """The loader imports no torch; loading and acting with every shipped agent import
-    torch only (no SB3, MuJoCo or numba), and build no example library."""
-    assert _imported("import baselines.rl.agent") == ["numpy", "scipy", "gymnasium"]
+    """The loader imports neither torch nor scipy; loading and acting with every shipped
+    agent import torch (and scipy, for the residual agent's LWR) but no SB3, MuJoCo or
+    numba, and build no example library."""
+    assert _imported("import baselines.rl.agent") == ["numpy", "gymnasium"]
     code = (
         "import numpy as np\nimport throw_env.demos\nfrom baselines.rl import agent\n"
         "def refuse(*a, **k): raise AssertionError('an example library was built')\n"
@@ -54,7 +55,7 @@ def test_loading_and_acting_import_neither_sb3_mujoco_nor_numba():
         "for p in agent.shipped_agent_paths():\n"
         "    agent.load(p).predict(np.array([[3.0, 1.0]], dtype=np.float32))"
     )
-    assert _imported(code) == ["numpy", "scipy", "gymnasium", "torch"]
+    assert sorted(_imported(code)) == ["gymnasium", "numpy", "scipy", "torch"]
 
 
 def test_every_bomb_is_refused_before_torch_under_300_mb():
