@@ -14,6 +14,7 @@ ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 DOCS = sorted((ROOT / "docs").glob("*.md"))
 COMPARE_CSV = ROOT / "docs" / "results" / "compare" / "compare.csv"
+ROBOT_COMPARE = ROOT / "docs" / "results" / "compare_robot"
 AGENTS = ROOT / "baselines" / "agents"
 LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)\)")
 TEST_COMMAND = 'pip install -e ".[rl,plots,fast,dev,study]" && MUJOCO_GL=egl python -m pytest -q'
@@ -42,11 +43,24 @@ def test_the_headline_table_is_the_committed_comparison():
     rows = table_after(README.read_text(), "headline table: docs/results/compare/compare.csv")
     committed = csv_rows(COMPARE_CSV)
     assert [r[0] for r in rows] == [c["policy"] for c in committed]
+    on_robot = {
+        c["policy"]: float(c["mean_error_cm"]) for c in csv_rows(ROBOT_COMPARE / "compare.csv")
+    }
     for row, c in zip(rows, committed, strict=True):
-        mean, success, learned_from = row[1:]
+        mean, success, learned_from, robot = row[1:]
         assert float(mean) == round(float(c["mean_error_cm"]), 2), row
         assert success == f"{float(c['success_rate']) * 100:.1f} %", row
         assert learned_from == c["learned_from"], row
+        # the robot's column: as designed / coached for a synthesizer, else the same policy
+        cells = [on_robot[c["policy"]]]
+        if f"{c['policy']} (coached)" in on_robot:
+            cells.append(on_robot[f"{c['policy']} (coached)"])
+        assert robot == " / ".join(f"{v:.2f}" for v in cells), row
+
+
+def test_the_readme_states_the_robots_committed_noise_floor():
+    floor = json.loads((ROBOT_COMPARE / "compare.json").read_text())["noise_floor_cm"]
+    assert f"noise floor of {floor:.2f} cm" in README.read_text()
 
 
 def test_the_shipped_agents_curve_table_is_their_curve_files():

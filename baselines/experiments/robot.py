@@ -11,7 +11,8 @@
   (:func:`throw_env.demos.recording.recorded_library`); or in *Cartesian* space, on their
   ball-centre paths, each synthesized path then converted to joint space by IK
   (:func:`throw_env.demos.joint.joint_movements`) and executed by the same joint controller.
-- :func:`noise_floor`: what no method can beat on a robot instance: the mean miss of a
+- :func:`noise_floor`: what no method throwing as the commands do can beat on a robot
+  instance (``docs/robot.md``: a method whose throws are less sensitive can): the mean miss of a
   perfect inverse, i.e. of a command that lands on the observed basket on average. Each
   test command is executed ``repeats`` times; its landings' spread about their mean, plus
   the landing shift that the perception noise causes (the observed basket's horizontal

@@ -167,8 +167,8 @@ def robot_noise_floor(
 ) -> TrialResult:
     """The noise floor (:func:`baselines.experiments.robot.noise_floor`, 4 repeats) of each
     instance of ``robot`` at its share of ``goals`` (Q, 2) (m), for the commands of LWR
-    (paper) fitted on the examples of the paper's ``grid`` (m) coached on it: no method can
-    beat it there."""
+    (paper) fitted on the examples of the paper's ``grid`` (m) coached on it: no method that
+    throws as they do beats it there (``docs/robot.md``)."""
     from baselines.experiments.robot import noise_floor
 
     floor = np.zeros(len(goals))
