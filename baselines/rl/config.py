@@ -257,13 +257,18 @@ def _positive(name: str, value: Any) -> int:
     return v
 
 
-def _flag_hint(annotation: Any) -> Any:
-    """A flag's field annotation as a type: the fields with a flag are annotated with
-    builtins, ``Path`` and ``None`` only (evaluated here, without the numpy that
-    ``typing.get_type_hints`` of every field, ``knots`` included, would import)."""
+def _flag_type(annotation: Any) -> type:
+    """The value type of a flag's field annotation (``int | None`` -> ``int``): the fields
+    with a flag are annotated with builtins, ``Path`` and ``None`` only, read here by name
+    (no ``typing.get_type_hints``, which would import numpy for ``knots``, and no eval)."""
     if not isinstance(annotation, str):
-        return annotation
-    return eval(annotation, {"__builtins__": {}}, _FLAG_TYPES)
+        members = typing.get_args(annotation) or (annotation,)
+        return next(t for t in members if t is not type(None))
+    names = [name.strip() for name in annotation.split("|")]
+    unknown = [name for name in names if name not in _FLAG_TYPES]
+    if unknown:
+        raise TypeError(f"a flag's annotation may name only {sorted(_FLAG_TYPES)}: {annotation}")
+    return next(_FLAG_TYPES[name] for name in names if name != "None")
 
 
 _FLAG_TYPES = {"Path": Path, "None": None, "int": int, "float": float, "str": str, "bool": bool}
@@ -280,8 +285,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         if not meta.get("cli", False):
             continue
         flag = meta["flag"] or "--" + f.name.replace("_", "-")
-        hint = _flag_hint(f.type)
-        kind = next(t for t in typing.get_args(hint) or (hint,) if t is not type(None))
+        kind = _flag_type(f.type)
         if kind is bool:
             group = parser.add_mutually_exclusive_group()
             if f.default is not True:
