@@ -44,7 +44,7 @@ def ship_selected(
             reached its budget.
         FileNotFoundError: if the selected trial's weights at the budget are not kept.
     """
-    from baselines.rl.agent import export_agent
+    from baselines.rl.agent_save import export_agent
 
     if get_method(method).algo is None:
         raise ValueError(f"{method!r} learns no network: there is no agent to ship")
