@@ -206,8 +206,7 @@ def compare_policies(args: argparse.Namespace) -> int:
         + _agent_curves(agents, curves, results, robot is not None)
     )
     title = None if robot is None else f"On the {args.robot} robot: mean error against budget"
-    plots.budget_curves(method_curves, args.out / "budget.png", floor_cm=floor_cm,
-                        **({"title": title} if title else {}))  # fmt: skip
+    plots.budget_curves(method_curves, args.out / "budget.png", floor_cm=floor_cm, title=title)
     wall = time.perf_counter() - t0
     study = args.study / "report" / "report.md"
     appendix = ""

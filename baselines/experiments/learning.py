@@ -193,6 +193,11 @@ class LearningSettings:
         if self.robot not in PRESETS:
             raise ValueError(f"unknown robot {self.robot!r}; presets: {', '.join(PRESETS)}")
 
+    @property
+    def on_robot(self) -> bool:
+        """Whether a robot other than the ideal one throws."""
+        return not get_robot(self.robot).is_ideal
+
     def robot_instance(self) -> RobotInstance | None:
         """The robot instance that throws (None: the ideal robot)."""
         model = get_robot(self.robot)
@@ -365,7 +370,7 @@ def _robot_throws(
     *key: int,
 ) -> Any:
     """``execute`` on the run's robot: the ideal robot's call, or one seeded by ``key``."""
-    if settings.robot_instance() is None:
+    if not settings.on_robot:
         return execute(goals, batch)
     return execute(goals, batch, seed=_draw_seed(settings, *key))
 

@@ -140,7 +140,7 @@ def _start(out: Path, settings: lr.LearningSettings) -> dict[str, Any]:
 
     library = make_library(settings.start_grid, space="joint")
     coaching = None
-    if settings.robot_instance() is not None:
+    if settings.on_robot:
         from throw_env.demos.coaching import coach_library
 
         library, report = coach_library(
@@ -245,7 +245,7 @@ def run_learning(
             row |= {"extend_s": extend_s, "round_s": time.perf_counter() - t0}
             _commit(out, state, row, log, knots, library, progress, row["round_s"])
         state["area_check"] = area_check(synthesizer, state["throws"])
-        if settings.robot_instance() is not None:
+        if settings.on_robot:
             state["noise_floor"] = _noise_floor(synthesizer, held_out, settings, state)
         write_json(out / "state.json", state)
         _draw_curve(state["curve"], out / "learning_curve.png")

@@ -165,13 +165,13 @@ def budget_curves(
     path: Path,
     levels_cm: Sequence[float] = (5.0, 2.0, 1.0, 0.5),
     floor_cm: float | None = None,
-    title: str = "Every method's mean error against the throws it learned from",
+    title: str | None = None,
 ) -> Path:
     """Every method's mean error (cm) against the throws it used (examples + env throws,
     log axis): synthesizers as points at their example count, learners as curves along
     their budget (:class:`~baselines.experiments.budget.MethodCurve`), the levels of the
     "throws to reach" table as dotted lines labelled at the right axis, and on a robot its
-    noise floor ``floor_cm`` (cm) as a solid line."""
+    noise floor ``floor_cm`` (cm) as a solid line; ``title`` (None: the ideal robot's)."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(9.0, 7.6))
     markers = iter("osD^vP")
@@ -198,6 +198,7 @@ def budget_curves(
     ax.set_yscale("log")
     ax.set_xlabel("throws learned from: examples + env throws (log)")
     ax.set_ylabel("mean error (cm, log)")
+    title = title or "Every method's mean error against the throws it learned from"
     ax.set_title(title, fontsize=11)
     ax.legend(fontsize=7.5, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2)
     ax.grid(alpha=0.3, which="both")
