@@ -378,7 +378,7 @@ def _robot_throws(
 def measured(instance: RobotInstance, points: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Points (Q, 2) (m), e.g. landings, as robot ``instance`` measures them (its perception
     noise drawn from ``rng``)."""
-    return np.array([instance.observe(p, rng) for p in points]).reshape(points.shape)
+    return instance.observe(points, rng)  # one draw per coordinate, row by row
 
 
 def perceived(
