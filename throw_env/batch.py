@@ -10,16 +10,22 @@ Deterministic: the number of threads does not change the results.
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from synthesis.bspline import SplineMovement, validate_knots
+from synthesis.lwr import release_states
 from throw_env.ballistics import miss_distance
 from throw_env.control import DEFAULT_WN
 from throw_env.executor import BatchExecutor
 from throw_env.robot import RobotModel
 from throw_env.task import MAX_ERROR, get_layout, judge
+
+if TYPE_CHECKING:
+    from throw_env.arm import Arm
 
 __all__ = ["BatchResult", "evaluate_movements"]
 
@@ -115,7 +121,7 @@ def evaluate_movements(
         SplineMovement.from_checked(knots, coefficients[i], float(durations[i]), float(phases))
         for i, phases in enumerate(release_phases)
     ]
-    executor = BatchExecutor(wn=wn, n_threads=int(n_threads), robot=robot, robot_seed=robot_seed)
+    executor = BatchExecutor.shared(wn, int(n_threads), robot, robot_seed)
     try:
         run = executor.execute(movements, np.random.default_rng(seed))
     finally:
@@ -123,7 +129,7 @@ def evaluate_movements(
     outcome = judge(run.release_position, run.release_velocity, world, run.unstable, max_error)
     return BatchResult(
         error_m=outcome.error_m,
-        ideal_error_m=_ideal_errors(movements, world),
+        ideal_error_m=_ideal_errors(knots, coefficients, durations, release_phases, world),
         is_success=outcome.is_success,
         reached=outcome.reached,
         crossing_point=outcome.crossing_point,
@@ -136,16 +142,34 @@ def evaluate_movements(
     )
 
 
-def _ideal_errors(movements: list[SplineMovement], world: np.ndarray) -> np.ndarray:
-    """Errors (m), unclipped, of the flights from the commanded release states."""
-    from throw_env.arm import Arm
-
-    if not movements:
+def _ideal_errors(
+    knots: np.ndarray,
+    coefficients: np.ndarray,
+    durations: np.ndarray,
+    release_phases: np.ndarray,
+    world: np.ndarray,
+) -> np.ndarray:
+    """Errors (Q,) (m), unclipped, of the flights from the commanded release states of Q
+    movements (coefficients (Q, N, 7) rad on ``knots``, T (s), s_r) at rim centres (Q, 3)
+    (m): the release states of all of them in one evaluation of the basis."""
+    if not len(coefficients):
         return np.zeros(0)
-    arm = Arm()
-    pos, vel = np.empty((len(movements), 3)), np.empty((len(movements), 3))
-    for i, movement in enumerate(movements):
-        q_r, qd_r = movement.release_state()
-        pos[i] = arm.ball_position(q_r)
-        vel[i] = arm.ball_jacobian(q_r) @ qd_r
+    q_r, qd_r = release_states(knots, coefficients, durations, release_phases)
+    arm = _arm()
+    pos, vel = np.empty((len(q_r), 3)), np.empty((len(q_r), 3))
+    for i, (q, qd) in enumerate(zip(q_r, qd_r, strict=True)):
+        pos[i], vel[i] = arm.ball_position(q), arm.ball_velocity(q, qd)
     return np.asarray(miss_distance(pos, vel, world)[0], dtype=float)
+
+
+_ARMS = threading.local()
+
+
+def _arm() -> Arm:
+    """This thread's :class:`throw_env.arm.Arm` (its kinematics state is its own)."""
+    arm = getattr(_ARMS, "arm", None)
+    if arm is None:
+        from throw_env.arm import Arm
+
+        arm = _ARMS.arm = Arm()
+    return arm

@@ -12,6 +12,7 @@ threads, bit for bit.
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -27,7 +28,13 @@ from throw_env.control import DEFAULT_WN, ExecutionResult, ThrowController
 from throw_env.dynamics import compiled_available
 from throw_env.robot import RobotModel, ThrowNoise, get_robot
 
-__all__ = ["BatchExecution", "BatchExecutor", "available_cores", "default_threads"]
+__all__ = [
+    "BatchExecution",
+    "BatchExecutor",
+    "available_cores",
+    "default_threads",
+    "shared_controller",
+]
 
 Movements = SynthesisBatch | Sequence[SplineMovement]
 
@@ -52,6 +59,16 @@ def default_threads(n_throws: int, compiled: bool | None = None) -> int:
     if not compiled:
         return 1
     return max(1, min(available_cores(), int(n_throws)))
+
+
+@functools.lru_cache(maxsize=16)
+def shared_controller(wn: float, robot: RobotModel, robot_seed: int) -> ThrowController:
+    """The package scene's :class:`ThrowController` at PD frequency ``wn`` (rad/s) on
+    instance ``robot_seed`` of ``robot``, made once per process (loading and checking the
+    models costs tens of ms) and shared: nothing writes its models after it is made, and its
+    scratch state is per thread."""
+    instance = None if robot.is_ideal else robot.instance(robot_seed)
+    return ThrowController(None, wn, None, instance)
 
 
 @dataclass(frozen=True)
@@ -136,19 +153,44 @@ class BatchExecutor:
         robot: str | RobotModel = "ideal",
         robot_seed: int = 0,
     ) -> None:
+        model = get_robot(robot)
+        instance = None if model.is_ideal else model.instance(robot_seed)
+        self._attach(model, ThrowController(model_path, wn, compiled, instance), n_threads)
+
+    @classmethod
+    def shared(
+        cls,
+        wn: float = DEFAULT_WN,
+        n_threads: int | None = 1,
+        robot: str | RobotModel = "ideal",
+        robot_seed: int = 0,
+    ) -> BatchExecutor:
+        """An executor of the package's scene (the arguments as the constructor's) on the
+        process's :func:`shared_controller`: no models loaded after the first call with
+        the same ``wn``, robot and seed; the same results bit for bit."""
+        model = get_robot(robot)
+        executor = cls.__new__(cls)
+        executor._attach(model, shared_controller(float(wn), model, robot_seed), n_threads)
+        return executor
+
+    def _attach(
+        self, robot: RobotModel, controller: ThrowController, n_threads: int | None
+    ) -> None:
+        """Run ``controller`` (of ``robot``'s instance) on ``n_threads`` threads (None:
+        every available core)."""
         n_threads = available_cores() if n_threads is None else int(n_threads)
         if n_threads < 1:
             raise ValueError(f"n_threads must be positive, got {n_threads}")
-        self.robot = get_robot(robot)
+        self.robot = robot
         """The robot model (:class:`throw_env.robot.RobotModel`)."""
-        self.instance = None if self.robot.is_ideal else self.robot.instance(robot_seed)
+        self.instance = controller.robot
         """The robot instance executing the throws (None: the ideal robot)."""
-        self.controller = ThrowController(model_path, wn, compiled, self.instance)
+        self.controller = controller
         """The controller whose law runs every throw."""
-        self.model: mujoco.MjModel = self.controller.plant
+        self.model: mujoco.MjModel = controller.plant
         """The simulated model (the controller's plant: the arm alone)."""
         self.n_threads = n_threads
-        self.timestep = self.controller.timestep
+        self.timestep = controller.timestep
         self._pool = ThreadPoolExecutor(n_threads, "executor") if n_threads > 1 else None
 
     @property

@@ -16,8 +16,11 @@ from throw_env.arm import DEFAULT_MODEL_PATH
 from throw_env.codec import DEFAULT_KNOTS, SplineActionCodec
 from throw_env.control import DEFAULT_WN, ExecutionResult, ThrowController
 from throw_env.dynamics import InverseDynamics, arm_model, held_model, load_model, same_arm_dynamics
-from throw_env.executor import BatchExecutor
+from throw_env.executor import BatchExecutor, shared_controller
+from throw_env.robot import get_robot
 from throw_env.task import FLOOR, PAPER
+
+IDEAL = get_robot("ideal")
 
 
 @pytest.fixture(scope="module")
@@ -96,6 +99,23 @@ def test_results_depend_neither_on_threads_nor_on_the_batch(executor, movements)
     for j, i in enumerate(shuffled):
         assert _same(parts.result(j), whole.result(i))
     assert _same(single.result(0), whole.result(2))
+
+
+def test_a_shared_executor_loads_its_models_once_and_throws_the_same(executor, movements):
+    """evaluate_movements' executors share one controller per (wn, robot, seed), made once."""
+    whole = executor.execute(movements)
+    first, second = BatchExecutor.shared(n_threads=2), BatchExecutor.shared(n_threads=1)
+    try:
+        assert first.controller is second.controller is shared_controller(DEFAULT_WN, IDEAL, 0)
+        for ex in (first, second, first):  # again: its threads' state reused
+            again = ex.execute(movements)
+            assert all(_same(again.result(i), whole.result(i)) for i in range(len(movements)))
+        robot = BatchExecutor.shared(robot="realistic", robot_seed=1)
+        assert robot.controller is not first.controller and robot.instance is not None
+        assert BatchExecutor.shared(robot="realistic", robot_seed=1).controller is robot.controller
+    finally:
+        first.close()
+        second.close()
 
 
 def test_inputs(executor, lwr_05) -> None:
