@@ -137,11 +137,14 @@ def _agent_curves(agents: list, curves: dict, results: list, on_robot: bool) -> 
 
 def compare_policies(args: argparse.Namespace) -> int:
     """Run the comparison of the parsed ``args`` and write its files; return the exit code."""
-    from tqdm import tqdm
-
-    from baselines.experiments import budget, compare, plots, reports
-    from baselines.experiments.compare_learned import LEARNED_RUNS, learned_results
-    from baselines.experiments.robot_trial import RobotTrial, instance_means, robot_noise_floor
+    from baselines.experiments import budget, compare, compare_learned, plots, reports
+    from baselines.experiments.progress import ThrowBar
+    from baselines.experiments.robot_trial import (
+        FLOOR_REPEATS,
+        RobotTrial,
+        instance_means,
+        robot_noise_floor,
+    )
 
     t0 = time.perf_counter()
     seed = compare.COMPARE_SEED if args.seed is None else args.seed
@@ -159,29 +162,25 @@ def compare_policies(args: argparse.Namespace) -> int:
         robot = RobotTrial(args.robot, tuple(range(args.instances)), seed)
         goals_desc = robot.describe(goals_desc)
 
-    runs = () if args.no_learning else LEARNED_RUNS
-    steps = 4 * (1 if robot is None else 2) + len(runs) + len(agents)
-    bar = tqdm(total=steps, desc="policies", unit="policy")
-    started: list[str] = []
-
-    def progress(msg: str) -> None:
-        if msg.startswith(("fitting", "evaluating")):
-            if started:  # the previous policy is done
-                bar.update(1)
-            started.append(msg)
-        bar.set_postfix_str(msg[:60])
-
-    results = compare.run_comparison(goals, agents, args.threads, progress, robot)
-    learned, learned_curves = learned_results(
-        runs, args.out / "learning", goals, args.threads, progress, robot
+    runs = () if args.no_learning else compare_learned.LEARNED_RUNS
+    learning = args.out / "learning"
+    bar = ThrowBar(
+        compare.planned_throws(len(goals), len(agents), robot)
+        + compare_learned.planned_throws(runs, learning, len(goals), robot)
+        + (0 if robot is None else FLOOR_REPEATS * len(goals))
+    )
+    results = compare.run_comparison(goals, agents, args.threads, bar, robot)
+    learned, learned_curves = compare_learned.learned_results(
+        runs, learning, goals, args.threads, bar, robot
     )
     n_synthesizers = sum(1 for r in results if r.n_examples)
     synthesizer_rows = results[:n_synthesizers]
     results[n_synthesizers:n_synthesizers] = learned  # before the agents
     facts, floor_cm = {}, None
     if robot is not None:
-        bar.set_postfix_str("measuring the robot's noise floor")
+        bar.phase(f"the robot's noise floor: {FLOOR_REPEATS} throws at each basket")
         floor = robot_noise_floor(robot, goals, compare.COMPARE_GRID, args.threads)
+        bar.throws(FLOOR_REPEATS * len(goals))
         floor_cm = 100 * float(floor.error_m.mean())
         facts = {
             "robot": args.robot,
@@ -191,11 +190,10 @@ def compare_policies(args: argparse.Namespace) -> int:
         }
         goals_desc += (
             f". The robot's noise floor at these baskets (LWR (paper)'s commands from the "
-            f"coached examples, each executed 4 times): {instance_means(floor.instance_mean_m)}"
+            f"coached examples, each executed {FLOOR_REPEATS} times): "
+            f"{instance_means(floor.instance_mean_m)}"
         )
-    bar.update(steps - bar.n)
-    bar.close()
-
+    bar.phase("the error maps, the budget figure and the report")
     main_agent = agents[0][0] if agents else None
     answer = compare.answer_line(results, curves.get(main_agent), main_agent)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -215,6 +213,7 @@ def compare_policies(args: argparse.Namespace) -> int:
     reports.write_comparison(
         results, answer, goals_desc, args.out, wall, method_curves, appendix, facts
     )
+    bar.close()
     print((args.out / "compare.md").read_text())
     print(answer)
     print(f"wrote {args.out}/compare.csv, compare.md, compare.json, reach.csv, error_maps.png, "

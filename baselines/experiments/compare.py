@@ -20,6 +20,7 @@ import gymnasium as gym
 import numpy as np
 
 import throw_env  # noqa: F401  (registers BasketThrow-v0)
+from baselines.experiments.progress import SILENT, Progress
 from baselines.experiments.robot_trial import (
     RobotTrial,
     coached_library,
@@ -44,6 +45,7 @@ __all__ = [
     "evaluate_policy_physics",
     "judged",
     "load_agents",
+    "planned_throws",
     "run_comparison",
     "seconds_per_decision",
     "synthesizers",
@@ -326,22 +328,30 @@ def load_agents(
     return agents, curves
 
 
+def planned_throws(n_goals: int, n_agents: int, robot: RobotTrial | None = None) -> int:
+    """The throws :func:`run_comparison` simulates for ``n_goals`` baskets and ``n_agents``
+    agents: one per basket and row (on a ``robot``, the coached rows too; the coaching's
+    own throws, which stop when the examples converge, are not known beforehand)."""
+    rows = len(_SYNTHESIZERS) * (1 if robot is None else 2) + int(n_agents)
+    return rows * int(n_goals)
+
+
 def run_comparison(
     goals: np.ndarray,
     agents: Sequence[tuple[str, Any]],
     n_threads: int = 2,
-    progress: Callable[[str], None] | None = None,
+    progress: Progress = SILENT,
     robot: RobotTrial | None = None,
 ) -> list[PolicyResult]:
     """Fit the synthesizers on the 45-example joint-space library and evaluate them and the
     ``agents`` ((row label, :class:`baselines.rl.agent.ThrowAgent`)) on baskets ``goals``
-    (Q, 2) (m) of ``BasketThrow-v0``; ``progress`` is called with a line before each
-    policy. On a ``robot`` its instances throw, and the synthesizers are also fitted on the
-    examples coached on each instance (rows "(coached)")."""
-    say = progress or (lambda s: None)
+    (Q, 2) (m) of ``BasketThrow-v0``; ``progress`` is told each policy's phase and its
+    throws (:func:`planned_throws` in all). On a ``robot`` its instances throw, and the
+    synthesizers are also fitted on the examples coached on each instance (rows
+    "(coached)")."""
     env = gym.make("BasketThrow-v0")
     try:
-        return _run(goals, agents, env, n_threads, say, robot)
+        return _run(goals, agents, env, n_threads, progress, robot)
     finally:
         env.close()
 
@@ -351,18 +361,18 @@ def _run(
     agents: Sequence[tuple[str, Any]],
     env: gym.Env,
     n_threads: int,
-    say: Callable[[str], None],
+    progress: Progress,
     robot: RobotTrial | None,
 ) -> list[PolicyResult]:
     from throw_env.demos import make_library
 
     codec, layout = env.unwrapped.codec, env.unwrapped.task.name
-    say("building the 45-example joint-space library")
+    progress.phase("the 45-example joint-space library")
     library = make_library(COMPARE_GRID, space="joint")
     libraries = {None: library}
     coaching: dict[int, int] = {}
     if robot is not None:
-        say(f"coaching the 45 examples on {len(robot.instances)} {robot.robot} robots")
+        progress.phase(f"coaching the 45 examples on {len(robot.instances)} {robot.robot} robots")
         for instance in robot.instances:
             libraries[instance], coaching[instance] = coached_library(
                 robot.robot, instance, COMPARE_GRID, n_threads
@@ -371,7 +381,7 @@ def _run(
     for name, factory in synthesizers(codec.knots):
         for coached in (False, True) if robot is not None else (False,):
             label = f"{name} (coached)" if coached else name
-            say(f"fitting and evaluating {label}")
+            progress.phase(f"{label}: fitting, then throwing at {len(goals)} baskets")
             t = time.perf_counter()
             fitted = {k: SynthesisPolicy(factory().fit(lib), env) for k, lib in libraries.items()
                       if coached == (k is not None)}  # fmt: skip
@@ -380,6 +390,7 @@ def _run(
                 lambda i, fitted=fitted, coached=coached: fitted[i if coached else None],
                 lambda p: p.codec, goals, layout, n_threads, robot,
             )  # fmt: skip
+            progress.throws(len(goals))
             throws = round(np.mean(list(coaching.values()))) if coached else None
             clipped = sum(p.n_clipped for p in fitted.values())
             notes = f"{clipped} actions clipped to the box" if clipped else ""
@@ -403,8 +414,9 @@ def _run(
                 )
             )
     for name, agent in agents:
-        say(f"evaluating {name}")
+        progress.phase(f"{name}: throwing at {len(goals)} baskets")
         results.append(_agent_result(name, agent, codec, goals, layout, n_threads, robot))
+        progress.throws(len(goals))
     return results
 
 

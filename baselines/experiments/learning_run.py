@@ -13,7 +13,8 @@ The folder of a run holds (every file written atomically, :mod:`baselines.output
 - ``curve.csv``: the curve, rewritten every round; ``learning_curve.png``: its figure,
   drawn when the run reaches its throws (a figure per round cost more than a small round).
 
-:func:`load_learned` refits the grown synthesizer from the folder (no pickle anywhere).
+:func:`load_learned` refits the grown synthesizer from the folder (no pickle anywhere);
+:func:`grow` also returns the one the run grew.
 """
 
 from __future__ import annotations
@@ -46,7 +47,9 @@ __all__ = [
     "CURVE_FIELDS",
     "LearningRunError",
     "curve_csv",
+    "grow",
     "load_learned",
+    "pending_throws",
     "run_learning",
     "runs_markdown",
 ]
@@ -104,6 +107,21 @@ def missing_data(out: str | Path) -> list[str]:
     throws = json.loads((out / "state.json").read_text()).get("throws", 0)
     needed = ["start_library.npz"] + (["throws.npz", "examples.npz"] if throws else [])
     return [name for name in needed if not (out / name).exists()]
+
+
+def pending_throws(out: str | Path, settings: lr.LearningSettings, throws: int) -> int:
+    """The throws that :func:`run_learning` ``(out, settings, throws)`` has its executor
+    still simulate: the learning throws not made yet, and ``settings.n_held_out`` held-out
+    throws for each curve row not written yet (one per round, and the start's); a folder
+    without a run, or without its data files, counts from the start."""
+    out = Path(out)
+    done, rows = 0, 0
+    if (out / "state.json").exists() and not missing_data(out):
+        state = json.loads((out / "state.json").read_text())
+        done, rows = int(state["throws"]), len(state["curve"])
+    left = max(0, int(throws) - done)
+    rounds = -(-left // settings.round_size)
+    return left + (rounds + (0 if rows else 1)) * settings.n_held_out
 
 
 def load_learned(out: str | Path) -> LWRSynthesizer:
@@ -174,7 +192,21 @@ def run_learning(
     progress: Callable[[dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
     """Run (or continue) the learning run in ``out`` until ``throws`` learning throws are
-    done; return its state (the learning curve under ``"curve"``).
+    done; return its state (the learning curve under ``"curve"``). The arguments and
+    errors are :func:`grow`'s."""
+    return grow(out, settings, throws, execute, progress)[0]
+
+
+def grow(
+    out: str | Path,
+    settings: lr.LearningSettings,
+    throws: int,
+    execute: lr.Executor | None = None,
+    progress: Callable[[dict[str, Any]], None] | None = None,
+) -> tuple[dict[str, Any], LWRSynthesizer]:
+    """Run (or continue) the learning run in ``out`` until ``throws`` learning throws are
+    done; return its state (the learning curve under ``"curve"``) and its grown
+    synthesizer (the one :func:`load_learned` refits from the folder, not refitted).
 
     A folder that already holds a run is continued: its throws are kept, and the next
     rounds are exactly those an uninterrupted run would make. Holds the folder's lock.
@@ -249,7 +281,7 @@ def run_learning(
             state["noise_floor"] = _noise_floor(synthesizer, held_out, settings, state)
         write_json(out / "state.json", state)
         _draw_curve(state["curve"], out / "learning_curve.png")
-        return state
+        return state, synthesizer
 
 
 FLOOR_REPEATS = 4

@@ -28,6 +28,7 @@ from throw_env.robot import get_robot
 from throw_env.task import PAPER_AREA, SUCCESS_RADIUS
 
 __all__ = [
+    "FLOOR_REPEATS",
     "RobotTrial",
     "TrialResult",
     "coached_library",
@@ -162,13 +163,18 @@ def coached_library(robot: str, instance: int, grid: float, n_threads: int = 2) 
     return library, report.total_throws
 
 
+FLOOR_REPEATS = 4
+"""Executions of each command that measure :func:`robot_noise_floor`."""
+
+
 def robot_noise_floor(
     robot: RobotTrial, goals: np.ndarray, grid: float, n_threads: int = 2
 ) -> TrialResult:
-    """The noise floor (:func:`baselines.experiments.robot.noise_floor`, 4 repeats) of each
-    instance of ``robot`` at its share of ``goals`` (Q, 2) (m), for the commands of LWR
-    (paper) fitted on the examples of the paper's ``grid`` (m) coached on it: no method that
-    throws as they do beats it there (``docs/robot.md``)."""
+    """The noise floor (:func:`baselines.experiments.robot.noise_floor`,
+    :data:`FLOOR_REPEATS` repeats) of each instance of ``robot`` at its share of ``goals``
+    (Q, 2) (m), for the commands of LWR (paper) fitted on the examples of the paper's
+    ``grid`` (m) coached on it: no method that throws as they do beats it there
+    (``docs/robot.md``)."""
     from baselines.experiments.robot import noise_floor
 
     floor = np.zeros(len(goals))
@@ -179,8 +185,8 @@ def robot_noise_floor(
         batch = PAPER_LWR.fitted(True, knots, library).synthesize_batch(goals[index])
         floor[index] = noise_floor(
             batch.coefficients, batch.durations, batch.release_phases, knots, goals[index],
-            robot.robot, instance, repeats=4, seed=robot.seed + instance, n_threads=n_threads,
-            bounds=(np.asarray(PAPER_AREA.low), np.asarray(PAPER_AREA.high)),
+            robot.robot, instance, repeats=FLOOR_REPEATS, seed=robot.seed + instance,
+            n_threads=n_threads, bounds=(np.asarray(PAPER_AREA.low), np.asarray(PAPER_AREA.high)),
         )  # fmt: skip
         means.append(float(floor[index].mean()))
     return TrialResult(floor, floor < SUCCESS_RADIUS, np.array(means))

@@ -24,3 +24,21 @@ def train_tiny_ppo(out: Path, **kwargs):
             **kwargs,
         )
     )
+
+
+class RecordedProgress:
+    """A :class:`baselines.experiments.progress.Progress` that keeps what it is told."""
+
+    def __init__(self):
+        self.phases: list[str] = []
+        self.details: list[str] = []
+        self.counts: list[int] = []
+
+    def phase(self, text: str) -> None:
+        self.phases.append(text)
+
+    def detail(self, text: str) -> None:
+        self.details.append(text)
+
+    def throws(self, n: int) -> None:
+        self.counts.append(n)

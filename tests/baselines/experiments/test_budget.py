@@ -6,10 +6,18 @@ import pytest
 
 from baselines.experiments import budget
 from baselines.experiments.compare import PolicyResult, evaluate_policy_physics
-from baselines.experiments.compare_learned import LearnedRun, learned_results
+from baselines.experiments.compare_learned import (
+    CURVE_HELD_OUT,
+    LEARNED_RUNS,
+    ROBOT_HELD_OUT,
+    LearnedRun,
+    learned_results,
+    planned_throws,
+)
 from baselines.experiments.learning import LearningSettings
 from baselines.experiments.learning_run import load_learned
 from baselines.policies import SynthesisPolicy
+from tests.baselines.helpers import RecordedProgress
 
 
 def test_throws_to_reach_is_the_first_budget_at_or_below_each_level():
@@ -47,10 +55,16 @@ def test_a_learning_run_of_the_comparison_is_judged_like_every_policy(tmp_path, 
     """A tiny run (15 examples, 2 rounds of 4 throws): its row is the physics error of the
     synthesizer refitted from its files; a second call finds the run done and repeats
     nothing."""
-    settings = LearningSettings(start_grid=1.0, round_size=4, n_held_out=4, n_candidates=8)
+    settings = LearningSettings(start_grid=1.0, round_size=4, n_held_out=5, n_candidates=8)
     run = LearnedRun(settings, 8)
     goals = np.array([[2.0, 1.0], [4.0, 0.5], [3.3, 1.7]])
-    results, curves = learned_results([run], tmp_path, goals, n_threads=1)
+    planned = planned_throws([run], tmp_path, len(goals))
+    assert planned == 8 + 3 * 5 + 3  # its throws, 3 curve rows of 5 held-out, its row's 3
+    progress = RecordedProgress()
+    results, curves = learned_results([run], tmp_path, goals, n_threads=1, progress=progress)
+    assert sum(progress.counts) == planned  # the bar ends where it was told it would
+    assert [d.split(":")[0] for d in progress.details] == ["0/8 throws", "4/8 throws", "8/8 throws"]
+    assert progress.phases[0].startswith(run.label) and "5 held-out" in progress.phases[0]
     (row,) = results
     assert row.policy == run.label and (row.n_examples, row.n_env_throws) == (15, 8)
     assert [c["throws"] for c in curves[run.label]] == [0, 4, 8]
@@ -60,7 +74,22 @@ def test_a_learning_run_of_the_comparison_is_judged_like_every_policy(tmp_path, 
     codec = env.unwrapped.codec
     errors, _ = evaluate_policy_physics(SynthesisPolicy(synth, env), codec, goals, "paper", 1)
     np.testing.assert_array_equal(row.errors_m, errors)
+    assert planned_throws([run], tmp_path, len(goals)) == len(goals)  # done: its row only
     again, curves_again = learned_results([run], tmp_path, goals, n_threads=1)
     assert curves_again == curves  # the same rows, timings included: nothing was rerun
     np.testing.assert_array_equal(again[0].errors_m, row.errors_m)
     assert "--start-grid 1.0 --throws 8" in row.notes
+
+
+def test_the_comparisons_runs_measure_their_curves_on_fewer_held_out_baskets():
+    """The main job's two runs: a curve row after every round on CURVE_HELD_OUT baskets (the
+    rows judge them on the comparison's own 2000), and their command says so."""
+    assert [(r.n_start, r.throws) for r in LEARNED_RUNS] == [(15, 500), (45, 1000)]
+    for run in LEARNED_RUNS:
+        assert run.settings.n_held_out == CURVE_HELD_OUT < LearningSettings().n_held_out
+        assert f"--held-out {CURVE_HELD_OUT} " in run.command
+        rounds = run.throws // run.settings.round_size
+        assert planned_throws([run], "nowhere", 0) == run.throws + (rounds + 1) * CURVE_HELD_OUT
+        robot = run.on_robot("realistic", 3)
+        assert robot.settings.n_held_out == ROBOT_HELD_OUT
+        assert f"--robot-seed 3 --held-out {ROBOT_HELD_OUT} --timing" in robot.command

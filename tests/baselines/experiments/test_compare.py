@@ -13,6 +13,7 @@ from baselines.experiments import compare
 from baselines.policies import SynthesisPolicy
 from synthesis.knots import select_common_knots
 from synthesis.lwr import LWRSynthesizer
+from tests.baselines.helpers import RecordedProgress
 from throw_env.task import PAPER_AREA
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -91,9 +92,15 @@ def test_agents_are_judged_like_synthesizers_on_their_own_action_space(env, join
     coarse = SynthesisAgent(
         LWRSynthesizer(knots=coarse_knots).fit(joint_library_05), coarse_codec, narrow=True
     )
-    results = compare.run_comparison(GOALS, [("same", same), ("coarse", coarse)], n_threads=1)
+    progress = RecordedProgress()
+    agents = [("same", same), ("coarse", coarse)]
+    results = compare.run_comparison(GOALS, agents, n_threads=1, progress=progress)
     names = [r.policy for r in results]
     assert names == [n for n, _ in compare.synthesizers(codec.knots)] + ["same", "coarse"]
+    # the bar: a phase per policy after the library's, every row's throws counted as planned
+    assert [p.split(":")[0] for p in progress.phases[1:]] == names
+    assert progress.counts == [len(GOALS)] * len(names)
+    assert sum(progress.counts) == compare.planned_throws(len(GOALS), len(agents))
     paper, by_name = results[0], {r.policy: r for r in results}
     # an agent acting exactly like the paper's LWR gets exactly its errors
     np.testing.assert_array_equal(by_name["same"].errors_m, paper.errors_m)

@@ -11,6 +11,7 @@ from baselines.experiments.learning_run import (
     LearningRunError,
     load_learned,
     missing_data,
+    pending_throws,
     run_learning,
 )
 from synthesis.examples import SplineExamples
@@ -168,3 +169,26 @@ def test_a_folder_with_a_record_but_no_data_is_refused_not_read(tmp_path):
     assert missing_data(tmp_path) == ["start_library.npz", "throws.npz", "examples.npz"]
     with pytest.raises(LearningRunError, match="remove the folder"):
         run_learning(tmp_path, lr.LearningSettings(start_grid=1.0), 50)
+
+
+def test_pending_throws_are_those_the_run_still_simulates(tmp_path):
+    """The comparison's bar is sized by them: learning throws left and a held-out evaluation
+    per curve row left (rounds end mid-round at the total; a resumed run counts its rest)."""
+    settings = lr.LearningSettings(start_grid=1.0, seed=3, round_size=25, n_held_out=4)
+    simulated = []
+
+    def counted(goals, batch):
+        simulated.append(len(goals))
+        return execute(goals, batch)
+
+    out = tmp_path / "run"
+    assert pending_throws(out, settings, 60) == 60 + (3 + 1) * 4  # rounds of 25, 25, 10
+    assert pending_throws(out, settings, 30) == 30 + (2 + 1) * 4
+    run_learning(out, settings, 30, execute=counted)
+    assert sum(simulated) == 30 + 3 * 4
+    assert pending_throws(out, settings, 60) == 30 + 2 * 4  # rounds of 25, 5
+    simulated.clear()
+    run_learning(out, settings, 60, execute=counted)
+    assert sum(simulated) == 30 + 2 * 4 and pending_throws(out, settings, 60) == 0
+    (out / "throws.npz").unlink()  # a record without its data is made anew
+    assert pending_throws(out, settings, 60) == 60 + 4 * 4
