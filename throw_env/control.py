@@ -257,6 +257,7 @@ class ThrowController:
                 sites={},  # id(model): (model, its ball site's id), per model released from
                 # the Jacobian in the scene's layout, so that J qd sums alike on every plant
                 jac=np.zeros((3, self.held_model.nv)),
+                drawn=None,  # the plant of a drawn robot (domain randomization), made once
             )
         return ws
 
@@ -444,12 +445,28 @@ class ThrowController:
             n_steps=plan.n_steps,
         )
 
-    def run(self, plan: ServoPlan) -> ExecutionResult:
+    def run(self, plan: ServoPlan, robot: RobotInstance | None = None) -> ExecutionResult:
         """Execute a throw's ``plan`` from rest at its first posture to its release, on the
-        plant (this thread's state); never raises on an unstable run."""
-        run = self.start(self.plant, self._workspace().plant, plan)
+        plant (this thread's state), or on the plant of ``robot``, another instance of the
+        controller's robot model (domain randomization); never raises on an unstable run."""
+        ws = self._workspace()
+        plant = self.plant if robot is None or robot is self.robot else self._plant_of(robot)
+        run = self.start(plant, ws.plant, plan)
         self.steps(run)
         return self.finish(run)
+
+    def _plant_of(self, robot: RobotInstance) -> mujoco.MjModel:
+        """This thread's model of the drawn robots, made ``robot``'s plant in place (with
+        its copy for the partial step, if there is one yet)."""
+        if self.robot is None or robot.model != self.robot.model:
+            raise ValueError("a throw's robot must be an instance of the controller's robot")
+        ws = self._workspace()
+        if ws.drawn is None:
+            ws.drawn = copy.copy(self.controller_model)
+        robot.perturb(ws.drawn, self.controller_model)
+        if id(ws.drawn) in ws.partial:
+            robot.perturb(ws.partial[id(ws.drawn)], self.controller_model)
+        return ws.drawn
 
     # ------------------------------------------------------------------- scene
     def pose_ball(self, data: mujoco.MjData, pos: np.ndarray, vel: np.ndarray) -> None:

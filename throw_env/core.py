@@ -29,17 +29,20 @@ from throw_env.arm import JOINT_NAMES
 from throw_env.codec import DEFAULT_KNOTS, SplineActionCodec
 from throw_env.executor import BatchExecutor, default_threads
 from throw_env.render import ThrowRenderer
-from throw_env.robot import RobotModel
+from throw_env.robot import RobotInstance, RobotModel
 from throw_env.task import get_layout, judge
 
 __all__ = [
     "BASKET_TOLERANCE",
     "INFO_KINDS",
     "MAX_WN",
+    "RANDOMIZED_INFO_KINDS",
     "ROBOT_INFO_KINDS",
+    "ROBOT_SEEDS",
     "ThrowCore",
     "ThrowScene",
     "check_options",
+    "check_randomization",
     "check_seed",
     "throw_info",
     "throw_infos",
@@ -73,6 +76,13 @@ ROBOT_INFO_KINDS: dict[str, type] = {
 }
 """The info keys a robot other than the ideal adds: the basket as the policy observed it
 and the landing point (the rim-plane crossing) as the robot measures it (world, m)."""
+RANDOMIZED_INFO_KINDS: dict[str, type] = {"robot_seed": int}
+"""The info key that domain randomization adds: the ``robot_seed`` of the episode's robot
+(``robot_seed=info["robot_seed"]`` makes an env of that fixed robot)."""
+ROBOT_SEEDS = 2**31
+"""Domain randomization draws each episode's ``robot_seed`` in [0, ROBOT_SEEDS)."""
+_DTYPES = {float: np.float64, bool: np.bool_, int: np.int64, np.ndarray: np.float64}
+"""The dtype of the info arrays of B throws, by the kind of a single throw's value."""
 _RESULT_FIELDS = (
     "release_position",
     "release_velocity",
@@ -121,12 +131,34 @@ def check_options(
     return options
 
 
+def check_randomization(randomize: Any, robot: RobotInstance | None, robot_seed: int) -> bool:
+    """``domain_randomization`` as a bool, checked against the robot it draws.
+
+    Raises:
+        TypeError: if ``randomize`` is not a bool.
+        ValueError: for the ideal robot (nothing to draw) or a ``robot_seed`` other than 0
+            (a fixed robot: the two exclude each other).
+    """
+    if not isinstance(randomize, bool | np.bool_):
+        raise TypeError(f"domain_randomization must be a bool, got {randomize!r}")
+    if randomize and robot is None:
+        raise ValueError(
+            "domain_randomization needs a robot with effects to draw, not the ideal one"
+        )
+    if randomize and robot_seed != 0:
+        raise ValueError(
+            f"robot_seed={robot_seed} fixes one robot, domain_randomization draws one per "
+            "episode: pass one of them"
+        )
+    return bool(randomize)
+
+
 def throw_info(values: Mapping[str, np.ndarray], index: int) -> dict[str, Any]:
     """Throw ``index``'s info from the info arrays of B throws (:meth:`ThrowCore.throw`, a
     vector env's ``final_info``), with the types of :data:`INFO_KINDS` (fresh arrays)."""
     return {
         key: values[key][index].copy() if kind is np.ndarray else kind(values[key][index])
-        for key, kind in (INFO_KINDS | ROBOT_INFO_KINDS).items()
+        for key, kind in (INFO_KINDS | ROBOT_INFO_KINDS | RANDOMIZED_INFO_KINDS).items()
         if key in values
     }
 
@@ -152,9 +184,12 @@ class ThrowCore:
         robot: who executes the throws (:func:`throw_env.robot.get_robot`: ``"ideal"``,
             ``"realistic"`` or a :class:`throw_env.robot.RobotModel`).
         robot_seed: which instance of the robot (its systematic effects).
+        domain_randomization: draw a new instance of the robot for every episode
+            (:meth:`episode_robot`) instead of throwing with instance ``robot_seed``.
 
     Raises:
-        ValueError: for an unknown layout, a bad ``wn``, ``max_error``, knot vector or range.
+        ValueError: for an unknown layout, a bad ``wn``, ``max_error``, knot vector or range;
+            domain randomization of the ideal robot or with a ``robot_seed``.
     """
 
     def __init__(
@@ -170,6 +205,7 @@ class ThrowCore:
         n_threads: int | None = None,
         robot: str | RobotModel = "ideal",
         robot_seed: int = 0,
+        domain_randomization: bool = False,
     ) -> None:
         self.task = get_layout(layout)
         """The :class:`throw_env.task.Layout`: goal area and where it lies in the world."""
@@ -187,6 +223,10 @@ class ThrowCore:
         """Executes the throws (:class:`throw_env.executor.BatchExecutor`)."""
         self.robot = self.executor.instance
         """The robot instance (:class:`throw_env.robot.RobotInstance`; None: ideal)."""
+        self.domain_randomization = check_randomization(
+            domain_randomization, self.robot, robot_seed
+        )
+        """Whether every episode draws its own robot instance (:meth:`episode_robot`)."""
         model = self.executor.controller.model
         jids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in JOINT_NAMES]
         self.codec = SplineActionCodec(
@@ -257,6 +297,14 @@ class ThrowCore:
         area = self.task.area
         return np.clip(self.robot.observe(basket, rng), area.low, area.high)
 
+    def episode_robot(self, rng: np.random.Generator) -> RobotInstance | None:
+        """The robot of a new episode: with domain randomization an instance of the robot
+        whose seed (in [0, 2^31)) is drawn from ``rng`` (one draw), else None (the core's
+        own robot, nothing drawn)."""
+        if not self.domain_randomization:
+            return None
+        return self.robot.model.instance(int(rng.integers(ROBOT_SEEDS)))
+
     # ----------------------------------------------------------------- throws
     def throw(
         self,
@@ -264,6 +312,7 @@ class ThrowCore:
         baskets: np.ndarray,
         rngs: Sequence[np.random.Generator] | None = None,
         observed: np.ndarray | None = None,
+        robots: Sequence[RobotInstance | None] | None = None,
     ) -> dict[str, np.ndarray]:
         """Execute B movements (each from rest at its first posture) and judge each at its
         basket.
@@ -273,6 +322,8 @@ class ThrowCore:
             baskets: (B, 2) the baskets thrown at (m, the layout's coordinates).
             rngs: B generators of the robot's random effects (the ideal robot draws none).
             observed: (B, 2) the baskets as the policy observed them (default: ``baskets``).
+            robots: B episodes' robots (:meth:`episode_robot`; None, or None entries: the
+                core's own).
 
         Returns:
             The info of the B throws: per key of :data:`INFO_KINDS` an array with B rows,
@@ -288,7 +339,10 @@ class ThrowCore:
                 f"baskets must have shape ({len(movements)}, 2), one per movement, got "
                 f"{np.shape(baskets)}"
             )
-        run = self.executor.execute(movements, rngs)
+        if robots is None or not self.domain_randomization:
+            robots = [self.robot] * len(movements)
+        robots = [self.robot if r is None else r for r in robots]
+        run = self.executor.execute(movements, rngs, robots if self.domain_randomization else None)
         executed = {name: getattr(run, name) for name in _RESULT_FIELDS}
         outcome = judge(
             executed["release_position"],
@@ -314,10 +368,10 @@ class ThrowCore:
             for i, rng in enumerate(rngs):
                 values["measured_landing"][i] = self.robot.observe(outcome.crossing_point[i], rng)
             kinds = INFO_KINDS | ROBOT_INFO_KINDS
-        return {
-            key: np.array(values[key], dtype=bool if kind is bool else np.float64)
-            for key, kind in kinds.items()
-        }
+        if self.domain_randomization:
+            values["robot_seed"] = [r.seed for r in robots]
+            kinds = kinds | RANDOMIZED_INFO_KINDS
+        return {key: np.array(values[key], dtype=_DTYPES[kind]) for key, kind in kinds.items()}
 
     def make_scene(self, render_mode: str | None, width: int, height: int) -> ThrowScene:
         """The picture of this core's throws (:class:`ThrowScene`), on its controller."""

@@ -19,12 +19,12 @@ from gymnasium.vector import AutoresetMode
 from throw_env.codec import DURATION_RANGE, RELEASE_PHASE_RANGE
 from throw_env.control import DEFAULT_WN
 from throw_env.core import BASKET_TOLERANCE, MAX_WN, ThrowCore, check_seed, throw_info
-from throw_env.robot import RobotModel
+from throw_env.robot import RobotInstance, RobotModel
 from throw_env.task import MAX_ERROR
 
 __all__ = ["BASKET_TOLERANCE", "MAX_WN", "BasketThrowEnv"]
 
-_EPISODE = ("_basket", "_observed", "_np_random", "_np_random_seed")
+_EPISODE = ("_basket", "_observed", "_robot", "_np_random", "_np_random_seed")
 """What a pickle keeps besides the constructor's arguments: the basket and the generator."""
 NEXT_STEP_WARNING = (
     "BasketThrowEnv runs in a Gymnasium vector env with autoreset_mode NEXT_STEP: every "
@@ -128,6 +128,7 @@ class BasketThrowEnv(ThrowCore, gym.Env, EzPickle):
     robot's perception noise, drawn at ``reset``; the judge uses the true one), and
     ``measured_landing``, (3,) the crossing point as the robot measures it (m, with the
     same noise). The robot's random effects of a throw are drawn from ``self.np_random``.
+    With ``domain_randomization=True`` one more: ``robot_seed``, the episode's robot.
 
     A NaN, infinite, out-of-box or wrongly shaped action raises ``ValueError``; an action
     that is not real numbers raises ``TypeError``. An unstable simulation is reported, never
@@ -150,6 +151,7 @@ class BasketThrowEnv(ThrowCore, gym.Env, EzPickle):
     | width, height         | 640, 480          | rendered image size (pixels)                |
     | robot                 | ``"ideal"``       | who throws: ``"ideal"`` (commanded = executed), ``"realistic"`` or a ``RobotModel`` (:mod:`throw_env.robot`) |
     | robot_seed            | 0                 | which instance of the robot (its systematic effects) |
+    | domain_randomization  | False             | draw a new robot instance (its systematic effects) at every ``reset``, from ``self.np_random`` after the basket; ``info["robot_seed"]`` names it. Needs a robot other than ``"ideal"`` and ``robot_seed`` 0 |
 
     A movement on other knots is encoded exactly when the env's knots refine its own
     (knot insertion); otherwise ``codec.encode`` raises and names the two fixes: fit the
@@ -179,6 +181,7 @@ class BasketThrowEnv(ThrowCore, gym.Env, EzPickle):
         height: int = 480,
         robot: str | RobotModel = "ideal",
         robot_seed: int = 0,
+        domain_randomization: bool = False,
     ) -> None:
         modes = tuple(self.metadata["render_modes"])
         if render_mode is not None and render_mode not in modes:
@@ -192,6 +195,7 @@ class BasketThrowEnv(ThrowCore, gym.Env, EzPickle):
             max_error=max_error,
             robot=robot,
             robot_seed=robot_seed,
+            domain_randomization=domain_randomization,
         )
         ThrowCore.__init__(self, **world, n_throws=1)
         EzPickle.__init__(self, **world, render_mode=render_mode, width=width, height=height)
@@ -202,6 +206,8 @@ class BasketThrowEnv(ThrowCore, gym.Env, EzPickle):
         """The picture: the start pose and the last throw (:class:`throw_env.core.ThrowScene`)."""
         self._basket = np.array(self.task.area.low, dtype=np.float64)
         self._observed = self._basket
+        self._robot: RobotInstance | None = None
+        """The episode's robot (domain randomization; None: the core's own)."""
         self.scene.start(self.basket_position)
         self._check_autoreset: bool | None = False
         """False before the first throw; True after it, until the next reset checks who
@@ -251,6 +257,7 @@ class BasketThrowEnv(ThrowCore, gym.Env, EzPickle):
         super().reset(seed=check_seed(seed))
         self._basket = self.task.area.sample(self.np_random) if basket is None else basket
         self._observed = self.perceive(self._basket, self.np_random)
+        self._robot = self.episode_robot(self.np_random)
         self.scene.start(self.basket_position)
         return self.observe(self._observed), {"basket": self.basket_position}
 
@@ -259,7 +266,9 @@ class BasketThrowEnv(ThrowCore, gym.Env, EzPickle):
         movement = self.codec.decode(action)
         if self._check_autoreset is False:
             self._check_autoreset = True
-        thrown = self.throw([movement], self._basket[None], [self.np_random], self._observed[None])
+        thrown = self.throw(
+            [movement], self._basket[None], [self.np_random], self._observed[None], [self._robot]
+        )
         info = throw_info(thrown, 0)
         self.scene.thrown((movement, info["basket"].copy()))
         return self.observe(self._observed), -info["error_m"], True, False, info

@@ -25,7 +25,7 @@ from synthesis.bspline import SplineMovement
 from synthesis.lwr import SynthesisBatch
 from throw_env.control import DEFAULT_WN, ExecutionResult, ThrowController
 from throw_env.dynamics import compiled_available
-from throw_env.robot import RobotModel, ThrowNoise, get_robot
+from throw_env.robot import RobotInstance, RobotModel, ThrowNoise, get_robot
 
 __all__ = ["BatchExecution", "BatchExecutor", "available_cores", "default_threads"]
 
@@ -166,6 +166,7 @@ class BatchExecutor:
         self,
         movements: Movements,
         rng: np.random.Generator | Sequence[np.random.Generator] | None = None,
+        robots: Sequence[RobotInstance] | None = None,
     ) -> BatchExecution:
         """Execute B joint-space movements (7 DoF), each from rest at its first posture.
 
@@ -175,9 +176,16 @@ class BatchExecutor:
             rng: the generator of the robot's random effects, drawn throw by throw in
                 order, or one generator per throw (required on a robot; the ideal robot
                 draws nothing).
+            robots: the robot instance of each throw (domain randomization: instances of
+                this executor's robot model, e.g. ``executor.robot.instance(seed)``);
+                None: :attr:`instance` throws them all.
 
         Returns:
             A :class:`BatchExecution`; never raises on an unstable simulation.
+
+        Raises:
+            TypeError: if a robot's throws get no generators.
+            ValueError: if ``robots`` is not one instance of this robot model per movement.
         """
         if isinstance(movements, SynthesisBatch):
             movements = [movements.movement(i) for i in range(len(movements))]
@@ -185,15 +193,20 @@ class BatchExecutor:
         for m in movements:
             if not isinstance(m, SplineMovement):
                 raise TypeError(f"movements must be SplineMovements, got {type(m).__name__}")
-        noises = self._throw_noises(movements, rng)
+        robots = self._robots(movements, robots)
+        noises = self._throw_noises(movements, rng, robots)
         if self._pool is None or len(movements) < 2:
-            return BatchExecution.stack(self._work(movements, noises))
+            return BatchExecution.stack(self._work(movements, noises, robots))
         # every thread takes every n-th of the throws sorted by length: they finish together
         n = min(self.n_threads, len(movements))
         order = sorted(range(len(movements)), key=lambda i: -movements[i].release_time)
         shares = [order[i::n] for i in range(n)]
         parts = self._pool.map(
-            lambda share: self._work([movements[i] for i in share], [noises[i] for i in share]),
+            lambda share: self._work(
+                [movements[i] for i in share],
+                [noises[i] for i in share],
+                [robots[i] for i in share],
+            ),
             shares,
         )
         done: dict[int, ExecutionResult] = {}
@@ -201,12 +214,31 @@ class BatchExecutor:
             done.update(zip(share, part, strict=True))
         return BatchExecution.stack([done[i] for i in range(len(movements))])
 
+    def _robots(
+        self, movements: list[SplineMovement], robots: Sequence[RobotInstance] | None
+    ) -> list[RobotInstance | None]:
+        """The robot instance of each throw (None on the ideal robot), checked."""
+        if robots is None:
+            return [self.instance] * len(movements)
+        if self.instance is None:
+            raise ValueError("the ideal robot has no instances to draw: robots must be None")
+        robots = list(robots)
+        if len(robots) != len(movements) or not all(
+            isinstance(r, RobotInstance) and r.model == self.robot for r in robots
+        ):
+            raise ValueError(
+                f"robots must be {len(movements)} instances of the executor's robot "
+                f"{self.robot.name!r}, one per movement"
+            )
+        return robots
+
     def _throw_noises(
         self,
         movements: list[SplineMovement],
         rng: np.random.Generator | Sequence[np.random.Generator] | None,
+        robots: list[RobotInstance | None],
     ) -> list[ThrowNoise | None]:
-        """Each throw's random effects on the robot, in order (None on the ideal robot)."""
+        """Each throw's random effects on its robot, in order (None on the ideal robot)."""
         if self.instance is None:
             return [None] * len(movements)
         rngs = [rng] * len(movements) if isinstance(rng, np.random.Generator) else rng
@@ -219,18 +251,21 @@ class BatchExecutor:
                 f"a robot needs rng: a numpy Generator, or one per movement; got {rng!r}"
             )
         return [
-            self.instance.throw_noise(r, m.release_time, m.duration, self.timestep)
-            for m, r in zip(movements, rngs, strict=True)
+            robot.throw_noise(r, m.release_time, m.duration, self.timestep)
+            for m, r, robot in zip(movements, rngs, robots, strict=True)
         ]
 
     def _work(
-        self, movements: list[SplineMovement], noises: list[ThrowNoise | None]
+        self,
+        movements: list[SplineMovement],
+        noises: list[ThrowNoise | None],
+        robots: list[RobotInstance | None],
     ) -> list[ExecutionResult]:
-        """Plan and run ``movements`` (with their random effects ``noises``) in turn,
-        :data:`PLANS_AHEAD` at a time."""
+        """Plan and run ``movements`` (with their random effects ``noises``, each on its
+        robot) in turn, :data:`PLANS_AHEAD` at a time."""
         controller, results = self.controller, []
         for first in range(0, len(movements), PLANS_AHEAD):
             chunk = slice(first, first + PLANS_AHEAD)
             plans = controller.plan(movements[chunk], noises[chunk])
-            results += map(controller.run, plans)
+            results += map(controller.run, plans, robots[chunk])
         return results

@@ -149,7 +149,7 @@ class RobotModel:
         """The robot ``robot_seed``: its systematic effects drawn once (repeatable)."""
         if isinstance(robot_seed, bool) or not isinstance(robot_seed, int | np.integer):
             raise TypeError(f"robot_seed must be an integer, got {robot_seed!r}")
-        return RobotInstance.draw(self, np.random.default_rng(int(robot_seed)))
+        return RobotInstance.draw(self, np.random.default_rng(int(robot_seed)), int(robot_seed))
 
     def to_dict(self) -> dict[str, object]:
         """The fields as plain JSON-able values."""
@@ -185,6 +185,7 @@ class RobotInstance:
         frictionloss: (7,) Coulomb friction per joint (N m).
         armature: (7,) extra rotor inertia per joint (kg m^2).
         release_delay: the mean opening delay of this robot's hand (s).
+        seed: the ``robot_seed`` it was drawn from (:meth:`RobotModel.instance`), or None.
     """
 
     model: RobotModel
@@ -194,11 +195,15 @@ class RobotInstance:
     frictionloss: np.ndarray = field(repr=False)
     armature: np.ndarray = field(repr=False)
     release_delay: float = 0.0
+    seed: int | None = None
 
     @classmethod
-    def draw(cls, model: RobotModel, rng: np.random.Generator) -> RobotInstance:
+    def draw(
+        cls, model: RobotModel, rng: np.random.Generator, seed: int | None = None
+    ) -> RobotInstance:
         """Draw the systematic effects of ``model`` from ``rng`` (always the same number of
-        draws, so that switching one effect off leaves the others' values unchanged)."""
+        draws, so that switching one effect off leaves the others' values unchanged);
+        ``seed`` names the instance (the seed of ``rng``, if it has one)."""
         masses = rng.standard_normal(MAX_BODIES)
         coms = rng.standard_normal((MAX_BODIES, 3))
         joints = rng.uniform(1.0 - SPREAD, 1.0 + SPREAD, (3, len(JOINT_SCALE)))
@@ -211,6 +216,7 @@ class RobotInstance:
             frictionloss=model.coulomb_friction * JOINT_SCALE * joints[1],
             armature=model.rotor_inertia * JOINT_SCALE * joints[2],
             release_delay=model.release_delay * delay,
+            seed=seed,
         )
 
     @property
@@ -234,18 +240,25 @@ class RobotInstance:
         """A copy of ``model`` (the controller's model of the arm) as this robot really is:
         its links' masses and inertias scaled, their centres of mass moved, and the arm's
         joints given the friction and rotor inertia the controller does not know."""
+        plant = copy.copy(model)
+        self.perturb(plant, model)
+        return plant
+
+    def perturb(self, plant: mujoco.MjModel, model: mujoco.MjModel) -> None:
+        """Write this robot's plant parameters into ``plant``, a model of the same layout
+        as ``model`` (the controller's model, left alone), in place: what :meth:`plant`
+        does to its copy, so that one model per thread can be every robot in turn
+        (domain randomization) with the same bits."""
         if model.nbody > len(self.mass_scale):
             raise ValueError(f"the robot is drawn for {len(self.mass_scale)} bodies at most")
-        plant = copy.copy(model)
         links = slice(1, model.nbody)  # body 0 is the world
-        plant.body_mass[links] *= self.mass_scale[links]
-        plant.body_inertia[links] *= self.mass_scale[links, None]
-        plant.body_ipos[links] += self.com_offset[links]
+        plant.body_mass[links] = model.body_mass[links] * self.mass_scale[links]
+        plant.body_inertia[links] = model.body_inertia[links] * self.mass_scale[links, None]
+        plant.body_ipos[links] = model.body_ipos[links] + self.com_offset[links]
         arm = slice(0, len(JOINT_SCALE))
-        plant.dof_damping[arm] += self.damping
-        plant.dof_frictionloss[arm] += self.frictionloss
-        plant.dof_armature[arm] += self.armature
-        return plant
+        plant.dof_damping[arm] = model.dof_damping[arm] + self.damping
+        plant.dof_frictionloss[arm] = model.dof_frictionloss[arm] + self.frictionloss
+        plant.dof_armature[arm] = model.dof_armature[arm] + self.armature
 
     def throw_noise(
         self, rng: np.random.Generator, release_time: float, duration: float, timestep: float

@@ -17,7 +17,7 @@ from gymnasium.vector.utils import batch_space
 from throw_env.codec import DURATION_RANGE, RELEASE_PHASE_RANGE
 from throw_env.control import DEFAULT_WN
 from throw_env.core import ThrowCore, check_options, check_seed, throw_infos
-from throw_env.robot import RobotModel
+from throw_env.robot import RobotInstance, RobotModel
 from throw_env.task import MAX_ERROR
 
 __all__ = ["BasketThrowVectorEnv", "autoreset_mode_of", "throw_infos"]
@@ -28,6 +28,7 @@ _EPISODE = (
     "_baskets",
     "_observed",
     "_rngs",
+    "_robots",
     "_pending",
     "_np_random",
     "_np_random_seed",
@@ -108,6 +109,7 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv, EzPickle):
     | num_envs   | 1       | N, the throws per step                                    |
     | n_threads  | None    | threads that simulate (None: ``default_threads(N)``)      |
     | robot, robot_seed | ``"ideal"``, 0 | who throws, as ``BasketThrowEnv``'s; sub-env i's random effects come from its own generator |
+    | domain_randomization | False | as ``BasketThrowEnv``'s: each sub-env draws its robot at each of its resets from its own generator |
     | autoreset_mode | SAME_STEP | an ``AutoresetMode`` (or its value): see Autoreset    |
 
     The env pickles (its arguments, baskets and generators: a copy steps as the original).
@@ -137,6 +139,7 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv, EzPickle):
         n_threads: int | None = None,
         robot: str | RobotModel = "ideal",
         robot_seed: int = 0,
+        domain_randomization: bool = False,
         autoreset_mode: AutoresetMode | str = AutoresetMode.SAME_STEP,
     ) -> None:
         if isinstance(num_envs, bool) or int(num_envs) != num_envs or num_envs < 1:
@@ -158,6 +161,7 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv, EzPickle):
             n_threads=n_threads,
             robot=robot,
             robot_seed=robot_seed,
+            domain_randomization=domain_randomization,
         )
         ThrowCore.__init__(self, **world, n_throws=self.num_envs)
         EzPickle.__init__(self, num_envs=num_envs, **world, autoreset_mode=mode)
@@ -170,6 +174,8 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv, EzPickle):
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
         self._baskets = np.tile(np.array(self.task.area.low, dtype=np.float64), (self.num_envs, 1))
         self._observed = self._baskets
+        self._robots: list[RobotInstance | None] = [None] * self.num_envs
+        """Each sub-env's episode robot (domain randomization; None: the core's own)."""
         self._pending = np.zeros(self.num_envs, dtype=bool)
         """The sub-envs whose last step threw (next-step and disabled autoreset)."""
 
@@ -197,7 +203,7 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv, EzPickle):
             if seeds[i] is not None:
                 self._rngs[i] = seeding.np_random(seeds[i])[0]
             self._baskets[i] = self._draw(i) if per_env[i] is None else per_env[i]
-        self._perceive(np.flatnonzero(mask))
+        self._begin(np.flatnonzero(mask))
         self._pending[mask] = False
         info = {"basket": np.where(mask[:, None], self.baskets, 0.0), "_basket": mask.copy()}
         return self.observe(self._observed), info
@@ -215,7 +221,9 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv, EzPickle):
         if self.autoreset_mode is not AutoresetMode.SAME_STEP:
             return self._step_then_reset(actions)
         rngs = [self._rng(i) for i in range(self.num_envs)]
-        values = self.throw(self.codec.decode_batch(actions), self._baskets, rngs, self._observed)
+        values = self.throw(
+            self.codec.decode_batch(actions), self._baskets, rngs, self._observed, self._robots
+        )
         n, every = self.num_envs, np.ones(self.num_envs, dtype=bool)
         final_info: dict[str, Any] = {}
         for key, value in values.items():
@@ -226,7 +234,7 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv, EzPickle):
         for i in range(n):
             final_obs[i] = thrown[i]
             self._baskets[i] = self._draw(i)
-        self._perceive(range(n))
+        self._begin(range(n))
         info = {
             "final_obs": final_obs,
             "_final_obs": every.copy(),
@@ -271,7 +279,10 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv, EzPickle):
         if thrown.any():
             rngs = [self._rng(i) for i in np.flatnonzero(thrown)]
             movements = self.codec.decode_batch(actions[thrown])
-            values = self.throw(movements, self._baskets[thrown], rngs, self._observed[thrown])
+            robots = [self._robots[i] for i in np.flatnonzero(thrown)]
+            values = self.throw(
+                movements, self._baskets[thrown], rngs, self._observed[thrown], robots
+            )
             rewards[thrown] = -values["error_m"]
             for key, value in values.items():
                 info[key] = np.zeros((n, *value.shape[1:]), dtype=value.dtype)
@@ -280,7 +291,7 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv, EzPickle):
         if pending.any():
             for i in np.flatnonzero(pending):
                 self._baskets[i] = self._draw(i)
-            self._perceive(np.flatnonzero(pending))
+            self._begin(np.flatnonzero(pending))
             info.setdefault("basket", np.zeros((n, 3)))[pending] = self.baskets[pending]
             info["_basket"] = info.get("_basket", pending) | pending
         self._pending = thrown.copy()
@@ -297,15 +308,19 @@ class BasketThrowVectorEnv(ThrowCore, gym.vector.VectorEnv, EzPickle):
         """Sub-env i's next basket (m), drawn from its own generator."""
         return self.task.area.sample(self._rng(i))
 
-    def _perceive(self, envs: Sequence[int]) -> None:
-        """The sub-envs' baskets as the robot perceives them (the ideal robot: the baskets)."""
+    def _begin(self, envs: Sequence[int]) -> None:
+        """The new episodes of sub-envs ``envs``, their baskets placed: the baskets as the
+        robot perceives them (the ideal robot: the baskets), then each episode's robot
+        (domain randomization), drawn from each sub-env's own generator as a single env's."""
         if self.robot is None or self.robot.model.perception_noise == 0:
             self._observed = self._baskets
-            return
-        if self._observed is self._baskets:
-            self._observed = self._baskets.copy()
+        else:
+            if self._observed is self._baskets:
+                self._observed = self._baskets.copy()
+            for i in envs:
+                self._observed[i] = self.perceive(self._baskets[i], self._rng(i))
         for i in envs:
-            self._observed[i] = self.perceive(self._baskets[i], self._rng(i))
+            self._robots[i] = self.episode_robot(self._rng(i))
 
     def _seeds(self, seed: Any) -> list[int | None]:
         """Each sub-env's seed: s + i for an integer s (which also seeds ``np_random``), the

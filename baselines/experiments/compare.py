@@ -252,7 +252,10 @@ def _agent_result(
     throws = int(meta.get("total_timesteps") or 0) or None
     notes = f"{meta.get('algo', '?').upper()}, seed {meta.get('seed', '?')}, "
     notes += f"{throws or 0:,} training throws in {wall:.0f} s, " + _provenance(meta)
-    trained_on = (meta.get("robot") or {}).get("robot", "ideal")
+    trained = meta.get("robot") or {}
+    trained_on = trained.get("robot", "ideal")
+    if trained.get("domain_randomization"):
+        trained_on += " (a new instance every episode)"
     if robot is not None:
         notes += (
             f"; trained on the {trained_on} robot, here thrown by {robot.robot} instances: "

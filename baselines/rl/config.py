@@ -228,6 +228,13 @@ class TrainConfig:
         ),
     )
     robot_seed: int = field(default=0, metadata=_cli("which instance of --robot"))
+    domain_randomization: bool = field(
+        default=False,
+        metadata=_cli(
+            "draw a new instance of --robot for every episode (its systematic effects), in "
+            "training and in its evaluations, instead of instance --robot-seed"
+        ),
+    )
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "algo", check_algo(self.algo))
@@ -248,6 +255,11 @@ class TrainConfig:
 
         if self.robot not in PRESETS:
             raise ValueError(f"robot must be one of {tuple(PRESETS)}, got {self.robot!r}")
+        if self.domain_randomization and (self.robot == "ideal" or self.robot_seed != 0):
+            raise ValueError(
+                "domain_randomization draws instances of a robot other than the ideal one, "
+                f"with no robot_seed: got robot={self.robot!r}, robot_seed={self.robot_seed}"
+            )
 
 
 def _positive(name: str, value: Any) -> int:
@@ -420,6 +432,8 @@ def resolve_config(config: TrainConfig) -> TrainSetup:
     env_kwargs = {} if knots is None else {"knots": np.asarray(knots, dtype=float)}
     if config.robot != "ideal":
         env_kwargs |= {"robot": config.robot, "robot_seed": int(config.robot_seed)}
+    if config.domain_randomization:
+        env_kwargs["domain_randomization"] = True
     probe = gym.make(config.env_id, **env_kwargs)
     codec = probe.unwrapped.codec
     probe.close()

@@ -41,7 +41,7 @@ from baselines.rl.weights import policy_spec
 if TYPE_CHECKING:
     from stable_baselines3.common.base_class import BaseAlgorithm
 
-    from baselines.rl.config import TrainSetup
+    from baselines.rl.config import TrainConfig, TrainSetup
 
 __all__ = [
     "CHECKPOINT_PREFIX",
@@ -90,6 +90,14 @@ def monitor_folder(segment: int, start: int) -> str:
     """Monitor folder of the run's part ``segment`` (0, 1, ...) that started after ``start``
     env throws, relative to the run's folder."""
     return f"monitor/segment_{segment}_from_{start}"
+
+
+def _robot_record(cfg: TrainConfig) -> dict[str, Any]:
+    """Who threw in a run on a robot: the preset and its instance, or that every episode
+    drew its own (domain randomization)."""
+    if cfg.domain_randomization:
+        return {"robot": cfg.robot, "domain_randomization": True}
+    return {"robot": cfg.robot, "robot_seed": cfg.robot_seed}
 
 
 def _versions() -> dict[str, str]:
@@ -144,11 +152,7 @@ def run_record(setup: TrainSetup, model: BaseAlgorithm, total: int, **facts: Any
         overrides={k: str(v) for k, v in cfg.overrides.items()},
         eval_baskets={"n": cfg.n_eval_baskets, "seed": EVAL_SEED},
         torch_threads=cfg.torch_threads,
-        **(
-            {}
-            if cfg.robot == "ideal"
-            else {"robot": {"robot": cfg.robot, "robot_seed": cfg.robot_seed}}
-        ),
+        **({} if cfg.robot == "ideal" else {"robot": _robot_record(cfg)}),
         **policy,
         **facts,
         versions=_versions(),
