@@ -12,7 +12,7 @@ from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
 from throw_env.env import BasketThrowEnv
-from throw_env.task import get_layout, judge
+from throw_env.task import goal_observation, judge
 
 __all__ = ["GOAL_BOUND", "REWARD_TYPES", "BasketThrowGoalEnv", "goal_observation"]
 
@@ -26,20 +26,6 @@ GOAL_BOUND = 1e7
 NO_THROW = np.zeros(3)
 """The achieved goal before a throw and of an unstable one (m): the judge's crossing point
 of a throw without a flight (``throw_env.task.judge`` reports zeros)."""
-
-
-def goal_observation(baskets: np.ndarray, layout: str = "paper") -> dict[str, np.ndarray]:
-    """The goal env's observation at ``reset`` for baskets (2,) or (B, 2) in the layout's
-    coordinates (m): ``observation`` (..., 1) zeros, ``achieved_goal`` (..., 3) zeros (no
-    throw yet) and ``desired_goal`` (..., 3), the rim centres in the world (m), float64.
-    A goal agent acts on this for a plain ``BasketThrow-v0`` basket."""
-    desired = get_layout(layout).goal_xyz(baskets)
-    lead = desired.shape[:-1]
-    return {
-        "observation": np.zeros((*lead, 1)),
-        "achieved_goal": np.zeros((*lead, 3)),
-        "desired_goal": desired,
-    }
 
 
 class BasketThrowGoalEnv(BasketThrowEnv):

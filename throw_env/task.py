@@ -42,6 +42,7 @@ __all__ = [
     "Layout",
     "Outcome",
     "get_layout",
+    "goal_observation",
     "goal_xyz",
     "judge",
 ]
@@ -291,3 +292,17 @@ def judge(
         crossing_point=point,
         reached=np.asarray(reached, dtype=bool),
     )
+
+
+def goal_observation(baskets: np.ndarray, layout: str = "paper") -> dict[str, np.ndarray]:
+    """The goal env's observation at ``reset`` for baskets (2,) or (B, 2) in the layout's
+    coordinates (m): ``observation`` (..., 1) zeros, ``achieved_goal`` (..., 3) zeros (no
+    throw yet) and ``desired_goal`` (..., 3), the rim centres in the world (m), float64.
+    A goal agent acts on this for a plain ``BasketThrow-v0`` basket."""
+    desired = get_layout(layout).goal_xyz(baskets)
+    lead = desired.shape[:-1]
+    return {
+        "observation": np.zeros((*lead, 1)),
+        "achieved_goal": np.zeros((*lead, 3)),
+        "desired_goal": desired,
+    }

@@ -47,6 +47,7 @@ from baselines.rl.record import (
 from baselines.rl.residual_spec import ResidualSpec
 from baselines.rl.weights import WEIGHTS_SUFFIX, load_policy, policy_spec
 from throw_env.codec import ActionBox, SplineActionCodec
+from throw_env.task import goal_observation
 
 if TYPE_CHECKING:
     from baselines.rl.transforms import ActionTransform
@@ -180,7 +181,7 @@ class ThrowAgent:
         """Actions of the env's own box for baskets, in SB3's argument order.
 
         A goal-conditioned agent takes the same baskets (it is given
-        :func:`throw_env.goal_env.goal_observation` of them, on the paper's layout) or the goal
+        :func:`throw_env.task.goal_observation` of them, on the paper's layout) or the goal
         env's own Dict observation.
 
         Args:
@@ -193,7 +194,7 @@ class ThrowAgent:
             (actions float32 (D,) or (B, D) in [-1, 1], the model's state: None).
         """
         if self.goal_conditioned and not isinstance(observation, dict):
-            observation = _goal_observation(np.asarray(observation, dtype=np.float64))
+            observation = goal_observation(np.asarray(observation, dtype=np.float64))
         elif not isinstance(observation, dict):
             observation = np.asarray(observation, dtype=np.float32)
         action, state = self.model.predict(
@@ -207,21 +208,6 @@ class ThrowAgent:
             batch = self.transform(observation, np.atleast_2d(action))
             action = batch[0] if single else batch
         return np.asarray(action, dtype=np.float32), state
-
-
-def _goal_observation(baskets: np.ndarray) -> dict[str, np.ndarray]:
-    """:func:`throw_env.goal_env.goal_observation` on the paper's layout, without importing
-    the goal env's module (and with it the env and MuJoCo) to act (``test_agent_load.py``
-    checks they are equal)."""
-    from throw_env.task import get_layout
-
-    desired = get_layout("paper").goal_xyz(baskets)
-    lead = desired.shape[:-1]
-    return {
-        "observation": np.zeros((*lead, 1)),
-        "achieved_goal": np.zeros((*lead, 3)),
-        "desired_goal": desired,
-    }
 
 
 # --------------------------------------------------------------------------- load

@@ -37,7 +37,7 @@ import pytest  # noqa: E402
 
 from baselines.rl import agent as rl_agent  # noqa: E402
 from baselines.rl import hostile_agents, residual_map  # noqa: E402
-from throw_env.task import PAPER_AREA  # noqa: E402
+from throw_env.task import PAPER_AREA, goal_observation  # noqa: E402
 
 AGENTS = ROOT / "baselines" / "agents"
 SHIPPED = rl_agent.shipped_agent_paths()
@@ -178,25 +178,10 @@ def test_shipped_agents_act_as_their_sb3_policies_bit_for_bit(path):
         path,
     )
     baskets = np.random.default_rng(5).uniform([1.0, 0.5], [5.0, 1.5], (500, 2))
-    obs = (
-        rl_agent._goal_observation(baskets)
-        if agent.goal_conditioned
-        else baskets.astype(np.float32)
-    )
+    obs = goal_observation(baskets) if agent.goal_conditioned else baskets.astype(np.float32)
     np.testing.assert_array_equal(
         agent.model.predict(obs, deterministic=True)[0], sb3.predict(obs, deterministic=True)[0]
     )
-
-
-def test_the_goal_observation_is_the_goal_envs():
-    from throw_env.goal_env import goal_observation
-
-    baskets = np.random.default_rng(0).uniform([1.0, 0.5], [5.0, 1.5], (7, 2))
-    for b in (baskets, baskets[0]):
-        want, got = goal_observation(b), rl_agent._goal_observation(b)
-        assert list(got) == list(want)
-        for key in want:
-            np.testing.assert_array_equal(got[key], want[key])
 
 
 # ------------------------------------------------------------- the residual's base
@@ -238,11 +223,18 @@ def test_the_numpy_lwr_is_the_compiled_kernel_bit_for_bit(residual_spec_and_code
         base.predict(np.array([[9.0, 9.0]]))
 
 
+def _assert_same_fit(got: np.ndarray, want: np.ndarray) -> None:
+    """The same least-squares fit, up to the summation order of this machine's BLAS (the
+    shipped file was written on another CPU: sums of ~300 terms differ by a few ulps, so
+    entries agree to 1e-12 of the array's largest)."""
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * np.abs(want).max())
+
+
 def test_the_shipped_residual_agent_reads_its_base_and_acts_as_before(residual_spec_and_codec):
     """Its stored base is the fit of its record's examples, array for array; loaded, it
     builds no library, and acts as the env's residual (SynthesisPolicy on the compiled
-    engine) plus its policy, bit for bit; its first action in a fresh process takes under
-    0.5 s."""
+    engine) plus its policy, to one float32 rounding; its first action in a fresh process
+    takes under 0.5 s."""
     import throw_env.demos
     from baselines.rl.residual_map import ResidualMap
 
@@ -253,7 +245,7 @@ def test_the_shipped_residual_agent_reads_its_base_and_acts_as_before(residual_s
         AGENTS / entry["file"], spec, codec, entry["sha256"]
     ).synthesizer
     for name in ("goals", "radii", "_gram_columns", "_rhs", "_durations", "_release_phases"):
-        np.testing.assert_array_equal(getattr(stored, name), getattr(fresh, name))
+        _assert_same_fit(getattr(stored, name), getattr(fresh, name))
 
     def refuse(*args, **kwargs):
         raise AssertionError("load() must not build a library")
@@ -265,7 +257,10 @@ def test_the_shipped_residual_agent_reads_its_base_and_acts_as_before(residual_s
     reference = ResidualMap(spec, env)  # what the agent was trained through
     baskets = PAPER_AREA.sample(np.random.default_rng(2), 300).astype(np.float32)
     raw = agent.model.predict(baskets, deterministic=True)[0]
-    np.testing.assert_array_equal(agent.predict(baskets)[0], reference(baskets, raw))
+    # float32 actions from bases equal to 1e-12: equal up to one float32 rounding (6e-8)
+    np.testing.assert_allclose(
+        agent.predict(baskets)[0], reference(baskets, raw), rtol=0, atol=1.2e-7
+    )
     code = (
         "import time, numpy as np\nfrom baselines.rl import agent\n"
         f"a = agent.load({str(RESIDUAL)!r})\nt = time.perf_counter()\n"
@@ -346,7 +341,7 @@ def test_store_fitted_base_writes_the_base_a_record_names(tmp_path):
     assert {k: v for k, v in after.items() if k != "residual_base"} == record
     shipped = np.load(AGENTS / "ppo_residual_basket_throw_base.npz")
     for key, value in np.load(written).items():
-        np.testing.assert_array_equal(value, shipped[key])
+        _assert_same_fit(value, shipped[key])
     baskets = PAPER_AREA.sample(np.random.default_rng(3), 50).astype(np.float32)
     np.testing.assert_array_equal(
         rl_agent.load(path).predict(baskets)[0], fitted_on_load.predict(baskets)[0]
