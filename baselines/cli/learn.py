@@ -15,7 +15,9 @@ synthesizer is judged in physics on a fixed held-out set of baskets (--held-out 
 drawn from --seed; never learned from). With --robot (e.g. realistic) the run is the one
 a real robot can make: coached start examples, throws relabeled with their measured landing,
 held-out baskets thrown at as the robot perceives them, and at the end the robot's noise
-floor on the held-out baskets (docs/robot.md).
+floor on the held-out baskets (docs/robot.md). --learn-by aim keeps the start examples
+and learns, from throws at random baskets, their systematic miss as a smooth aim offset
+(local linear, --aim-bandwidth), which averages a robot's spread over many throws.
 
 Writes under --out: curve.csv and learning_curve.png (held-out error vs learning throws),
 settings.json (the run's and the synthesizer's settings), start_library.npz,
@@ -79,6 +81,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="smoothing of the timing model's fit (default: LearningSettings'; larger for a "
         "robot's noisy measured examples)",
     )
+    p.add_argument(
+        "--learn-by",
+        default="relabel",
+        help="relabel (the default): every throw becomes an example; aim: keep the start "
+        "examples and learn their systematic miss as a smooth aim offset (random baskets; for "
+        "a robot's noisy landings)",
+    )
+    p.add_argument(
+        "--aim-bandwidth",
+        type=float,
+        default=None,
+        help="--learn-by aim: the aim model's kernel bandwidth (m; default: LearningSettings')",
+    )
     p.add_argument("--threads", type=int, default=2, help="physics threads")
     p.add_argument(
         "--plot", type=Path, nargs="+", default=None, help="draw these finished runs' curves"
@@ -138,6 +153,8 @@ def learn(args: argparse.Namespace) -> int:
         timing_smoothing=args.timing_smoothing or defaults.timing_smoothing,
         robot=args.robot,
         robot_seed=args.robot_seed,
+        learn_by=args.learn_by,
+        aim_bandwidth=args.aim_bandwidth or defaults.aim_bandwidth,
     )
 
     def show(row: dict) -> None:

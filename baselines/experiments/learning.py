@@ -48,6 +48,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial import cKDTree
 
+from baselines.experiments.aim_model import AimedSynthesizer, AimModel
 from synthesis.examples import SplineExamples
 from synthesis.kernel import knn_radii
 from synthesis.library import MovementLibrary
@@ -58,6 +59,7 @@ from throw_env.robot import PRESETS, RobotInstance, get_robot
 from throw_env.task import PAPER_AREA, SUCCESS_RADIUS, Area, get_layout
 
 __all__ = [
+    "LEARN_BY",
     "PLANE_TOLERANCE",
     "LearningSettings",
     "Relabeled",
@@ -66,6 +68,7 @@ __all__ = [
     "evaluate",
     "fitted_synthesizer",
     "kernel_radius",
+    "learned_synthesizer",
     "make_synthesizer",
     "measured",
     "perceived",
@@ -76,6 +79,8 @@ __all__ = [
     "throw_round",
 ]
 
+LEARN_BY = ("relabel", "aim")
+"""What a run's throws teach (:class:`LearningSettings`' ``learn_by``)."""
 PLANE_TOLERANCE = 1e-9
 """Largest distance (m) of a crossing from the throwing plane for a throw to be an exact
 example of the paper's layout."""
@@ -167,6 +172,13 @@ class LearningSettings:
             and an unsmoothed fit of their T and s_r swings between neighbours.
         robot: who throws (a :data:`throw_env.robot.PRESETS` name; see the module).
         robot_seed: which instance of that robot.
+        learn_by: what the throws teach: ``"relabel"`` extends the synthesizer with every
+            relabeled throw (the method above); ``"aim"`` keeps the start synthesizer and
+            learns its systematic miss as a smooth aim offset
+            (:class:`.aim_model.AimModel`), which averages a robot's spread over the
+            throws instead of giving it to each example. ``"aim"`` throws at random
+            baskets (``active`` needs examples that grow).
+        aim_bandwidth: ``"aim"``: the aim model's kernel bandwidth (m).
     """
 
     start_grid: float = 1.0
@@ -181,6 +193,8 @@ class LearningSettings:
     timing_smoothing: float = 1e-6
     robot: str = "ideal"
     robot_seed: int = 0
+    learn_by: str = "relabel"
+    aim_bandwidth: float = 0.8
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "relabel_offsets", tuple(float(v) for v in self.relabel_offsets))
@@ -192,6 +206,15 @@ class LearningSettings:
             raise ValueError("relabel_offsets needs at least one height")
         if self.robot not in PRESETS:
             raise ValueError(f"unknown robot {self.robot!r}; presets: {', '.join(PRESETS)}")
+        if self.learn_by not in LEARN_BY:
+            raise ValueError(f"learn_by must be one of {LEARN_BY}, got {self.learn_by!r}")
+        if self.learn_by == "aim" and (self.active or self.relabel_offsets != (0.0,)):
+            raise ValueError(
+                "learn_by='aim' throws at random baskets and measures each landing at its "
+                "aimed height: active and relabel_offsets other than (0.0,) need relabeling"
+            )
+        if not (np.isfinite(self.aim_bandwidth) and self.aim_bandwidth > 0):
+            raise ValueError(f"aim_bandwidth must be positive (m), got {self.aim_bandwidth}")
 
     @property
     def on_robot(self) -> bool:
@@ -263,8 +286,9 @@ class ThrowLog:
 
     Attributes:
         round: (n,) round index of each throw.
-        aimed: (n, 2) the basket aimed at (m).
-        error_m: (n,) physics error at the aimed basket (m).
+        aimed: (n, 2) the basket the synthesizer was asked for (m): the round's basket, or
+            with an aim model (``learn_by="aim"``) that basket's aim.
+        error_m: (n,) physics error at the round's basket (m).
         reached: (n, H, 2) the basket reached, relabeled at each height of
             ``relabel_offsets`` (m).
         valid: (n, H) whether that relabeled goal is an exact example (:class:`Relabeled`).
@@ -314,6 +338,13 @@ class ThrowLog:
     def head(self, n: int) -> ThrowLog:
         """The first ``n`` throws."""
         return ThrowLog(**{k: v[:n] for k, v in self.arrays().items()})
+
+    def aim_model(self, bandwidth: float) -> AimModel:
+        """The :class:`.aim_model.AimModel` (``bandwidth`` m) of the valid throws: how far
+        beyond its aim each landed, measured at its aimed height."""
+        valid = self.valid[:, 0]
+        offsets = self.reached[valid, 0, 0] - self.aimed[valid, 0]
+        return AimModel(self.aimed[valid], offsets, bandwidth)
 
     def examples(self, knots: np.ndarray, dof_names: tuple[str, ...]) -> SplineExamples:
         """The valid (throw, height) pairs as spline examples for the baskets reached,
@@ -406,12 +437,15 @@ def throw_round(
     round_index: int,
     settings: LearningSettings,
     execute: Executor,
+    aim: AimModel | None = None,
 ) -> RoundResult:
-    """Synthesize and execute throws at ``baskets`` (Q, 2) (m) and relabel each at every
-    height of ``settings.relabel_offsets``."""
+    """Synthesize and execute throws at ``baskets`` (Q, 2) (m), each synthesized at its
+    ``aim`` (None: at the basket), and relabel each at every height of
+    ``settings.relabel_offsets`` above its aim."""
     t0 = time.perf_counter()
-    radius = kernel_radius(synthesizer, baskets)
-    batch = synthesizer.synthesize_batch(baskets)
+    aims = baskets if aim is None else aim.aims_for(baskets)
+    radius = kernel_radius(synthesizer, aims)
+    batch = synthesizer.synthesize_batch(aims)
     t1 = time.perf_counter()
     result = _robot_throws(execute, settings, baskets, batch, 0, round_index)
     t2 = time.perf_counter()
@@ -420,7 +454,7 @@ def throw_round(
         relabel(
             result.release_position,
             result.release_velocity,
-            baskets,
+            aims,
             result.unstable,
             height_offset=offset,
             plane_tolerance=PLANE_TOLERANCE if instance is None else np.inf,
@@ -434,7 +468,7 @@ def throw_round(
         hind = [Relabeled(measured(instance, h.goals, rng), h.valid, h.off_plane_m) for h in hind]
     log = ThrowLog(
         np.full(len(baskets), round_index, np.int64),
-        np.asarray(baskets, dtype=float),
+        np.asarray(aims, dtype=float),
         np.asarray(result.error_m, dtype=float),
         np.stack([h.goals for h in hind], axis=1),
         np.stack([h.valid for h in hind], axis=1),
@@ -474,6 +508,23 @@ def evaluate(
         "max_cm": float(e.max()),
         "success_rate": float(np.mean(np.asarray(result.error_m) < SUCCESS_RADIUS)),
     }
+
+
+def learned_synthesizer(
+    settings: LearningSettings,
+    synthesizer_settings: dict[str, Any],
+    library: MovementLibrary,
+    log: ThrowLog,
+) -> LWRSynthesizer | AimedSynthesizer:
+    """The run's synthesizer after the throws of ``log``: the one of
+    ``synthesizer_settings`` fitted on the start ``library``, extended by the relabeled
+    throws (``learn_by="relabel"``) or aimed by their :class:`.aim_model.AimModel`
+    (``"aim"``)."""
+    if settings.learn_by == "aim":
+        start = fitted_synthesizer(synthesizer_settings, library, None)
+        return AimedSynthesizer(start, log.aim_model(settings.aim_bandwidth))
+    knots = np.asarray(synthesizer_settings["knots"], dtype=float)
+    return fitted_synthesizer(synthesizer_settings, library, log.examples(knots, library.dof_names))
 
 
 def fitted_synthesizer(

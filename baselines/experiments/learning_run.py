@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from baselines.experiments import learning as lr
+from baselines.experiments.aim_model import AimedSynthesizer
 from baselines.experiments.formats import csv_text, markdown
 from baselines.experiments.learning_active import active_baskets
 from baselines.outputs import (
@@ -53,6 +54,9 @@ __all__ = [
     "run_learning",
     "runs_markdown",
 ]
+
+Learned = LWRSynthesizer | AimedSynthesizer
+"""A learning run's synthesizer: extended by relabeled throws, or aimed by an aim model."""
 
 CURVE_FIELDS = (
     "round",
@@ -124,18 +128,32 @@ def pending_throws(out: str | Path, settings: lr.LearningSettings, throws: int) 
     return left + (rounds + (0 if rows else 1)) * settings.n_held_out
 
 
-def load_learned(out: str | Path) -> LWRSynthesizer:
+def load_learned(out: str | Path) -> Learned:
     """The grown synthesizer of the run in ``out``, refitted from its files: the start
-    library, the relabeled examples and the synthesizer's settings."""
+    library, the synthesizer's settings and the relabeled examples (``learn_by="relabel"``)
+    or the throws that make its aim model (``"aim"``)."""
     out = Path(out)
-    settings = json.loads((out / "settings.json").read_text())
+    record = json.loads((out / "settings.json").read_text())
+    settings = lr.LearningSettings.from_dict(record["learning"])
     library = MovementLibrary.load(out / "start_library.npz")
-    examples = SplineExamples.load(out / "examples.npz")
-    return lr.fitted_synthesizer(settings["synthesizer"], library, examples)
+    if settings.learn_by == "relabel":
+        examples = SplineExamples.load(out / "examples.npz")
+        return lr.fitted_synthesizer(record["synthesizer"], library, examples)
+    throws = json.loads((out / "state.json").read_text())["throws"]
+    log = _load_log(out / "throws.npz", throws) if throws else _empty_log(settings, record, library)
+    return lr.learned_synthesizer(settings, record["synthesizer"], library, log)
+
+
+def _empty_log(
+    settings: lr.LearningSettings, record: dict[str, Any], library: MovementLibrary
+) -> lr.ThrowLog:
+    """The log of a run before its first throw."""
+    n_basis = len(record["synthesizer"]["knots"]) - 6
+    return lr.ThrowLog.empty(len(settings.relabel_offsets), n_basis, library.n_dof)
 
 
 def _next_baskets(
-    synthesizer: LWRSynthesizer, log: lr.ThrowLog, settings: lr.LearningSettings, index: int
+    synthesizer: Learned, log: lr.ThrowLog, settings: lr.LearningSettings, index: int
 ) -> np.ndarray:
     if not settings.active:
         return lr.round_baskets(settings, index, PAPER_AREA)
@@ -203,7 +221,7 @@ def grow(
     throws: int,
     execute: lr.Executor | None = None,
     progress: Callable[[dict[str, Any]], None] | None = None,
-) -> tuple[dict[str, Any], LWRSynthesizer]:
+) -> tuple[dict[str, Any], Learned]:
     """Run (or continue) the learning run in ``out`` until ``throws`` learning throws are
     done; return its state (the learning curve under ``"curve"``) and its grown
     synthesizer (the one :func:`load_learned` refits from the folder, not refitted).
@@ -245,14 +263,11 @@ def grow(
         library = MovementLibrary.load(out / "start_library.npz")
         synth_settings = record["synthesizer"]
         knots = np.asarray(synth_settings["knots"])
-        n_heights = len(settings.relabel_offsets)
         if state["throws"]:
             log = _load_log(out / "throws.npz", state["throws"])
         else:
-            log = lr.ThrowLog.empty(n_heights, len(knots) - 6, library.n_dof)
-        synthesizer = lr.fitted_synthesizer(
-            synth_settings, library, log.examples(knots, library.dof_names)
-        )
+            log = _empty_log(settings, record, library)
+        synthesizer = lr.learned_synthesizer(settings, synth_settings, library, log)
         held_out = PAPER_AREA.sample(np.random.default_rng(settings.seed), settings.n_held_out)
         if not state["curve"]:
             row = {"round": 0, "throws": 0, "examples": len(synthesizer.goals)}
@@ -264,11 +279,18 @@ def grow(
             index = state["rounds"]
             count = min(settings.round_size, throws - state["throws"])
             baskets = _next_baskets(synthesizer, log, settings, index)[:count]
-            new = lr.throw_round(synthesizer, baskets, index, settings, execute).throws
-            t1 = time.perf_counter()
-            synthesizer.extend(new.examples(knots, library.dof_names))
+            if isinstance(synthesizer, AimedSynthesizer):
+                start, model = synthesizer.synthesizer, synthesizer.model
+                new = lr.throw_round(start, baskets, index, settings, execute, model).throws
+                t1 = time.perf_counter()
+                log = log.appended(new)
+                synthesizer = AimedSynthesizer(start, log.aim_model(settings.aim_bandwidth))
+            else:
+                new = lr.throw_round(synthesizer, baskets, index, settings, execute).throws
+                t1 = time.perf_counter()
+                synthesizer.extend(new.examples(knots, library.dof_names))
+                log = log.appended(new)
             extend_s = time.perf_counter() - t1
-            log = log.appended(new)
             state["throws"] += count
             state["rounds"] += 1
             row = {"round": state["rounds"], "throws": state["throws"]}
@@ -289,18 +311,23 @@ FLOOR_REPEATS = 4
 
 
 def _noise_floor(
-    synthesizer: LWRSynthesizer,
+    synthesizer: Learned,
     held_out: np.ndarray,
     settings: lr.LearningSettings,
     state: dict[str, Any],
 ) -> dict[str, Any]:
     """The robot's noise floor (:func:`baselines.experiments.robot.noise_floor`) at the
     held-out baskets (m) for the grown synthesizer's commands, in cm, measured once per
-    throw count (kept in ``state``)."""
+    throw count and estimator (kept in ``state``)."""
+    from baselines.experiments.robot import FLOOR_ESTIMATOR, noise_floor
+
     known = state.get("noise_floor")
-    if known and known.get("throws") == state["throws"]:
+    if (
+        known
+        and known.get("throws") == state["throws"]
+        and known.get("estimator") == FLOOR_ESTIMATOR
+    ):
         return known
-    from baselines.experiments.robot import noise_floor
 
     batch = synthesizer.synthesize_batch(held_out)
     floor = noise_floor(
@@ -308,10 +335,15 @@ def _noise_floor(
         settings.robot, settings.robot_seed, repeats=FLOOR_REPEATS, seed=settings.seed + 5,
         bounds=(PAPER_AREA.low, PAPER_AREA.high),
     )  # fmt: skip
-    return {"throws": state["throws"], "repeats": FLOOR_REPEATS, "mean_cm": 100 * floor.mean()}
+    return {
+        "throws": state["throws"],
+        "repeats": FLOOR_REPEATS,
+        "estimator": FLOOR_ESTIMATOR,
+        "mean_cm": 100 * floor.mean(),
+    }
 
 
-def area_check(synthesizer: LWRSynthesizer, throws: int) -> dict[str, Any]:
+def area_check(synthesizer: Learned, throws: int) -> dict[str, Any]:
     """Whether every basket of the paper's 2.5 cm test grid (edges included) can be
     synthesized, after ``throws`` throws."""
     goals = PAPER_AREA.test_grid()

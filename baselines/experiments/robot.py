@@ -17,7 +17,11 @@
   test command is executed ``repeats`` times; its landings' spread about their mean, plus
   the landing shift that the perception noise causes (the observed basket's horizontal
   error, and its height error times cot 60 degrees, the designed entry angle; the seen basket
-  kept where the examples reach, as the policy's is), is that inverse's miss.
+  kept where the examples reach, as the policy's is), is that inverse's miss
+  (:func:`floor_misses`). The spread about the *sample* mean of n landings is
+  sqrt((n - 1) / n) of that about the true mean (the mean is fitted to the same landings),
+  so it is scaled back by sqrt(n / (n - 1)); without that, 4 repeats read the floor 13 %
+  low (14.9 cm against 17.1 cm with 32 repeats, ``docs/robot.md``).
 - :func:`calibrate`: the factor on the random effects of a robot model that makes the robot
   line's mean error (over instances) equal a target (the paper's 3.36 cm), by bisection.
 """
@@ -44,9 +48,11 @@ from throw_env.task import get_layout
 
 __all__ = [
     "ENTRY_ANGLE",
+    "FLOOR_ESTIMATOR",
     "TRAININGS",
     "RobotErrors",
     "calibrate",
+    "floor_misses",
     "mean_ci95",
     "noise_floor",
     "robot_errors",
@@ -56,6 +62,10 @@ __all__ = [
 
 TRAININGS = ("desired", "measured", "cartesian")
 """What the synthesizer is trained on (see the module)."""
+
+FLOOR_ESTIMATOR = "spread about the mean x sqrt(n / (n - 1))"
+"""How :func:`floor_misses` reads a spread (records name it: a floor measured otherwise,
+e.g. before the sqrt(n / (n - 1)) scaling, is stale)."""
 
 ENTRY_ANGLE = np.deg2rad(60.0)
 """The designed entry angle below horizontal (rad): how a height error moves a landing."""
@@ -103,6 +113,8 @@ def noise_floor(
     T (Q,), s_r (Q,) on ``knots``) executed ``repeats`` times (see the module). The
     perceived baskets are kept within ``bounds`` (low (2,), high (2,) m), as the policy's
     are (an inverse cannot aim where its examples do not reach)."""
+    if int(repeats) < 2:
+        raise ValueError(f"a floor needs repeats >= 2 executions per command, got {repeats}")
     model = get_robot(robot)
     q = len(goals)
     world = get_layout("paper").goal_xyz(goals)
@@ -118,13 +130,26 @@ def noise_floor(
         seed=seed,
     )
     landing = result.crossing_point[:, :2].reshape(q, repeats, 2)
-    spread = landing - landing.mean(axis=1, keepdims=True)
     rng = np.random.default_rng(seed)
     noise = model.perception_noise * rng.standard_normal((q, repeats, 2))
     seen = noise if bounds is None else np.clip(goals[:, None] + noise, *bounds) - goals[:, None]
-    shift = np.zeros_like(spread)
+    shift = np.zeros_like(landing)
     shift[..., 0] = seen[..., 0] + seen[..., 1] / np.tan(ENTRY_ANGLE)
-    return np.linalg.norm(spread + shift, axis=2).mean(axis=1)
+    return floor_misses(landing, shift)
+
+
+def floor_misses(landings: np.ndarray, shifts: np.ndarray) -> np.ndarray:
+    """(Q,) the perfect inverse's mean miss (m) from Q commands' n >= 2 repeated landings
+    (Q, n, 2) (m, in the rim plane) and the landing shift (Q, n, 2) (m) its perception
+    noise causes at each: the mean norm of each landing's deviation from its command's mean,
+    scaled by sqrt(n / (n - 1)) to the deviation from the true mean (exact in distribution
+    for Gaussian spreads), plus its shift."""
+    landings = np.asarray(landings, dtype=float)
+    n = landings.shape[1]
+    if landings.ndim != 3 or landings.shape[2] != 2 or n < 2:
+        raise ValueError(f"landings must be (Q, n >= 2, 2), got {landings.shape}")
+    spread = (landings - landings.mean(axis=1, keepdims=True)) * np.sqrt(n / (n - 1))
+    return np.linalg.norm(spread + shifts, axis=2).mean(axis=1)
 
 
 def robot_errors(
