@@ -77,8 +77,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default="ideal",
         help="who throws: a throw_env.robot.PRESETS name; on a robot other than ideal its "
         "instances share the baskets, the synthesizers are also fitted on examples coached on "
-        "each, the learning runs are made on each, and the robot's noise floor is measured "
-        "(docs/robot.md)",
+        "each, the learning runs (and two aim-model runs, --learn-by aim) are made on each, "
+        "and the robot's noise floor is measured (docs/robot.md)",
     )
     p.add_argument(
         "--instances", type=int, default=5, help="--robot: robot instances (robot seeds 0..N-1)"
@@ -163,6 +163,8 @@ def compare_policies(args: argparse.Namespace) -> int:
         goals_desc = robot.describe(goals_desc)
 
     runs = () if args.no_learning else compare_learned.LEARNED_RUNS
+    if runs and robot is not None:
+        runs += compare_learned.AIM_RUNS
     learning = args.out / "learning"
     bar = ThrowBar(
         compare.planned_throws(len(goals), len(agents), robot)

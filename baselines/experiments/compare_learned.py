@@ -31,7 +31,14 @@ from baselines.experiments.robot_trial import RobotTrial, instance_means
 from baselines.policies import SynthesisPolicy
 from throw_env.task import PAPER_AREA
 
-__all__ = ["CURVE_HELD_OUT", "LEARNED_RUNS", "LearnedRun", "learned_results", "planned_throws"]
+__all__ = [
+    "AIM_RUNS",
+    "CURVE_HELD_OUT",
+    "LEARNED_RUNS",
+    "LearnedRun",
+    "learned_results",
+    "planned_throws",
+]
 
 
 @dataclass(frozen=True)
@@ -51,19 +58,23 @@ class LearnedRun:
         """Its folder's name under the comparison's ``learning/``."""
         s = self.settings
         robot = "" if s.robot == "ideal" else f"_{s.robot}{s.robot_seed}"
-        return f"grid{s.start_grid}_{'active' if s.active else 'random'}_s{s.seed}{robot}"
+        aim = "_aim" if s.learn_by == "aim" else ""
+        return f"grid{s.start_grid}_{'active' if s.active else 'random'}{aim}_s{s.seed}{robot}"
 
     @property
     def label(self) -> str:
         """Its row label."""
         mode = "active" if self.settings.active else "random"
-        return f"LWR learning from throws ({self.n_start} examples + {self.throws} {mode})"
+        how = ", aim model" if self.settings.learn_by == "aim" else ""
+        return f"LWR learning from throws{how} ({self.n_start} examples + {self.throws} {mode})"
 
     @property
     def command(self) -> str:
         """The ``learn_from_throws.py`` command that makes the same run."""
         s = self.settings
         flags = f" --held-out {s.n_held_out}"
+        if s.learn_by != "relabel":
+            flags += f" --learn-by {s.learn_by} --aim-bandwidth {s.aim_bandwidth:g}"
         if s.robot != "ideal":
             flags = (f" --robot {s.robot} --robot-seed {s.robot_seed}{flags} "
                      f"--timing-smoothing {s.timing_smoothing:g}")  # fmt: skip
@@ -109,6 +120,13 @@ LEARNED_RUNS = (
     LearnedRun(LearningSettings(start_grid=0.5, active=True, n_held_out=CURVE_HELD_OUT), 1000),
 )
 """The README's two active runs: 15 examples + 500 throws, 45 examples + 1000 throws."""
+
+AIM_RUNS = (
+    LearnedRun(LearningSettings(start_grid=1.0, learn_by="aim"), 1000),
+    LearnedRun(LearningSettings(start_grid=0.5, learn_by="aim"), 1000),
+)
+"""The robot comparison's aim-model runs (``docs/robot.md``): 15 and 45 coached examples,
+1000 throws at random baskets each."""
 
 
 def _folder(parent: str | Path, run: LearnedRun) -> Path:
@@ -198,8 +216,7 @@ def learned_results(
                     run.throws,
                     wall,
                     seconds_per_decision(next(iter(policies.values())), goals),
-                    prior_knowledge="the examples; its own throws, relabeled"
-                    + ("" if robot is None else " with their measured landings"),
+                    prior_knowledge=_prior_knowledge(run.settings, robot is not None),
                     notes=notes,
                     extra=extra,
                     example_goals=PAPER_AREA.grid(run.settings.start_grid),
@@ -209,6 +226,15 @@ def learned_results(
     finally:
         env.close()
     return results, curves
+
+
+def _prior_knowledge(settings: LearningSettings, on_robot: bool) -> str:
+    """What a run learned from, in words."""
+    if settings.learn_by == "aim":
+        return "the examples; its own throws' measured landings, as a smooth aim offset"
+    return "the examples; its own throws, relabeled" + (
+        " with their measured landings" if on_robot else ""
+    )
 
 
 def _rounds(progress: Progress, throws: int) -> Callable[[dict[str, Any]], None]:

@@ -34,6 +34,11 @@ cannot say more. The held-out baskets are thrown at as the robot perceives them 
 at the true ones. Every random effect is seeded by the settings' seed and the round, so a
 resumed run is the uninterrupted one.
 
+With ``learn_by="aim"`` the throws do not become examples: the start synthesizer is kept
+and its systematic miss is learned from the measured landings as a smooth aim offset
+(:mod:`.aim_model`), which averages a robot's spread over many throws where a relabeled
+example would carry all of it.
+
 A run's folder (:mod:`.learning_run`) is saved atomically after every round, and a rerun
 continues it exactly.
 """
