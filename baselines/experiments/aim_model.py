@@ -101,6 +101,11 @@ class AimedSynthesizer:
         """Where each basket is aimed."""
 
     @property
+    def knots(self) -> np.ndarray:
+        """The synthesizer's knot vector (its movements' spline knots on [0, 1])."""
+        return self.synthesizer.knots
+
+    @property
     def goals(self) -> np.ndarray:
         """The synthesizer's example baskets (n, 2) (m)."""
         return self.synthesizer.goals

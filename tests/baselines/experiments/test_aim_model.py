@@ -10,6 +10,7 @@ from baselines.experiments import learning as lr
 from baselines.experiments.aim_model import PRIOR_WEIGHT, AimedSynthesizer, AimModel
 from baselines.experiments.learning_run import load_learned, run_learning
 from baselines.experiments.robot import FLOOR_ESTIMATOR, floor_misses
+from baselines.policies import SynthesisPolicy
 from synthesis.lwr import LWRSynthesizer
 from throw_env.codec import DEFAULT_KNOTS
 from throw_env.task import PAPER_AREA
@@ -57,7 +58,7 @@ def test_bad_aim_models_are_refused():
         lr.LearningSettings(learn_by="aim", aim_bandwidth=-1.0)
 
 
-def test_an_aimed_synthesizer_synthesizes_at_the_aims(libraries):
+def test_an_aimed_synthesizer_synthesizes_at_the_aims(libraries, env):
     synthesizer = LWRSynthesizer(knots=DEFAULT_KNOTS).fit(libraries.paper(1.0, "joint"))
     baskets = PAPER_AREA.sample(np.random.default_rng(3), 7)
     none = AimedSynthesizer(synthesizer, AimModel(np.zeros((0, 2)), np.zeros(0), 0.8))
@@ -68,6 +69,9 @@ def test_an_aimed_synthesizer_synthesizes_at_the_aims(libraries):
     at_aims = synthesizer.synthesize_batch(model.aims_for(baskets))
     np.testing.assert_array_equal(aimed.coefficients, at_aims.coefficients)
     np.testing.assert_array_equal(aimed.durations, at_aims.durations)
+    policy = SynthesisPolicy(AimedSynthesizer(synthesizer, model), env)  # the env's knots
+    want_actions, _ = SynthesisPolicy(synthesizer, env).predict(model.aims_for(baskets))
+    np.testing.assert_array_equal(policy.predict(baskets)[0], want_actions)
 
 
 def test_the_floor_reads_the_spread_about_the_true_mean():
