@@ -9,8 +9,8 @@ designed examples and from the same examples coached on that instance, trained o
 desired or the measured joint trajectories or in Cartesian space
 (:data:`baselines.experiments.robot.TRAININGS`); each row's mean,
 median and max error, success, and the noise floor of its commands, with 95 % intervals
-over the instances. Writes ``findings.json`` (after every row: a rerun with the same settings
-resumes) and ``findings.md``. See ``docs/robot.md``.
+over the instances. Writes ``findings.json`` (after every row: a rerun with the same settings,
+the noise floor's estimator included, resumes) and ``findings.md``. See ``docs/robot.md``.
 """
 
 from __future__ import annotations
@@ -23,7 +23,13 @@ from typing import Any
 import numpy as np
 
 from baselines.experiments.formats import markdown
-from baselines.experiments.robot import RobotErrors, mean_ci95, robot_errors, robot_line_goals
+from baselines.experiments.robot import (
+    FLOOR_ESTIMATOR,
+    RobotErrors,
+    mean_ci95,
+    robot_errors,
+    robot_line_goals,
+)
 from baselines.outputs import output_lock, write_json, write_text
 from baselines.rl.json_files import read_json
 from throw_env.demos import library_for_goals, make_library
@@ -69,7 +75,7 @@ def _job(args: argparse.Namespace) -> int:
         ),
     }
     settings = {"robot": args.robot, "instances": args.instances, "n_goals": args.n_goals,
-                "repeats": args.repeats}  # fmt: skip
+                "repeats": args.repeats, "floor_estimator": FLOOR_ESTIMATOR}  # fmt: skip
     path = Path(args.out) / "findings.json"
     done = _finished_rows(path, settings)
     record = []

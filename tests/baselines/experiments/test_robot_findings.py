@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from baselines.cli.robot_findings import EXPERIMENTS, _finished_rows
-from baselines.experiments.robot import TRAININGS, robot_errors
+from baselines.experiments.robot import FLOOR_ESTIMATOR, TRAININGS, robot_errors
 
 SETTINGS = {"robot": "realistic", "instances": 5, "n_goals": 200, "repeats": 8}
 
@@ -30,6 +30,12 @@ def test_a_rerun_keeps_the_rows_of_a_record_with_the_same_settings(tmp_path):
     assert set(done) == {("robot line", "5 coached", "desired"),
                          ("robot line", "5 coached", "measured")}  # fmt: skip
     assert _finished_rows(path, {**SETTINGS, "repeats": 4}) == {}
+
+
+def test_a_record_of_another_floor_estimator_is_recomputed(tmp_path):
+    path = tmp_path / "findings.json"
+    path.write_text(json.dumps({**SETTINGS, "rows": [_row("desired")]}))  # no estimator named
+    assert _finished_rows(path, {**SETTINGS, "floor_estimator": FLOOR_ESTIMATOR}) == {}
 
 
 @pytest.mark.parametrize("rows", ["not a list", [["a list"]], [{"experiment": 1}]])
