@@ -93,7 +93,8 @@ def _output(proc: subprocess.Popen) -> str:
 KERNELS = """
     from synthesis import _compiled
     from throw_env import control, dynamics
-    kernels = [control.servo_steps, dynamics.inverse_dynamics_loop, _compiled.solve_lanes]
+    loops = [control.servo_steps, dynamics.inverse_dynamics_loop]
+    kernels = [*map(dynamics.compiled_kernel, loops), _compiled.solve_lanes]
     for k in kernels:
         print(type(k._cache).__name__, getattr(k._cache, "_cache_path", ""))
 """
@@ -109,6 +110,8 @@ def test_numba_caches_in_the_user_cache_folder_never_in_the_packages(tmp_path):
         import gymnasium as gym
         import numpy as np
         import throw_env
+        from throw_env import control
+        control.WARM_UP_THROWS = 0  # the first throw compiled
         env = gym.make("BasketThrow-v0")
         env.reset(seed=0)
         env.step(np.zeros(env.action_space.shape, np.float32))

@@ -2,7 +2,8 @@
 
 The only place that knows it: every throw (the env's, the executor's, the rendered one) is
 planned by :meth:`ThrowController.plan` and stepped by :func:`servo_steps`, compiled by
-numba or as its Python form ``servo_steps.py_func`` (the same code, the same bits);
+numba (:func:`throw_env.dynamics.compiled_kernel`) or run as Python (the same code, the
+same bits);
 :meth:`ThrowController.run` executes a plan to the release.
 
 - RK4 at the model's timestep h (2 ms: the paper's 500 Hz servo rate), contacts disabled
@@ -47,17 +48,17 @@ import numpy as np
 from scipy.interpolate import BSpline
 
 from synthesis.bspline import DEGREE, SplineMovement, check_times
-from synthesis.user_cache import njit
 from throw_env.arm import JOINT_NAMES
 from throw_env.dynamics import (
     InverseDynamics,
     arm_model,
     c_function,
     check_arm_layout,
+    compiled_available,
     compiled_choice,
+    compiled_kernel,
     held_model,
     load_model,
-    python_form,
 )
 from throw_env.robot import RobotInstance, ThrowNoise
 from throw_env.servo import (
@@ -73,6 +74,7 @@ __all__ = [
     "FATAL_WARNINGS",
     "MAX_JOINT_SPEED",
     "N_ARM",
+    "WARM_UP_THROWS",
     "ExecutionResult",
     "ServoPlan",
     "ServoRun",
@@ -84,6 +86,12 @@ __all__ = [
 
 DEFAULT_WN = 150.0
 """Natural frequency of the PD tracking loop (rad/s); unstable near 350 at 2 ms steps."""
+
+WARM_UP_THROWS = 200
+"""Throws a controller made with ``compiled=None`` plans as Python before it compiles its
+loops. A throw as Python costs about 2 ms more than compiled, numba's import and start-up
+about 0.5 s once: a process that throws fewer never pays for numba, and one that throws
+more pays at most about twice the least it could (``docs/speed.md``, the cold start)."""
 
 MAX_JOINT_SPEED = 500.0
 """A joint speed above this (rad/s) marks a simulation as unstable."""
@@ -105,7 +113,6 @@ _NO_CYCLE = np.zeros(1, dtype=np.int64)
 """The cycle counter the kernel gets with a perfect actuator (never read)."""
 
 
-@njit(cache=True, nogil=True)
 def servo_steps(
     mj_step: Any,
     model: Any,
@@ -133,8 +140,8 @@ def servo_steps(
     torque commanded d = len(actuator) - 1 cycles earlier (row 1 + cycle % d of its queue;
     the first command before that), through a first-order lag: applied += lag (delayed -
     applied), ``lag`` = 1 - exp(-h / time constant) (1: no lag). ``cycle[0]`` counts the
-    cycles. Compiled: MuJoCo's C function and the model's and data's addresses;
-    ``servo_steps.py_func``: ``mujoco.mj_step`` and the objects."""
+    cycles. Compiled (:func:`throw_env.dynamics.compiled_kernel`): MuJoCo's C function and
+    the model's and data's addresses; as Python: ``mujoco.mj_step`` and the objects."""
     n = kp.shape[0]
     noisy = noise.shape[1] > 0
     delay = actuator.shape[0] - 1
@@ -204,8 +211,10 @@ class ThrowController:
         model_path: the scene (default: the package's), loaded by
             :func:`throw_env.dynamics.load_model`.
         wn: PD natural frequency (rad/s).
-        compiled: step in the compiled loops, else in their Python form (``None``: when
-            numba's JIT can run). The results do not depend on it.
+        compiled: step in the compiled loops, else in their Python form; ``None``: the
+            first :data:`WARM_UP_THROWS` throws as Python, then compiled where numba's JIT
+            can run (a batch that would pass that count runs compiled at once). The
+            results do not depend on it.
         robot: the robot instance that executes the throws (:mod:`throw_env.robot`); None:
             the ideal robot (the plant is the controller's model, no lag, delay or noise).
     """
@@ -234,16 +243,33 @@ class ThrowController:
         perturbed = robot is not None and robot.perturbs_plant
         self.plant = robot.plant(self.controller_model) if perturbed else self.controller_model
         """The model stepped up to the release: the controller's model, or the robot's."""
-        self.compiled = compiled_choice(compiled)
+        self._warming_up = compiled is None
+        self._compiled = False if self._warming_up else compiled_choice(compiled)
+        self._planned = 0
         self.torque_limits = np.abs(self.model.actuator_forcerange[:N_ARM]).min(axis=1)
         self.site = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "ball_site")
         self.ball_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "ball")
         joint = self.model.body_jntadr[self.ball_body] if self.ball_body >= 0 else -1
         self.ball_qadr = int(self.model.jnt_qposadr[joint]) if joint >= 0 else -1
         self.ball_vadr = int(self.model.jnt_dofadr[joint]) if joint >= 0 else -1
-        self._inverse = InverseDynamics(self.controller_model, self.compiled)
-        self._inverse_free = InverseDynamics(self.model, self.compiled)
+        self._inverse = InverseDynamics(self.controller_model, self._compiled)
+        self._inverse_free = InverseDynamics(self.model, self._compiled)
         self._local = threading.local()
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the loops run compiled now (with ``compiled=None``: once the controller
+        has planned :data:`WARM_UP_THROWS` throws, where numba's JIT can run)."""
+        return self._compiled
+
+    def prepare(self, n_throws: int) -> None:
+        """Get ready to plan ``n_throws`` more throws: while warming up, compile the loops
+        (where numba can) if they would pass :data:`WARM_UP_THROWS` (the executor calls it
+        with a whole batch, which it plans in parts)."""
+        if self._warming_up and self._planned + n_throws > WARM_UP_THROWS:
+            self._compiled = compiled_available()
+            self._inverse.compiled = self._inverse_free.compiled = self._compiled
+            self._warming_up = False
 
     def _workspace(self) -> SimpleNamespace:
         """This thread's scratch state: data of the plant and for the gains, copies of the
@@ -287,6 +313,8 @@ class ThrowController:
             noises = [None] * len(movements)
         elif len(noises) != len(movements):
             raise ValueError(f"{len(noises)} throw noises for {len(movements)} movements")
+        self.prepare(len(movements))
+        self._planned += len(movements)
         for movement, noise in zip(movements, noises, strict=True):
             if movement.n_dof != N_ARM:
                 raise ValueError(f"movements must have {N_ARM} joints, got {movement.n_dof}")
@@ -386,9 +414,10 @@ class ThrowController:
 
     def _handles(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple[Any, ...]:
         """The kernel and its ``mj_step``, model and data arguments."""
-        if self.compiled:
-            return servo_steps, c_function("mj_step"), model._address, data._address
-        return python_form(servo_steps), mujoco.mj_step, model, data
+        if self._compiled:
+            kernel = compiled_kernel(servo_steps)
+            return kernel, c_function("mj_step"), model._address, data._address
+        return servo_steps, mujoco.mj_step, model, data
 
     # ------------------------------------------------------------------ release
     def release(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:

@@ -9,8 +9,12 @@ scene without them (no ball, basket, geoms, lights or cameras) and with the held
 hand; a probe checks that it steps and inverts exactly like the held model (bit for bit),
 else the held model itself is used. :class:`InverseDynamics` runs ``mj_inverse`` over many
 points: in a compiled loop (numba) that calls MuJoCo's C function without holding the GIL,
-or the same loop's Python form (numba's ``py_func``) on MuJoCo's Python bindings; both
-give the same bits.
+or the same loop as Python on MuJoCo's Python bindings; both give the same bits.
+
+The kernels (:func:`inverse_dynamics_loop`, :func:`throw_env.control.servo_steps`) are
+plain Python functions; :func:`compiled_kernel` compiles one at its first compiled use
+(numba's on-disk cache, :mod:`synthesis.user_cache`), so a process that never runs a
+compiled loop never imports numba (0.3 s) nor starts its dispatcher (0.2 s).
 """
 
 from __future__ import annotations
@@ -25,7 +29,6 @@ from pathlib import Path
 from typing import Any
 
 import mujoco
-import numba
 import numpy as np
 
 from synthesis.user_cache import njit
@@ -38,10 +41,10 @@ __all__ = [
     "check_arm_layout",
     "compiled_available",
     "compiled_choice",
+    "compiled_kernel",
     "held_model",
     "inverse_dynamics_loop",
     "load_model",
-    "python_form",
     "same_arm_dynamics",
 ]
 
@@ -184,7 +187,6 @@ def c_function(name: str) -> Any | None:
     return None
 
 
-@njit(cache=True, nogil=True)
 def inverse_dynamics_loop(
     mj_inverse: Any,
     model: Any,
@@ -197,11 +199,12 @@ def inverse_dynamics_loop(
     qd: np.ndarray,
     qdd: np.ndarray,
     out: np.ndarray,
-) -> None:  # pragma: no cover - compiled
+) -> None:
     """For each row k: write (q, qd, qdd)[k] into ``data`` (through its views ``qpos``,
     ``qvel``, ``qacc``), call ``mj_inverse(model, data)`` and copy the first n entries of
-    ``qfrc_inverse`` (the view ``force``) into ``out[k]`` (N m). Compiled: MuJoCo's C
-    function and the model's and data's addresses; ``.py_func``: the Python bindings'."""
+    ``qfrc_inverse`` (the view ``force``) into ``out[k]`` (N m). Compiled
+    (:func:`compiled_kernel`): MuJoCo's C function and the model's and data's addresses; as
+    Python: the Python bindings'."""
     n = q.shape[1]
     for k in range(q.shape[0]):
         for j in range(n):
@@ -213,9 +216,21 @@ def inverse_dynamics_loop(
             out[k, j] = force[j]
 
 
+@functools.cache
 def compiled_available() -> bool:
-    """Whether the compiled loops can run (numba's JIT enabled, MuJoCo's C library found)."""
+    """Whether the compiled loops can run (numba's JIT enabled, MuJoCo's C library found);
+    imports numba (once per process)."""
+    import numba
+
     return not numba.config.DISABLE_JIT and c_function("mj_step") is not None
+
+
+@functools.cache
+def compiled_kernel(kernel: Any) -> Any:
+    """numba's compiled form of ``kernel`` (a loop of this package that calls a MuJoCo C
+    function it is given), made at its first use and cached on disk: the same bits as
+    ``kernel`` run as Python."""
+    return njit(cache=True, nogil=True)(kernel)
 
 
 def compiled_choice(compiled: bool | None) -> bool:
@@ -260,15 +275,10 @@ class InverseDynamics:
         out, n = np.empty_like(q), q.shape[1]
         views = data.qpos[:n], data.qvel[:n], data.qacc[:n], data.qfrc_inverse[:n]
         if self.compiled:
-            loop, inverse = inverse_dynamics_loop, c_function("mj_inverse")
+            loop, inverse = compiled_kernel(inverse_dynamics_loop), c_function("mj_inverse")
             model, handle = self.model._address, data._address
         else:
-            loop, inverse = python_form(inverse_dynamics_loop), mujoco.mj_inverse
+            loop, inverse = inverse_dynamics_loop, mujoco.mj_inverse
             model, handle = self.model, data
         loop(inverse, model, handle, *views, q, qd, qdd, out)
         return out
-
-
-def python_form(kernel: Any) -> Any:
-    """The Python function of a numba kernel (itself when numba's JIT is disabled)."""
-    return getattr(kernel, "py_func", kernel)

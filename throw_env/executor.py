@@ -54,6 +54,8 @@ def default_threads(n_throws: int, compiled: bool | None = None) -> int:
     """Threads for calls of ``n_throws`` throws: one per throw up to every available core
     with the compiled loop (``compiled``; None: :func:`throw_env.dynamics.compiled_available`),
     one with its Python form (which holds the GIL); at least one."""
+    if int(n_throws) <= 1:
+        return 1
     if compiled is None:
         compiled = compiled_available()
     if not compiled:
@@ -237,6 +239,7 @@ class BatchExecutor:
                 raise TypeError(f"movements must be SplineMovements, got {type(m).__name__}")
         robots = self._robots(movements, robots)
         noises = self._throw_noises(movements, rng, robots)
+        self.controller.prepare(len(movements))
         if self._pool is None or len(movements) < 2:
             return BatchExecution.stack(self._work(movements, noises, robots))
         # every thread takes every n-th of the throws sorted by length: they finish together

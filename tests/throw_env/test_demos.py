@@ -1,13 +1,12 @@
 """Tests of throw_env.demos: the designed example throws and their libraries."""
 
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 from synthesis import MovementLibrary
+from tests.fresh_process import imported_packages
 from throw_env import demos
 from throw_env.ballistics import launch_angle, miss_distance
 from throw_env.task import FLOOR_AREA, PAPER_AREA
@@ -30,14 +29,11 @@ def test_designing_does_not_import_mujoco() -> None:
     """The designer and the Cartesian libraries run without MuJoCo (only joint space needs
     it)."""
     code = (
-        "import sys\n"
         "from throw_env import demos\n"
         "demos.make_library(1.0, cache=False)\n"
-        "demos.floor_library(1.0, 'cartesian', cache=False)\n"
-        "print(sorted(m for m in sys.modules if m.split('.')[0] == 'mujoco'))\n"
+        "demos.floor_library(1.0, 'cartesian', cache=False)"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "[]"
+    assert imported_packages(code, ("mujoco",)) == []
 
 
 def test_every_example_hits_its_basket(designs) -> None:

@@ -11,11 +11,20 @@ import pytest
 
 from synthesis.bspline import SplineMovement
 from synthesis.lwr import LWRSynthesizer
+from tests.fresh_process import imported_packages
 from tests.throw_env.reference_law import reference_execute
+from throw_env import control
 from throw_env.arm import DEFAULT_MODEL_PATH
 from throw_env.codec import DEFAULT_KNOTS, SplineActionCodec
 from throw_env.control import DEFAULT_WN, ExecutionResult, ThrowController
-from throw_env.dynamics import InverseDynamics, arm_model, held_model, load_model, same_arm_dynamics
+from throw_env.dynamics import (
+    InverseDynamics,
+    arm_model,
+    compiled_available,
+    held_model,
+    load_model,
+    same_arm_dynamics,
+)
 from throw_env.executor import BatchExecutor, shared_controller
 from throw_env.robot import get_robot
 from throw_env.task import FLOOR, PAPER
@@ -85,6 +94,36 @@ def test_the_executor_equals_the_reference_law_bit_for_bit(compiled, movements, 
     assert whole.torque_saturated[-1] and not whole.torque_saturated[:7].any()
     assert not whole.unstable.any() and whole.tracking_rmse[:7].max() < 1e-4  # synthesized
     assert executor.model.nv == 7  # the arm alone steps, exactly like the held model
+
+
+def test_a_controller_warms_up_as_python_then_compiles_bit_for_bit(
+    monkeypatch, movements, expected
+) -> None:
+    """With ``compiled=None`` the first WARM_UP_THROWS throws run as Python, the next
+    compiled (where numba can); a batch that passes the count runs compiled at once. The
+    bits never change."""
+    monkeypatch.setattr(control, "WARM_UP_THROWS", 3)
+    executor = BatchExecutor(compiled=None)
+    for i in range(3):
+        assert _same(executor.execute([movements[i]]).result(0), expected[i])
+        assert not executor.compiled
+    assert _same(executor.execute([movements[3]]).result(0), expected[3])
+    assert executor.compiled == compiled_available()
+    batch = BatchExecutor(compiled=None)
+    whole = batch.execute(movements)
+    assert all(_same(whole.result(i), e) for i, e in enumerate(expected))
+    assert batch.compiled == compiled_available()
+
+
+def test_a_few_throws_never_import_numba() -> None:
+    """The cold start: make, reset and a step of the env run as Python (numba's import and
+    start-up cost about 0.5 s)."""
+    code = (
+        "import gymnasium as gym, numpy as np, throw_env\n"
+        "env = gym.make('BasketThrow-v0'); env.reset(seed=0)\n"
+        "env.step(np.zeros(env.action_space.shape, np.float32))"
+    )
+    assert imported_packages(code, ("numba", "mujoco")) == ["mujoco"]
 
 
 def test_results_depend_neither_on_threads_nor_on_the_batch(executor, movements) -> None:

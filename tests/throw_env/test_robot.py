@@ -20,13 +20,13 @@ N = 7
 
 
 def _kernel(drive, noise=NO_NOISE, actuator=NO_ACTUATOR, lag=1.0, kp=2.0, kd=0.5):
-    """Run the law's kernel in its Python form on a fake plant whose state is fixed, and
+    """Run the law's kernel as Python on a fake plant whose state is fixed, and
     return the torques it applied at each step (what ``mj_step`` saw in ``ctrl``)."""
     steps = len(drive)
     qpos, qvel, ctrl = np.full(N, 0.1), np.full(N, -0.2), np.zeros(N)
     applied = []
     qs, taus = np.empty((steps, N)), np.empty((steps, N))
-    servo_steps.py_func(
+    servo_steps(
         lambda model, data: applied.append(ctrl.copy()), None, None, qpos, qvel, ctrl,
         drive, np.full(N, kp), np.full(N, kd), qs, taus, noise, actuator,
         np.zeros(1, dtype=np.int64), lag,
