@@ -19,6 +19,7 @@ The folder of a run holds (every file written atomically, :mod:`baselines.output
 
 from __future__ import annotations
 
+import functools
 import io
 import json
 import time
@@ -169,20 +170,32 @@ def _next_baskets(
     )
 
 
+@functools.cache
+def _coached_start(grid: float, robot: str, robot_seed: int, seed: int) -> tuple[Any, Any]:
+    """The start examples of the paper's ``grid`` (m) coached on instance ``robot_seed`` of
+    ``robot`` with the run's ``seed``, and the coaching's report: made once per process (the
+    runs of one instance, a relabeling and an aim run, start alike; nothing writes them)."""
+    from throw_env.codec import DEFAULT_KNOTS
+    from throw_env.demos import make_library
+    from throw_env.demos.coaching import coach_library
+
+    return coach_library(
+        make_library(grid, space="joint"), DEFAULT_KNOTS, robot, robot_seed=robot_seed, seed=seed
+    )
+
+
 def _start(out: Path, settings: lr.LearningSettings) -> dict[str, Any]:
     """A new run's files; its state (no throws yet)."""
     from throw_env.codec import DEFAULT_KNOTS
     from throw_env.demos import make_library
 
-    library = make_library(settings.start_grid, space="joint")
     coaching = None
-    if settings.on_robot:
-        from throw_env.demos.coaching import coach_library
-
-        library, report = coach_library(
-            library, DEFAULT_KNOTS, settings.robot, robot_seed=settings.robot_seed,
-            seed=settings.seed,
-        )  # fmt: skip
+    if not settings.on_robot:
+        library = make_library(settings.start_grid, space="joint")
+    else:
+        library, report = _coached_start(
+            settings.start_grid, settings.robot, settings.robot_seed, settings.seed
+        )
         coaching = {
             "throws": report.total_throws,
             "converged": int(report.converged.sum()),
