@@ -203,11 +203,12 @@ def _provenance(meta: dict[str, Any]) -> str:
             f"final mean errors {finals} cm on the training evaluation baskets); made by "
             f"`{'; '.join(picked.get('commands') or ['?'])}`"
         )
+    made_by = f"; made by `{meta.get('command') or '?'}`"
+    if meta.get("run_model") == "final_model":
+        return "its run's final model" + made_by
     best_at = meta.get("best_model_timesteps")
     return (
-        "best evaluated model"
-        + (f" (saved after {best_at:,} throws)" if best_at else "")
-        + f"; made by `{meta.get('command') or '?'}`"
+        "best evaluated model" + (f" (saved after {best_at:,} throws)" if best_at else "") + made_by
     )
 
 
@@ -298,6 +299,17 @@ def agent_name(agent: Any, label: str) -> str:
     return f"{algo} agent, {agent.codec.size} action dims ({label})"
 
 
+RUN_MODELS = ("best_model", "final_model")
+"""The models a training run folder holds (``basket-throw train``)."""
+
+
+def _file_label(path: Path) -> str:
+    """An agent file's row label: its name, or its run folder's and which model it is."""
+    if path.stem in RUN_MODELS:
+        return f"{path.parent.name}, {path.stem.replace('_', ' ')}"
+    return path.stem
+
+
 def load_agents(
     agent: str | Path | None = None, extras: Sequence[str | Path] = (), trusted: bool = False
 ) -> tuple[list[tuple[str, Any]], dict[str, list[dict[str, float]]]]:
@@ -318,13 +330,14 @@ def load_agents(
         main = [(None, "shipped")]
         others = [(Path(p), "shipped") for p in shipped_agent_paths()[1:]] if not extras else []
     else:
-        main = [(Path(agent), Path(agent).stem)]
+        main = [(Path(agent), _file_label(Path(agent)))]
         others = []
-    for p in map(Path, extras):
-        others.append((p, p.parent.name if p.stem in ("best_model", "final_model") else p.stem))
+    others += [(Path(p), _file_label(Path(p))) for p in extras]
     agents, curves = [], {}
     for path, label in main + others:
         loaded = load(path, trusted=trusted)
+        if path is not None and path.stem in RUN_MODELS:
+            loaded.metadata["run_model"] = path.stem  # which of its run's models it is
         name = agent_name(loaded, label)
         agents.append((name, loaded))
         curves[name] = list(loaded.metadata.get("curve") or [])

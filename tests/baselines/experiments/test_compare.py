@@ -192,3 +192,14 @@ def test_compare_policies_with_the_shipped_agents_end_to_end(tmp_path):
     assert "## Multi-seed study" in text and "median seed (selected)" in text
     for png in ("error_maps.png", "budget.png"):
         assert (out / png).stat().st_size > 10_000
+
+
+def test_a_run_folders_models_are_labelled_and_described_by_which_they_are():
+    label = compare._file_label
+    assert label(Path("runs/residual_dr/final_model.pt")) == "residual_dr, final model"
+    assert label(Path("runs/residual_dr/best_model.pt")) == "residual_dr, best model"
+    assert label(Path("agents/my_agent.pt")) == "my_agent"
+    meta = {"best_model_timesteps": 60000, "command": "basket-throw train"}
+    assert compare._provenance(meta).startswith("best evaluated model (saved after 60,000 throws)")
+    final = compare._provenance({**meta, "run_model": "final_model"})
+    assert final == "its run's final model; made by `basket-throw train`"
