@@ -218,10 +218,13 @@ def inverse_dynamics_loop(
 
 @functools.cache
 def compiled_available() -> bool:
-    """Whether the compiled loops can run (numba's JIT enabled, MuJoCo's C library found);
-    imports numba (once per process)."""
-    import numba
-
+    """Whether the compiled loops can run (numba importable with its JIT enabled, MuJoCo's
+    C library found); imports numba (once per process). Without it the loops run as Python,
+    the same bits, slower."""
+    try:
+        import numba
+    except ImportError:
+        return False
     return not numba.config.DISABLE_JIT and c_function("mj_step") is not None
 
 

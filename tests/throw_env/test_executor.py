@@ -4,6 +4,7 @@ the law written out plainly (tests/throw_env/reference_law.py)."""
 import dataclasses
 import re
 import shutil
+import sys
 
 import mujoco
 import numpy as np
@@ -113,6 +114,18 @@ def test_a_controller_warms_up_as_python_then_compiles_bit_for_bit(
     whole = batch.execute(movements)
     assert all(_same(whole.result(i), e) for i, e in enumerate(expected))
     assert batch.compiled == compiled_available()
+
+
+def test_without_numba_the_loops_run_as_python(monkeypatch, movements, expected) -> None:
+    monkeypatch.setitem(sys.modules, "numba", None)  # as if numba were not importable
+    compiled_available.cache_clear()
+    try:
+        monkeypatch.setattr(control, "WARM_UP_THROWS", 0)
+        executor = BatchExecutor(compiled=None)
+        assert _same(executor.execute([movements[0]]).result(0), expected[0])
+        assert not executor.compiled
+    finally:
+        compiled_available.cache_clear()
 
 
 def test_a_few_throws_never_import_numba() -> None:
