@@ -227,7 +227,8 @@ def test_export_refuses_a_policy_that_saturates(tmp_path) -> None:
     """A mean beyond [-1, 1] acts at the box's edge in the agent, not in a folded policy."""
     import torch
 
-    from baselines.rl.agent import load, save_agent
+    from baselines.rl.agent import load
+    from baselines.rl.agent_save import save_agent
     from baselines.rl.sb3_export import export_sb3_zip
 
     agent = load(AGENTS / "ppo_basket_throw_338.pt")

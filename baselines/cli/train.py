@@ -16,7 +16,7 @@ SB3), evaluations.npz, curve.csv (mean/median error (cm) and success rate on the
 evaluation baskets vs env throws), checkpoints/, tb/, monitor/segment_<k>_from_<throws>/
 (one per part of a resumed run), and train_meta.json (the run's agent record: codec,
 action box, network, hyperparameters, run facts, the SHA-256 of every checkpoint and
-weights file). ``baselines.rl.agent.export_agent`` writes one model into an agents folder
+weights file). ``baselines.rl.agent_save.export_agent`` writes one model into an agents folder
 with its record. Every file is written atomically; a second run on the same --out refuses
 while the first one runs.
 

@@ -15,8 +15,7 @@ fraction of a second beyond ``import torch``.
 SB3 zips (a training run's ``*.zip`` and checkpoints, or an agent from elsewhere) hold
 cloudpickled objects: loading one runs code from the file. :func:`load` reads them only
 when told the file is trusted (``trusted=True``; ``--trust-agent`` on the command line).
-:func:`save_agent` (:mod:`baselines.rl.agent_save`, also reachable here) writes any
-loaded agent in the safe format.
+:func:`baselines.rl.agent_save.save_agent` writes any loaded agent in the safe format.
 """
 
 from __future__ import annotations
@@ -421,16 +420,3 @@ def _agent(
         raise ValueError("a residual agent's record has no action box (box must be null)")
     residual = ResidualMap.for_agent(ResidualSpec.from_dict(meta["residual"]), codec, base)
     return ThrowAgent(policy, codec, residual, meta)
-
-
-_SAVING = ("export_agent", "save_agent", "store_fitted_base")
-"""Names of :mod:`baselines.rl.agent_save` that this module also offers."""
-
-
-def __getattr__(name: str) -> Any:
-    """:mod:`baselines.rl.agent_save`'s writers, here too (``agent.save_agent``, ...)."""
-    if name in _SAVING:
-        from baselines.rl import agent_save
-
-        return getattr(agent_save, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,7 +1,6 @@
 """Writing agents in the safe format: a loaded agent (:func:`save_agent`), a training run's
 model (:func:`export_agent`) and a residual agent's fitted base (:func:`store_fitted_base`).
-The files are those :func:`baselines.rl.agent.load` reads (see that module); these writers
-are also reachable as ``baselines.rl.agent.save_agent`` and so on.
+The files are those :func:`baselines.rl.agent.load` reads (see that module).
 """
 
 from __future__ import annotations
@@ -86,7 +85,7 @@ def store_fitted_base(path: str | Path) -> Path:
     ``"residual_base"`` in its record ``<stem>.json`` (nothing else of the record changes);
     return the base file's path. Loading the agent then builds no example library.
 
-    ``python -c "from baselines.rl.agent import store_fitted_base; store_fitted_base(
+    ``python -c "from baselines.rl.agent_save import store_fitted_base; store_fitted_base(
     'baselines/agents/ppo_residual_basket_throw.pt')"`` made the shipped one.
 
     Raises:

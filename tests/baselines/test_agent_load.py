@@ -36,7 +36,11 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 from baselines.rl import agent as rl_agent  # noqa: E402
-from baselines.rl import hostile_agents, residual_map  # noqa: E402
+from baselines.rl import (  # noqa: E402
+    agent_save,
+    hostile_agents,
+    residual_map,
+)
 from throw_env.task import PAPER_AREA, goal_observation  # noqa: E402
 
 AGENTS = ROOT / "baselines" / "agents"
@@ -335,7 +339,7 @@ def test_store_fitted_base_writes_the_base_a_record_names(tmp_path):
     (tmp_path / "a" / "agent.json").write_text(json.dumps(record))
     (tmp_path / "a" / "agent_base.npz").unlink()
     fitted_on_load = rl_agent.load(path)  # no base file: fitted from the examples
-    written = rl_agent.store_fitted_base(path)
+    written = agent_save.store_fitted_base(path)
     assert written == tmp_path / "a" / "agent_base.npz"
     after = json.loads((tmp_path / "a" / "agent.json").read_text())
     assert {k: v for k, v in after.items() if k != "residual_base"} == record
@@ -347,7 +351,7 @@ def test_store_fitted_base_writes_the_base_a_record_names(tmp_path):
         rl_agent.load(path).predict(baskets)[0], fitted_on_load.predict(baskets)[0]
     )
     with pytest.raises(ValueError, match="not a residual agent"):
-        rl_agent.store_fitted_base(SHIPPED[0])
+        agent_save.store_fitted_base(SHIPPED[0])
 
 
 # ------------------------------------------------------------- SAC / TD3 in SB3 alone

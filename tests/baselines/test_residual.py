@@ -10,6 +10,7 @@ import throw_env  # noqa: F401
 from baselines.experiments.compare import comparison_goals, evaluate_policy_physics
 from baselines.policies import SynthesisPolicy
 from baselines.rl import agent as rl_agent
+from baselines.rl import agent_save
 from baselines.rl.config import TrainConfig, resolve_config, transform_settings
 from baselines.rl.hyperparams import hyperparams_path, load_hyperparams
 from baselines.rl.residual import ResidualLWR, ResidualMap
@@ -162,7 +163,7 @@ def test_a_tiny_residual_run_improves_on_lwr_and_reloads(tiny_run, lwr_policy, t
     one, _ = agent.predict(goals[0].astype(np.float32))
     np.testing.assert_array_equal(one, full[0])
     # the safe format: exported, then loaded from its record alone
-    path = rl_agent.export_agent(tiny_run, tmp_path, name="residual", model="final_model")
+    path = agent_save.export_agent(tiny_run, tmp_path, name="residual", model="final_model")
     again = rl_agent.load(path)
     assert isinstance(again.transform, ResidualMap) and "residual" in repr(again).lower()
     np.testing.assert_array_equal(again.predict(goals[:5].astype(np.float32))[0], full)

@@ -12,7 +12,7 @@ pytest.importorskip("stable_baselines3")
 
 import throw_env  # noqa: F401
 from baselines.rl import agent as rl_agent
-from baselines.rl import callbacks, hyperparams, library_box, runlog, vecenv
+from baselines.rl import agent_save, callbacks, hyperparams, library_box, runlog, vecenv
 from baselines.rl.config import transform_settings
 from baselines.rl.curves import read_curve
 from baselines.rl.defaults import DEFAULT_MIN_HALF_WIDTH, LIBRARY_BOX
@@ -258,7 +258,7 @@ def test_agent_on_a_coarser_action_space_and_bare_zips(tmp_path):
     with pytest.raises(ValueError, match="action"):
         rl_agent.load(bare, codec=gym.make("BasketThrow-v0").unwrapped.codec, trusted=True)
     # a trusted zip converts to the safe format, which then needs no trust
-    converted = rl_agent.save_agent(boxed, tmp_path / "safe" / "model.pt")
+    converted = agent_save.save_agent(boxed, tmp_path / "safe" / "model.pt")
     np.testing.assert_array_equal(rl_agent.load(converted).predict(eval_baskets(3))[0], actions)
     # a record of another format is refused, unless codec and box are given
     (bare.parent / "model.json").write_text(json.dumps({"algo": "ppo", "narrow": True}))
@@ -282,7 +282,7 @@ def test_a_run_ending_between_two_evaluations_evaluates_its_final_model(tmp_path
 
 
 def test_export_copies_the_weights_and_writes_the_record(tmp_path, tiny_ppo_run):
-    path = rl_agent.export_agent(tiny_ppo_run, tmp_path / "agents", name="tiny")
+    path = agent_save.export_agent(tiny_ppo_run, tmp_path / "agents", name="tiny")
     assert path.name == "tiny.pt"
     assert path.read_bytes() == (tiny_ppo_run / "best_model.pt").read_bytes()
     assert sorted(p.name for p in path.parent.iterdir()) == [
