@@ -205,6 +205,22 @@ class SplineMovement:
         """Acceleration at times ``t`` (s), per second squared: scalar -> (D,), (n,) -> (n, D)."""
         return self._evaluate(t, 2)
 
+    def states(self, times: np.ndarray, start: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Positions and velocities (per second) at ``times`` (s, (n,)) and accelerations (per
+        second squared) at ``times[start:]``: :meth:`position`, :meth:`velocity` and
+        :meth:`acceleration` there, bit for bit, from one check of the times (the three
+        would check, clip and normalize them thrice; the controller's plan needs all three).
+
+        Raises:
+            ValueError: as :meth:`position`, for times outside [0, T].
+        """
+        phase, spline, duration = self._phase(times), self._spline, self.duration
+        return (
+            spline(phase, 0) / duration**0,
+            spline(phase, 1) / duration**1,
+            spline(phase[start:], 2) / duration**2,
+        )
+
     def release_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Position and velocity (per second) at the release instant, each (D,)."""
         t_r = self.release_time

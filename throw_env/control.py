@@ -45,9 +45,8 @@ from typing import Any
 
 import mujoco
 import numpy as np
-from scipy.interpolate import BSpline
 
-from synthesis.bspline import DEGREE, SplineMovement, check_times
+from synthesis.bspline import SplineMovement
 from throw_env.arm import JOINT_NAMES
 from throw_env.dynamics import (
     InverseDynamics,
@@ -170,32 +169,6 @@ def servo_steps(
             ctrl[j] = actuator[0, j]
         cycle[0] += 1
         mj_step(model, data)
-
-
-def reference(
-    movement: SplineMovement, times: np.ndarray, start: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``movement``'s positions (rad) and velocities (rad/s) at ``times`` (s) and its
-    accelerations (rad/s^2) at ``times[start:]``: the values of ``movement.position``,
-    ``.velocity`` and ``.acceleration`` there, bit for bit, from one check of the times and
-    one spline (the three methods would check, clip and normalize the times thrice).
-
-    Raises:
-        ValueError: as ``movement.position``, for times outside [0, T].
-    """
-    duration = movement.duration
-    phase = check_times(times, duration) / duration
-    spline = BSpline.construct_fast(  # what SplineMovement's spline holds, unchecked again
-        np.ascontiguousarray(movement.knots, dtype=np.float64),
-        np.ascontiguousarray(movement.coefficients, dtype=np.float64),
-        DEGREE,
-        extrapolate=False,
-    )
-    return (
-        spline(phase, 0) / duration**0,
-        spline(phase, 1) / duration**1,
-        spline(phase[start:], 2) / duration**2,
-    )
 
 
 class ThrowController:
@@ -325,7 +298,7 @@ class ThrowController:
             t_start = np.arange(n_full) * h
             t_mid = np.append(t_start + 0.5 * h, n_full * h + 0.5 * partial)
             times = np.concatenate([t_start, [n_full * h], t_mid])
-            q, qd, qdd = reference(movement, times, n_full + 1)
+            q, qd, qdd = movement.states(times, n_full + 1)
             refs.append((q[: n_full + 1], qd[: n_full + 1], n_full, partial, release))
             mids.append((q[n_full + 1 :], qd[n_full + 1 :], qdd))
         if not refs:

@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 from synthesis.bspline import SplineMovement
-from throw_env import control
 from throw_env.codec import DEFAULT_KNOTS
 from throw_env.env import BasketThrowEnv
 
@@ -19,7 +18,7 @@ def _movement(rng: np.random.Generator, knots: np.ndarray = DEFAULT_KNOTS) -> Sp
 
 @pytest.mark.parametrize("seed", range(5))
 def test_reference_is_the_movements_own_values(seed: int) -> None:
-    """``control.reference`` is ``position``, ``velocity`` and ``acceleration`` bit for bit,
+    """``SplineMovement.states`` is ``position``, ``velocity`` and ``acceleration`` bit for bit,
     on the env's knots and on others, with non-contiguous coefficients."""
     rng = np.random.default_rng(seed)
     knots = DEFAULT_KNOTS if seed % 2 else np.array([0.0] * 6 + [0.3, 0.55] + [1.0] * 6)
@@ -33,7 +32,7 @@ def test_reference_is_the_movements_own_values(seed: int) -> None:
     start = np.arange(n_full) * h
     mid = np.append(start + 0.5 * h, n_full * h + 0.5 * (movement.release_time - n_full * h))
     times = np.concatenate([start, [n_full * h], mid])
-    q, qd, qdd = control.reference(movement, times, n_full + 1)
+    q, qd, qdd = movement.states(times, n_full + 1)
     np.testing.assert_array_equal(q, movement.position(times))
     np.testing.assert_array_equal(qd, movement.velocity(times))
     np.testing.assert_array_equal(qdd, movement.acceleration(mid))
@@ -42,7 +41,7 @@ def test_reference_is_the_movements_own_values(seed: int) -> None:
 def test_reference_refuses_times_beyond_the_movement() -> None:
     movement = _movement(np.random.default_rng(0))
     with pytest.raises(ValueError, match="times must lie in"):
-        control.reference(movement, np.array([0.0, movement.duration * 1.01]), 1)
+        movement.states(np.array([0.0, movement.duration * 1.01]), 1)
 
 
 def test_decoded_movement_equals_the_checked_one() -> None:
