@@ -10,10 +10,10 @@ throws in the plane y = 0, so y' is zero to rounding (below 1e-16 m). The loop:
 2. each round, synthesize ``round_size`` throws at baskets drawn at random over the area
    (or, with ``active``, where the expected error is largest: :mod:`.learning_active`)
    and execute them in physics (:func:`throw_env.batch.evaluate_movements`);
-3. relabel every throw (:func:`relabel`) with the crossing at its *aimed basket's height*
-   and add it, as it was executed (its spline coefficients on the env's knots, T and s_r),
-   to the synthesizer (:meth:`synthesis.lwr.LWRSynthesizer.extend`: exact, no resampling,
-   only the new examples' normal equations are computed);
+3. relabel every throw (:func:`.relabeling.relabel`) with the crossing at its *aimed
+   basket's height* and add it, as it was executed (its spline coefficients on the env's
+   knots, T and s_r), to the synthesizer (:meth:`synthesis.lwr.LWRSynthesizer.extend`:
+   exact, no resampling, only the new examples' normal equations are computed);
 4. judge the synthesizer on a fixed held-out set of baskets in physics (the learning curve;
    those throws are measurements and are never learned from).
 
@@ -54,20 +54,18 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from baselines.experiments.aim_model import AimedSynthesizer, AimModel
+from baselines.experiments.relabeling import PLANE_TOLERANCE, Relabeled, relabel
 from synthesis.examples import SplineExamples
 from synthesis.kernel import knn_radii
 from synthesis.library import MovementLibrary
 from synthesis.lwr import LWRSynthesizer, SynthesisBatch
 from synthesis.timing import TimingModel
-from throw_env.ballistics import rim_crossing
 from throw_env.robot import PRESETS, RobotInstance, get_robot
-from throw_env.task import PAPER_AREA, SUCCESS_RADIUS, Area, get_layout
+from throw_env.task import PAPER_AREA, SUCCESS_RADIUS, Area
 
 __all__ = [
     "LEARN_BY",
-    "PLANE_TOLERANCE",
     "LearningSettings",
-    "Relabeled",
     "RoundResult",
     "ThrowLog",
     "evaluate",
@@ -78,7 +76,6 @@ __all__ = [
     "measured",
     "perceived",
     "physics_executor",
-    "relabel",
     "round_baskets",
     "synthesizer_settings",
     "throw_round",
@@ -86,72 +83,6 @@ __all__ = [
 
 LEARN_BY = ("relabel", "aim")
 """What a run's throws teach (:class:`LearningSettings`' ``learn_by``)."""
-PLANE_TOLERANCE = 1e-9
-"""Largest distance (m) of a crossing from the throwing plane for a throw to be an exact
-example of the paper's layout."""
-
-
-@dataclass(frozen=True)
-class Relabeled:
-    """Hindsight goals of Q executed throws.
-
-    Attributes:
-        goals: (Q, 2) the basket each throw reached, in the layout's coordinates (m).
-        valid: (Q,) the throw is an exact example for its goal: a stable simulation whose
-            ball comes down through the goal's rim plane, within :data:`PLANE_TOLERANCE` of
-            the throwing plane (paper's layout).
-        off_plane_m: (Q,) distance of the crossing from the throwing plane (m); 0 on the
-            floor layout.
-    """
-
-    goals: np.ndarray
-    valid: np.ndarray
-    off_plane_m: np.ndarray
-
-
-def relabel(
-    release_position: np.ndarray,
-    release_velocity: np.ndarray,
-    aimed: np.ndarray,
-    unstable: np.ndarray,
-    layout: str = "paper",
-    height_offset: float = 0.0,
-    plane_tolerance: float = PLANE_TOLERANCE,
-) -> Relabeled:
-    """The goals Q throws reached, from their physics release states (Q, 3) (m, m/s).
-
-    Paper's layout: the crossing (x', y', z) of the ball's centre coming down through the
-    height z of the aimed basket (plus ``height_offset``, m) gives the goal (x', z), exact
-    when |y'| <= ``plane_tolerance`` (m); other throws are marked invalid, not moved into
-    the plane. Floor layout: the crossing of the rim plane gives the goal (x', y').
-    :func:`throw_env.task.judge` then scores the throw at its goal exactly |y'| (paper) or
-    0 (floor): the same crossing is computed.
-
-    Args:
-        release_position, release_velocity: (Q, 3) the physics release states.
-        aimed: (Q, 2) the baskets the throws were aimed at (m).
-        unstable: (Q,) whether each simulation diverged.
-        layout: ``"paper"`` or ``"floor"``.
-        height_offset: paper's layout: relabel at the aimed height plus this (m).
-        plane_tolerance: paper's layout: see above (m).
-    """
-    world = get_layout(layout)
-    aimed = np.asarray(aimed, dtype=float)
-    unstable = np.asarray(unstable, dtype=bool)
-    if world.rim_height is None:
-        height = aimed[:, 1] + float(height_offset)
-    else:
-        height = np.full(len(aimed), world.rim_height)
-    crossing = rim_crossing(release_position, release_velocity, height)
-    valid = crossing.reached & ~unstable
-    if world.rim_height is None:
-        goals = np.column_stack([crossing.point[:, 0], height])
-        off_plane = np.abs(crossing.point[:, 1])
-        valid &= off_plane <= plane_tolerance
-    else:
-        goals = crossing.point[:, :2].copy()
-        off_plane = np.zeros(len(aimed))
-    return Relabeled(goals, valid, np.where(unstable, np.inf, off_plane))
 
 
 @dataclass(frozen=True)
@@ -296,7 +227,8 @@ class ThrowLog:
         error_m: (n,) physics error at the round's basket (m).
         reached: (n, H, 2) the basket reached, relabeled at each height of
             ``relabel_offsets`` (m).
-        valid: (n, H) whether that relabeled goal is an exact example (:class:`Relabeled`).
+        valid: (n, H) whether that relabeled goal is an exact example
+            (:class:`.relabeling.Relabeled`).
         coefficients: (n, N, D) the executed spline (rad), on the env's knots.
         durations, release_phases: (n,) T (s) and s_r of each throw.
         kernel_radius_m: (n,) the synthesizer's kernel radius at the aimed basket when the

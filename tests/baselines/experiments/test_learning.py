@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from baselines.experiments import learning as lr
+from baselines.experiments import relabeling
 from baselines.experiments.learning_active import active_baskets
 from baselines.experiments.learning_run import (
     LearningRunError,
@@ -39,8 +40,8 @@ def test_a_relabeled_throw_lands_on_its_new_goal_to_1e_9_m(start_synthesizer, li
     batch = start_synthesizer.synthesize_batch(aimed)
     first = execute(aimed, batch)
     assert first.error_m.max() > 1e-3  # the start misses: the relabeling moves the goals
-    hind = lr.relabel(first.release_position, first.release_velocity, aimed, first.unstable)
-    assert hind.valid.all() and hind.off_plane_m.max() <= lr.PLANE_TOLERANCE
+    hind = relabeling.relabel(first.release_position, first.release_velocity, aimed, first.unstable)
+    assert hind.valid.all() and hind.off_plane_m.max() <= relabeling.PLANE_TOLERANCE
     np.testing.assert_array_equal(hind.goals[:, 1], aimed[:, 1])  # the aimed height
     # The examples as stored, read back and executed again, aimed at their relabeled goals.
     stored = SplineExamples(
@@ -64,12 +65,12 @@ def test_relabel_refuses_inexact_throws_and_handles_the_floor():
     vel = np.array([[4.0, 0.0, 3.0], [4.0, 1e-3, 3.0], [4.0, 0.0, 3.0], [4.0, 0.0, 0.0]])
     aimed = np.array([[2.0, 0.5], [2.0, 0.5], [2.0, 0.5], [2.0, 1.5]])
     unstable = np.array([False, False, True, False])
-    hind = lr.relabel(pos, vel, aimed, unstable)
+    hind = relabeling.relabel(pos, vel, aimed, unstable)
     # stable and in the plane / off the plane / diverged / never comes down through 1.5 m
     np.testing.assert_array_equal(hind.valid, [True, False, False, False])
     out = judge(pos[:1], vel[:1], goal_xyz(hind.goals[:1]))
     assert out.error_m[0] == 0.0
-    floor = lr.relabel(pos, vel, aimed, unstable, layout="floor")
+    floor = relabeling.relabel(pos, vel, aimed, unstable, layout="floor")
     out = judge(pos[:2], vel[:2], goal_xyz(floor.goals[:2], FLOOR))
     np.testing.assert_array_equal(out.error_m, [0.0, 0.0])
     assert floor.valid[1]  # sideways is a basket of the floor layout
