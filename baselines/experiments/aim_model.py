@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from synthesis.kernel import tricube
 from synthesis.lwr import LWRSynthesizer, SynthesisBatch
 from throw_env.task import PAPER_AREA, Area
 
@@ -73,7 +74,7 @@ class AimModel:
     def _weighted_mean(self, baskets: np.ndarray) -> np.ndarray:
         """:meth:`offset` at a chunk of baskets (q, 2) (m)."""
         r = np.linalg.norm(self.aims[None, :, :] - baskets[:, None, :], axis=2) / self.bandwidth
-        weight = np.clip(1.0 - r**3, 0.0, None) ** 3  # (q, n) tricube
+        weight = tricube(r)  # (q, n)
         return (weight @ self.offsets) / (weight.sum(axis=1) + PRIOR_WEIGHT)
 
     def aims_for(self, baskets: np.ndarray, area: Area = PAPER_AREA) -> np.ndarray:
