@@ -69,8 +69,7 @@ def shared_controller(wn: float, robot: RobotModel, robot_seed: int) -> ThrowCon
     instance ``robot_seed`` of ``robot``, made once per process (loading and checking the
     models costs tens of ms) and shared: nothing writes its models after it is made, and its
     scratch state is per thread."""
-    instance = None if robot.is_ideal else robot.instance(robot_seed)
-    return ThrowController(None, wn, None, instance)
+    return ThrowController(None, wn, None, robot.executing_instance(robot_seed))
 
 
 @dataclass(frozen=True)
@@ -156,8 +155,8 @@ class BatchExecutor:
         robot_seed: int = 0,
     ) -> None:
         model = get_robot(robot)
-        instance = None if model.is_ideal else model.instance(robot_seed)
-        self._attach(model, ThrowController(model_path, wn, compiled, instance), n_threads)
+        controller = ThrowController(model_path, wn, compiled, model.executing_instance(robot_seed))
+        self._attach(model, controller, n_threads)
 
     @classmethod
     def shared(

@@ -151,6 +151,11 @@ class RobotModel:
             raise TypeError(f"robot_seed must be an integer, got {robot_seed!r}")
         return RobotInstance.draw(self, np.random.default_rng(int(robot_seed)), int(robot_seed))
 
+    def executing_instance(self, robot_seed: int = 0) -> RobotInstance | None:
+        """The instance ``robot_seed`` that executes the throws (:meth:`instance`); None for
+        the ideal robot, whose law has no instance (commanded = executed)."""
+        return None if self.is_ideal else self.instance(robot_seed)
+
     def to_dict(self) -> dict[str, object]:
         """The fields as plain JSON-able values."""
         return dataclasses.asdict(self)

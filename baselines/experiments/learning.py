@@ -159,8 +159,7 @@ class LearningSettings:
 
     def robot_instance(self) -> RobotInstance | None:
         """The robot instance that throws (None: the ideal robot)."""
-        model = get_robot(self.robot)
-        return None if model.is_ideal else model.instance(int(self.robot_seed))
+        return get_robot(self.robot).executing_instance(int(self.robot_seed))
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-serializable form."""
